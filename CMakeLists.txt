@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.22)
+project(leapscope VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LEAPSCOPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LEAPSCOPE_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# Warnings and floating-point rules for every target of ours, as one INTERFACE target.
+# -ffp-contract=off: a leaped ray and a plain ray must compute every sample position with the
+# same roundings; letting the compiler fuse a*b+c in one inlined copy and not in another would
+# break bit-exact verification.
+add_library(leapscope_options INTERFACE)
+target_compile_options(leapscope_options INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter -ffp-contract=off)
+if(LEAPSCOPE_SANITIZE)
+  target_compile_options(leapscope_options INTERFACE
+    -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(leapscope_options INTERFACE -fsanitize=address,undefined)
+endif()
+target_include_directories(leapscope_options INTERFACE ${PROJECT_SOURCE_DIR})
+
+find_package(glm REQUIRED)
+find_package(TBB REQUIRED)
+# Debian 12's OpenImageIO CMake config names /usr/include/opencv4 even when OpenCV is not
+# installed, which fails the generate step; its pkg-config file is correct, so use that.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+
+add_subdirectory(renderer)
+add_subdirectory(datasets)
+add_subdirectory(navigation)
+add_subdirectory(app)
+
+if(LEAPSCOPE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,1 @@
+# Camera paths and flight control (added with the navigation issue).
