@@ -1,5 +1,11 @@
-# The rendering library: no window system, no files but images.
+# The rendering library: no window system; images are written through OpenImageIO.
 add_library(leapscope_renderer STATIC
+  camera.cpp
+  image.cpp
+  leap_buffer.cpp
+  raycaster.cpp
+  transfer_function.cpp
+  verify.cpp
   volume.cpp
 )
 target_link_libraries(leapscope_renderer

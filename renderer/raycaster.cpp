@@ -1,0 +1,554 @@
+// Ray casting kernels and the leap-buffer frame (Lakare & Kaufman 2004, sections 3 and 4).
+//
+// Why leaping is exact
+// --------------------
+// A plain ray composites samples j = jBegin .. jEnd-1 and skips, exactly, every sample whose
+// classified opacity is 0 (compositing it would change nothing). A leaped ray composites the
+// same samples from some s onwards with the same code, so its pixel is bit-identical to the
+// plain one iff every sample it starts past has opacity 0. Each start must be proved so.
+//
+// (1) Empty-cell test (transfer_function.h). A cell is empty when every corner-value range
+//     it can interpolate maps to table entries of opacity 0, widened by the rounding error of
+//     trilinear interpolation. A sample inside an empty cell has opacity exactly 0. This is the
+//     post-classification test; the paper's OR of corner opacities is only right when opacity
+//     is interpolated.
+//
+// (2) Same-index distance. All rays sample t_j = j*dt along unit directions from a common
+//     origin (perspective) or from origins a pixel pitch apart (orthographic). For 4-adjacent
+//     pixels r and d, |p_r(t_j) - p_d(t_j)| <= delta(t_j) with delta(t) = t / f (perspective,
+//     f = focal length in pixels: the angle between adjacent rays is at most 1/f, and a chord
+//     is shorter than its arc) or delta = pixel pitch (orthographic).
+//
+// (3) Dilated detectors. A detector ray tests, at each of its samples, not the one cell of the
+//     sample but every cell that any point within delta(t_j) of it (per axis, in voxels, plus a
+//     float-rounding margin) falls in. cellOf() is monotonic, so this is a box of cells. The
+//     detector's count c_d is its first index whose box is not empty: for every j < c_d, the
+//     samples p_r(t_j) of each 4-neighbour r lie in empty cells.
+//
+// (4) Leap rays start one sample before the minimum count of their adjacent detectors (the
+//     paper's rule; by (3) any one adjacent detector would do). By (3) every skipped sample is
+//     in an empty cell. No assumption about cell-group sizes, grazing rays or where samples fall
+//     inside a cell is needed; those are the gaps in the paper's argument (its section 4.1 needs
+//     each crossed cell group to be sampled, which a grazing ray does not do). The paper's
+//     backtracking (section 4.4) is kept as a run-time check: it tests the first sample and
+//     backs up while it is in a non-empty cell. By (4) it never moves; RenderStats counts it.
+//
+// (5) The perspective accuracy bound. delta(t) grows with depth, and so does the box a detector
+//     tests. The paper limits leaping to the depth where adjacent rays are p_max apart: from its
+//     equation 7, t_max = ex_1 + x_1x_n = ex_1 * p_max / p (its equation 8 as printed drops the
+//     division by p). Here p_max is the largest dilation we allow (maxDilationVoxels, in voxels
+//     of the finest axis), so t_max = maxDilation * mu_min * f. Detectors stop proving emptiness
+//     there; leap rays that would have gone further are counted as limited. The orthographic
+//     analogue is the paper's equation 4: when the pixel pitch exceeds the allowed dilation,
+//     leaping is dropped for the frame and the note says so.
+//
+// (6) Image border (section 4.3): every border pixel is a detector, and in the zig-zag lattice
+//     every other pixel has an adjacent detector (leap_buffer.h), so (4) applies everywhere.
+// The counts are 16-bit and saturate; a saturated count only shortens a leap.
+
+#include "renderer/raycaster.h"
+
+#include "renderer/leap_buffer.h"
+#include "renderer/sampler.h"
+
+#include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/blocked_range2d.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace leapscope {
+
+const char* leapModeName(LeapMode mode) {
+    switch (mode) {
+        case LeapMode::None: return "none";
+        case LeapMode::Buffer: return "buffer";
+        case LeapMode::Oracle: return "oracle";
+    }
+    return "?";
+}
+
+LeapMode parseLeapMode(const std::string& name) {
+    if (name == "none") return LeapMode::None;
+    if (name == "buffer") return LeapMode::Buffer;
+    if (name == "oracle") return LeapMode::Oracle;
+    throw std::invalid_argument("unknown leap mode '" + name + "' (choose none, buffer or oracle)");
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+constexpr int32_t kMaxSampleIndex = 1 << 30;
+
+// Per-thread counters, summed after each phase (integer sums: thread-count independent).
+struct Counters {
+    int64_t raysInVolume = 0, samples = 0, gradient = 0, tests = 0, leaped = 0, skipped = 0,
+            limited = 0, backtrack = 0;
+    void add(const Counters& o) {
+        raysInVolume += o.raysInVolume;
+        samples += o.samples;
+        gradient += o.gradient;
+        tests += o.tests;
+        leaped += o.leaped;
+        skipped += o.skipped;
+        limited += o.limited;
+        backtrack += o.backtrack;
+    }
+};
+
+// One ray in index space. position() is the only place a sample position is computed, so
+// every mode and every phase computes bit-identical positions for the same index.
+struct Ray {
+    glm::vec3 o, d;         // index-space origin and direction (per mm of t)
+    glm::vec3 dirWorld;     // unit direction in world space (for the headlight)
+    int32_t jBegin = 0, jEnd = 0;  // lattice samples [jBegin, jEnd) inside the volume
+    glm::vec3 position(int32_t j, float dt) const {
+        const float t = static_cast<float>(j) * dt;
+        return o + t * d;
+    }
+};
+
+// Ray parameter interval inside the box [lo, hi] (index space), clipped to t >= 0.
+bool clipToBox(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& lo,
+               const glm::dvec3& hi, double& t0, double& t1) {
+    t0 = 0.0;
+    t1 = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0.0) {  // parallel to the slab: inside it or never
+            if (o[a] < lo[a] || o[a] > hi[a]) return false;
+            continue;
+        }
+        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+    }
+    return t0 <= t1;
+}
+
+void latticeRange(bool hit, double t0, double t1, double dt, int32_t& j0, int32_t& j1) {
+    if (!hit) {
+        j0 = j1 = 0;
+        return;
+    }
+    const double a = std::ceil(t0 / dt), b = std::floor(t1 / dt) + 1.0;
+    j0 = static_cast<int32_t>(std::clamp(a, 0.0, double(kMaxSampleIndex)));
+    j1 = static_cast<int32_t>(std::clamp(b, double(j0), double(kMaxSampleIndex)));
+}
+
+// Everything fixed for one frame.
+struct Frame {
+    CameraFrame cam;
+    glm::dvec3 origin, spacing, boxLo, boxHi;
+    double dtD;
+    float dt;
+    float ert;
+    Shading shade;
+    glm::vec3 gradScale;  // per-axis 1/spacing, normalised to a largest component of 1
+    // Leap buffer (section (3) and (5) of the comment above).
+    glm::vec3 dilationSlope{0.0f};  // voxels of dilation per mm of depth (perspective)
+    glm::vec3 dilationBias{0.0f};   // constant dilation in voxels (orthographic pitch, rounding)
+    glm::dvec3 growLo, growHi;      // the box detectors test in (volume grown by the dilation)
+    int32_t jCap = kMaxSampleIndex; // last index a detector may prove empty
+
+    Frame(const CameraFrame& c) : cam(c) {}
+
+    Ray makeRay(int x, int y) const {
+        glm::dvec3 o, d;
+        cam.ray(x, y, o, d);
+        const glm::dvec3 ov = (o - origin) / spacing, dv = d / spacing;
+        Ray r;
+        r.o = glm::vec3(ov);
+        r.d = glm::vec3(dv);
+        r.dirWorld = glm::vec3(d);
+        double t0, t1;
+        const bool hit = clipToBox(ov, dv, boxLo, boxHi, t0, t1);
+        latticeRange(hit, t0, t1, dtD, r.jBegin, r.jEnd);
+        return r;
+    }
+    // The detector's test range: the ray inside the grown box, at least its own samples.
+    void detectorRange(int x, int y, const Ray& r, int32_t& j0, int32_t& j1) const {
+        glm::dvec3 o, d;
+        cam.ray(x, y, o, d);
+        const glm::dvec3 ov = (o - origin) / spacing, dv = d / spacing;
+        double t0, t1;
+        const bool hit = clipToBox(ov, dv, growLo, growHi, t0, t1);
+        latticeRange(hit, t0, t1, dtD, j0, j1);
+        if (r.jBegin < r.jEnd) {
+            j0 = hit ? std::min(j0, r.jBegin) : r.jBegin;
+            j1 = hit ? std::max(j1, r.jEnd) : r.jEnd;
+        }
+    }
+};
+
+template <typename T>
+bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm::vec3& p) {
+    float lo, hi;
+    vol.cellRange(vol.cellAt(p), lo, hi);
+    return tf.rangeIsEmpty(lo, hi);
+}
+
+// Headlight shading of a sample with colour `col` at p (two-sided Blinn-Phong; with the light
+// at the eye the half vector is the view vector).
+template <typename T>
+glm::vec3 shadeSample(const VolumeView<T>& vol, const Frame& f, const glm::vec3& p,
+                      const glm::vec3& dir, const glm::vec3& col) {
+    // Central differences of the interpolated field, one voxel either side, in index units
+    // scaled per axis to world units (up to a common factor, which the normalisation removes).
+    const glm::vec3 ex(1, 0, 0), ey(0, 1, 0), ez(0, 0, 1);
+    const glm::vec3 g((vol.sample(p + ex) - vol.sample(p - ex)) * f.gradScale.x,
+                      (vol.sample(p + ey) - vol.sample(p - ey)) * f.gradScale.y,
+                      (vol.sample(p + ez) - vol.sample(p - ez)) * f.gradScale.z);
+    const float len2 = glm::dot(g, g);
+    float ndotl = 1.0f;  // flat field: face the viewer
+    if (len2 > 0.0f && len2 <= std::numeric_limits<float>::max()) {
+        ndotl = std::min(1.0f, std::abs(glm::dot(g, dir)) / std::sqrt(len2));
+    }
+    const float spec = std::pow(ndotl, f.shade.shininess);
+    return col * (f.shade.ambient + f.shade.diffuse * ndotl) + glm::vec3(f.shade.specular * spec);
+}
+
+// Front-to-back compositing of samples [j, r.jEnd).
+template <typename T, bool Shade>
+glm::vec4 march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f, const Ray& r,
+                int32_t j, Counters& k) {
+    glm::vec3 C(0.0f);
+    float A = 0.0f;
+    int64_t n = 0, shaded = 0;
+    for (; j < r.jEnd; ++j) {
+        const glm::vec3 p = r.position(j, f.dt);
+        const float v = vol.sample(p);
+        ++n;
+        const float a = tf.alpha(v);
+        if (!(a > 0.0f)) continue;  // transparent: compositing it would change nothing
+        glm::vec3 col(tf.lookup(v));
+        if constexpr (Shade) {
+            col = shadeSample(vol, f, p, r.dirWorld, col);
+            ++shaded;
+        }
+        const float w = (1.0f - A) * a;
+        C += w * col;
+        A += w;
+        if (A >= f.ert) break;
+    }
+    k.samples += n;
+    k.gradient += 6 * shaded;
+    return glm::vec4(C, A);
+}
+
+// A detector ray's empty-space search (section (3)): returns its count.
+template <typename T, Projection P>
+int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f, const Ray& r,
+               int32_t j0, int32_t j1, Counters& k) {
+    const int32_t jStop = std::min(j1, f.jCap + 1);
+    CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
+    for (int32_t j = j0; j < jStop; ++j) {
+        const glm::vec3 p = r.position(j, f.dt);
+        glm::vec3 delta = f.dilationBias;
+        if constexpr (P == Projection::Perspective) {
+            delta += (static_cast<float>(j) * f.dt) * f.dilationSlope;
+        }
+        const CellBox b{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
+                         vol.cellOf(2, p.z - delta.z)},
+                        {vol.cellOf(0, p.x + delta.x), vol.cellOf(1, p.y + delta.y),
+                         vol.cellOf(2, p.z + delta.z)}};
+        if (known.contains(b)) continue;
+        ++k.tests;
+        float lo, hi;
+        vol.boxRange(b, lo, hi);
+        if (!tf.rangeIsEmpty(lo, hi)) return j;
+        known = b;
+    }
+    return jStop;
+}
+
+template <typename F>
+void forEachTile(int width, int height, int tile, F&& f) {
+    tbb::parallel_for(tbb::blocked_range2d<int>(0, height, tile, 0, width, tile),
+                      [&](const tbb::blocked_range2d<int>& b) {
+                          for (int y = b.rows().begin(); y < b.rows().end(); ++y) {
+                              for (int x = b.cols().begin(); x < b.cols().end(); ++x) f(x, y);
+                          }
+                      });
+}
+
+template <typename T, Projection P, bool Shade>
+class FrameRenderer {
+public:
+    FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
+                  const RenderSettings& s, Image& img)
+        : vol_(v), tf_(tf), f_(f), s_(s), img_(img) {}
+
+    void plain(RenderStats& st) {
+        const auto t0 = Clock::now();
+        run(st, [&](int x, int y, Counters& k) {
+            const Ray r = f_.makeRay(x, y);
+            if (r.jBegin < r.jEnd) ++k.raysInVolume;
+            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, r.jBegin, k);
+        });
+        st.castMs = st.totalMs = msSince(t0);
+    }
+
+    void oracle(RenderStats& st) {
+        const int w = img_.width, h = img_.height;
+        // Untimed: the first sample whose cell is not empty, by brute force.
+        const auto t0 = Clock::now();
+        std::vector<int32_t> first(static_cast<size_t>(w) * h);
+        forEachTile(w, h, s_.tileSize, [&](int x, int y) {
+            const Ray r = f_.makeRay(x, y);
+            int32_t j = r.jBegin;
+            while (j < r.jEnd && cellIsEmpty(vol_, tf_, r.position(j, f_.dt))) ++j;
+            first[static_cast<size_t>(y) * w + x] = j;
+        });
+        st.oraclePrepassMs = msSince(t0);
+        const auto t1 = Clock::now();
+        run(st, [&](int x, int y, Counters& k) {
+            const Ray r = f_.makeRay(x, y);
+            if (r.jBegin < r.jEnd) ++k.raysInVolume;
+            const int32_t j = first[static_cast<size_t>(y) * w + x];
+            k.leaped += j - r.jBegin;
+            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, j, k);
+        });
+        st.castMs = st.totalMs = msSince(t1);
+    }
+
+    void buffer(RenderStats& st) {
+        const int w = img_.width, h = img_.height;
+        LeapBuffer lb;
+        lb.resize(w, h);
+        const auto t0 = Clock::now();
+        // Phase 1: detector rays (section 3.1). They render their own pixel too.
+        run(st, [&](int x, int y, Counters& k) {
+            if (!LeapBuffer::isDetector(x, y, w, h)) return;
+            const Ray r = f_.makeRay(x, y);
+            int32_t j0, j1;
+            f_.detectorRange(x, y, r, j0, j1);
+            const int32_t count = detect<T, P>(vol_, tf_, f_, r, j0, j1, k);
+            lb.storeDetector(x, y, count);
+            if (r.jBegin < r.jEnd) ++k.raysInVolume;
+            const int32_t start = std::max(r.jBegin, std::min(count, r.jEnd));
+            k.skipped += start - r.jBegin;
+            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, start, k);
+        });
+        st.detectMs = msSince(t0);
+
+        // Phase 2: fill the leap buffer (section 3.2).
+        const auto t1 = Clock::now();
+        const int rowsPerTask = std::max(1, s_.tileSize);
+        tbb::parallel_for(tbb::blocked_range<int>(0, h, rowsPerTask),
+                          [&](const tbb::blocked_range<int>& b) { lb.fillRows(b.begin(), b.end()); });
+        st.fillMs = msSince(t1);
+
+        // Phase 3: leap rays (section 3.3), limited and backtracked (sections 4.1 and 4.4).
+        const auto t2 = Clock::now();
+        const int32_t limitCount = std::min<int32_t>(
+            f_.jCap >= kMaxSampleIndex ? kMaxSampleIndex : f_.jCap + 1, LeapBuffer::kSaturated);
+        run(st, [&](int x, int y, Counters& k) {
+            if (LeapBuffer::isDetector(x, y, w, h)) return;
+            const Ray r = f_.makeRay(x, y);
+            if (r.jBegin < r.jEnd) ++k.raysInVolume;
+            const int32_t count = lb.at(x, y);
+            int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
+            if (count >= limitCount && s < r.jEnd - 1) ++k.limited;
+            s = std::min(std::max(s, r.jBegin), r.jEnd);
+            while (s > r.jBegin && s < r.jEnd && !cellIsEmpty(vol_, tf_, r.position(s, f_.dt))) {
+                --s;
+                ++k.backtrack;
+            }
+            if (s > r.jBegin && s < r.jEnd) ++k.tests;  // the backtracking check itself
+            k.leaped += s - r.jBegin;
+            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, s, k);
+        });
+        st.castMs = msSince(t2);
+        st.totalMs = msSince(t0);
+        int64_t detectors = 0;
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) detectors += LeapBuffer::isDetector(x, y, w, h);
+        }
+        st.detectorRays = detectors;
+        st.leapRays = int64_t(w) * h - detectors;
+    }
+
+private:
+    // Runs f(x, y, counters) over all pixels in parallel tiles and adds the counts to st.
+    template <typename F>
+    void run(RenderStats& st, F&& f) {
+        tbb::enumerable_thread_specific<Counters> local;
+        forEachTile(img_.width, img_.height, s_.tileSize,
+                    [&](int x, int y) { f(x, y, local.local()); });
+        Counters k;
+        for (const Counters& c : local) k.add(c);
+        st.raysInVolume += k.raysInVolume;
+        st.samplesInterpolated += k.samples;
+        st.gradientSamples += k.gradient;
+        st.emptyCellTests += k.tests;
+        st.samplesLeaped += k.leaped;
+        st.samplesSkippedByDetectors += k.skipped;
+        st.raysLimited += k.limited;
+        st.backtrackSteps += k.backtrack;
+    }
+
+    VolumeView<T> vol_;
+    const ClassifiedTable& tf_;
+    const Frame& f_;
+    const RenderSettings& s_;
+    Image& img_;
+};
+
+void checkSettings(const RenderSettings& s, int width, int height) {
+    auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
+    if (!(s.stepMm > 0.0 && std::isfinite(s.stepMm))) bad("step_mm must be a positive number");
+    if (!(s.referenceStepMm > 0.0 && std::isfinite(s.referenceStepMm))) {
+        bad("reference step must be a positive number");
+    }
+    if (!(s.earlyTermination > 0.0f && s.earlyTermination <= 1.0f)) {
+        bad("early termination opacity must be in (0, 1]");
+    }
+    if (!(s.maxDilationVoxels > 0.0 && std::isfinite(s.maxDilationVoxels))) {
+        bad("maximum dilation must be a positive number");
+    }
+    if (s.tileSize < 1) bad("tile size must be at least 1");
+    if (width <= 0 || height <= 0) bad("image size must be positive");
+    if (int64_t(width) * height > (int64_t(1) << 28)) bad("image has more than 2^28 pixels");
+}
+
+// Sets the dilation, grown box and depth cap of sections (3) and (5). Returns false (with a
+// note) when the conditions of the guarantee fail for the whole frame.
+bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::string& note) {
+    const glm::dvec3 n(vol.dims());
+    const double muMin = std::min({f.spacing.x, f.spacing.y, f.spacing.z});
+    const bool persp = f.cam.projection() == Projection::Perspective;
+    // Float-rounding margin per axis: positions o + t*d are computed in float, so two rays'
+    // positions carry errors of a few ulps of |o| + |t d| (and of the coordinate itself).
+    // 8 ulps of the largest magnitude in the frame plus 1e-5 voxel covers both rays and the
+    // p +- delta roundings with room to spare.
+    const glm::dvec3 eyeV = (f.cam.eye() - f.origin) / f.spacing;
+    double tMax = 0.0;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 corner((c & 1) ? f.boxHi.x : f.boxLo.x, (c & 2) ? f.boxHi.y : f.boxLo.y,
+                                (c & 4) ? f.boxHi.z : f.boxLo.z);
+        tMax = std::max(tMax, glm::length((corner - eyeV) * f.spacing));
+    }
+    const double halfImage = persp ? 0.0
+                                   : 0.5 * f.cam.pixelMm() *
+                                         std::hypot(double(f.cam.width()), double(f.cam.height()));
+    tMax += halfImage + 2.0 * muMin;
+    const double ulp = std::ldexp(1.0, -24);
+    glm::dvec3 bias, slope(0.0);
+    for (int a = 0; a < 3; ++a) {
+        const double mag = std::abs(eyeV[a]) + (halfImage + tMax) / f.spacing[a] + n[a];
+        bias[a] = 8.0 * ulp * mag + 1e-5;
+    }
+    if (persp) {
+        // Angle between adjacent rays <= 1/f; the 1e-6 covers the double-precision rays.
+        for (int a = 0; a < 3; ++a) slope[a] = (1.0 + 1e-6) / (f.cam.focalPixels() * f.spacing[a]);
+        const double biasMax = std::max({bias.x, bias.y, bias.z});
+        const double tCap = (s.maxDilationVoxels - biasMax) * muMin * f.cam.focalPixels() / (1.0 + 1e-6);
+        if (!(tCap > f.dtD)) {
+            std::ostringstream m;
+            m << "leaping dropped: adjacent rays are already " << 1.0 / f.cam.focalPixels()
+              << " mm apart per mm of depth (field of view too wide for " << f.cam.height()
+              << " pixels), past the allowed dilation of " << s.maxDilationVoxels << " voxels";
+            note = m.str();
+            return false;
+        }
+        const double jc = std::floor(tCap / f.dtD);
+        f.jCap = static_cast<int32_t>(std::min(jc, double(kMaxSampleIndex - 1)));
+    } else {
+        // Equation 4's analogue: adjacent rays are one pixel pitch apart at every depth.
+        for (int a = 0; a < 3; ++a) bias[a] += (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
+        if (f.cam.pixelMm() / muMin > s.maxDilationVoxels) {
+            std::ostringstream m;
+            m << "leaping dropped: orthographic pixel pitch " << f.cam.pixelMm()
+              << " mm exceeds the allowed " << s.maxDilationVoxels << " voxels of " << muMin
+              << " mm (equation 4); render more pixels or a smaller view";
+            note = m.str();
+            return false;
+        }
+    }
+    f.dilationSlope = glm::vec3(slope);
+    f.dilationBias = glm::vec3(bias);
+    // Detectors must cover every depth at which an adjacent ray is inside the volume.
+    glm::dvec3 grow = bias;
+    const double tReach = std::min(tMax, f.jCap >= kMaxSampleIndex - 1 ? tMax : (f.jCap + 1) * f.dtD);
+    for (int a = 0; a < 3; ++a) grow[a] += slope[a] * tReach;
+    f.growLo = f.boxLo - grow;
+    f.growHi = f.boxHi + grow;
+    return true;
+}
+
+}  // namespace
+
+RenderStats render(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                   int width, int height, const RenderSettings& settings, Image& image) {
+    checkSettings(settings, width, height);
+    if (volume.voxelCount() <= 0) throw std::invalid_argument("volume is empty");
+    Frame f{CameraFrame(camera, width, height)};
+    f.origin = volume.origin();
+    f.spacing = volume.spacing();
+    f.boxLo = glm::dvec3(-0.5);
+    f.boxHi = glm::dvec3(volume.dims()) - 0.5;
+    f.dtD = settings.stepMm;
+    f.dt = static_cast<float>(settings.stepMm);
+    f.ert = settings.earlyTermination;
+    f.shade = settings.shading ? settings.shade : Shading{};
+    const double invMax = 1.0 / std::min({f.spacing.x, f.spacing.y, f.spacing.z});
+    f.gradScale = glm::vec3(glm::dvec3(1.0) / (f.spacing * invMax));
+
+    const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm);
+    image.resize(width, height);
+
+    RenderStats st;
+    st.rays = int64_t(width) * height;
+    st.leap = settings.leap;
+    st.leapDepthLimitMm = std::numeric_limits<double>::infinity();
+    if (settings.leap == LeapMode::Buffer) {
+        if (!setUpLeaping(f, volume, settings, st.leapNote)) {
+            st.leap = LeapMode::None;
+        } else if (f.jCap < kMaxSampleIndex - 1) {
+            st.leapDepthLimitMm = (f.jCap + 1) * f.dtD;
+        }
+    }
+
+    dispatchVoxelType(volume.type(), [&](auto* tag) {
+        using T = std::remove_pointer_t<decltype(tag)>;
+        auto go = [&](auto renderer) {
+            switch (st.leap) {
+                case LeapMode::None: renderer.plain(st); break;
+                case LeapMode::Oracle: renderer.oracle(st); break;
+                case LeapMode::Buffer: renderer.buffer(st); break;
+            }
+        };
+        // Specialise the kernels once per frame on projection and shading.
+        const bool persp = f.cam.projection() == Projection::Perspective;
+        if (persp && settings.shading) {
+            go(FrameRenderer<T, Projection::Perspective, true>(volume, table, f, settings, image));
+        } else if (persp) {
+            go(FrameRenderer<T, Projection::Perspective, false>(volume, table, f, settings, image));
+        } else if (settings.shading) {
+            go(FrameRenderer<T, Projection::Orthographic, true>(volume, table, f, settings, image));
+        } else {
+            go(FrameRenderer<T, Projection::Orthographic, false>(volume, table, f, settings, image));
+        }
+    });
+    if (st.leap == LeapMode::Buffer && st.raysLimited > 0) {
+        std::ostringstream m;
+        m << "leaping limited: " << st.raysLimited << " leap rays stopped at the depth bound of "
+          << st.leapDepthLimitMm << " mm or the 65535-sample buffer limit";
+        st.leapNote = m.str();
+    }
+    return st;
+}
+
+}  // namespace leapscope

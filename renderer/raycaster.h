@@ -1,0 +1,86 @@
+// Ray casting with optional space leaping.
+//
+//   RenderStats render(volume, tf, camera, settings, image)
+//
+// Front-to-back compositing of post-classified, step-corrected samples on the lattice
+// t_j = j * dt (camera.h), with early ray termination and optional gradient shading by a
+// headlight. The leap modes change where rays start, never what they composite:
+//   None    every ray samples from where it enters the volume.
+//   Buffer  Lakare & Kaufman: detector rays find how far the empty space reaches, the leap
+//           buffer spreads it to neighbouring rays, which start there (leap_buffer.h).
+//   Oracle  every ray starts at its first sample whose cell is not empty, found by brute force
+//           before the timed part: the ideal any image-space first-hit leaping can reach.
+// Buffer and Oracle images are bit-identical to None wherever leaping runs (see raycaster.cpp,
+// "Why leaping is exact"). Where the conditions of the guarantee fail the renderer limits or
+// drops leaping and says so in RenderStats::leapNote.
+#pragma once
+
+#include "renderer/camera.h"
+#include "renderer/image.h"
+#include "renderer/transfer_function.h"
+#include "renderer/volume.h"
+
+#include <cstdint>
+#include <string>
+
+namespace leapscope {
+
+enum class LeapMode { None, Buffer, Oracle };
+
+const char* leapModeName(LeapMode mode);
+// Parses "none", "buffer" or "oracle"; throws std::invalid_argument naming the valid choices.
+LeapMode parseLeapMode(const std::string& name);
+
+struct Shading {
+    float ambient = 0.25f;
+    float diffuse = 0.75f;
+    float specular = 0.35f;
+    float shininess = 24.0f;
+};
+
+struct RenderSettings {
+    double stepMm = 0.5;           // sample spacing along every ray (mm), > 0
+    double referenceStepMm = 1.0;  // the step the transfer function's opacities are given for
+    LeapMode leap = LeapMode::Buffer;
+    bool shading = true;           // gradient shading; off costs nothing per sample
+    Shading shade;
+    float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)
+    // Largest dilation (in voxels of the finest axis) of a detector's empty-space test. With
+    // perspective the dilation grows with depth, so this bounds how deep leaping reaches: the
+    // perspective accuracy bound of the paper's section 4.1 (see raycaster.cpp).
+    double maxDilationVoxels = 1.0;
+    int tileSize = 16;  // pixels per side of a parallel work item
+};
+
+// Everything a frame did. Counts are exact and do not depend on the thread count.
+struct RenderStats {
+    LeapMode leap = LeapMode::None;    // the mode that actually ran
+    int64_t rays = 0;                  // pixels
+    int64_t detectorRays = 0;          // Buffer: rays cast from detector pixels
+    int64_t leapRays = 0;              // Buffer: rays cast from leap-buffer pixels
+    int64_t raysInVolume = 0;          // rays that have at least one sample in the volume
+    int64_t samplesInterpolated = 0;   // trilinear samples classified (not counting gradients)
+    int64_t gradientSamples = 0;       // trilinear samples taken for shading (6 per shaded sample)
+    int64_t emptyCellTests = 0;        // empty-cell / empty-box tests
+    int64_t samplesLeaped = 0;         // samples leap (or oracle) rays started past
+    int64_t samplesSkippedByDetectors = 0;  // samples detector rays proved empty by tests
+    int64_t raysLimited = 0;           // leap rays whose leap was cut by the depth bound or
+                                       // by the 16-bit saturation
+    int64_t backtrackSteps = 0;        // samples leap rays backtracked (0 when the proof holds)
+    double detectMs = 0.0;             // Buffer: detector rays
+    double fillMs = 0.0;               // Buffer: filling the leap buffer
+    double castMs = 0.0;               // leap rays (Buffer) or all rays (None, Oracle)
+    double totalMs = 0.0;              // the timed frame
+    double oraclePrepassMs = 0.0;      // Oracle: the untimed brute-force search
+    double leapDepthLimitMm = 0.0;     // Buffer: deepest leap allowed (inf when unlimited)
+    std::string leapNote;              // why leaping was limited or dropped, empty when it was not
+
+    double samplesPerRay() const { return rays ? double(samplesInterpolated) / rays : 0.0; }
+};
+
+// Renders into `image` (resized to width x height). Throws std::invalid_argument for bad
+// settings or a degenerate camera; never inside the per-sample loops.
+RenderStats render(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                   int width, int height, const RenderSettings& settings, Image& image);
+
+}  // namespace leapscope

@@ -1,0 +1,116 @@
+// Trilinear sampling and empty-cell tests in index space, templated on the voxel type.
+//
+// Border policy (volume.h): positions are clamped to [0, n-1] per axis and the cell is
+// min(floor(x), n-2). cellOf() is the one function that maps a coordinate to a cell; it is
+// monotonic in the coordinate, which the leap guarantee relies on (a position between two
+// others has its cell between theirs). An axis of size 1 has one "cell" whose two corners are
+// the same voxel.
+#pragma once
+
+#include "renderer/volume.h"
+
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+
+namespace leapscope {
+
+// Inclusive cell-index box.
+struct CellBox {
+    glm::ivec3 lo, hi;
+    bool contains(const CellBox& b) const {
+        return lo.x <= b.lo.x && lo.y <= b.lo.y && lo.z <= b.lo.z && hi.x >= b.hi.x &&
+               hi.y >= b.hi.y && hi.z >= b.hi.z;
+    }
+};
+
+template <typename T>
+class VolumeView {
+public:
+    explicit VolumeView(const Volume& v) : data_(v.data<T>()) {
+        const glm::i64vec3 n = v.dims();
+        stride_ = {1, n.x, n.x * n.y};
+        for (int a = 0; a < 3; ++a) {
+            maxPos_[a] = static_cast<float>(n[a] - 1);
+            maxCell_[a] = n[a] > 1 ? static_cast<int>(n[a] - 2) : 0;
+            next_[a] = n[a] > 1 ? stride_[a] : 0;
+        }
+    }
+
+    // Cell of coordinate x on axis a, and the fractional position inside it (in [0, 1]).
+    int cellOf(int a, float x, float& frac) const {
+        x = x > 0.0f ? x : 0.0f;  // NaN goes to 0 too
+        x = x < maxPos_[a] ? x : maxPos_[a];
+        int c = static_cast<int>(x);
+        c = c < maxCell_[a] ? c : maxCell_[a];
+        frac = x - static_cast<float>(c);
+        return c;
+    }
+    int cellOf(int a, float x) const {
+        float f;
+        return cellOf(a, x, f);
+    }
+
+    // Trilinear value at index-space position p (clamp to edge).
+    float sample(const glm::vec3& p) const {
+        float fx, fy, fz;
+        const int cx = cellOf(0, p.x, fx), cy = cellOf(1, p.y, fy), cz = cellOf(2, p.z, fz);
+        const T* c = data_ + (cx + stride_[1] * cy + stride_[2] * cz);
+        const int64_t ox = next_[0], oy = next_[1], oz = next_[2];
+        const float c000 = c[0], c100 = c[ox], c010 = c[oy], c110 = c[ox + oy];
+        const float c001 = c[oz], c101 = c[ox + oz], c011 = c[oy + oz], c111 = c[ox + oy + oz];
+        const float x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
+        const float x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
+        const float y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+        return y0 + fz * (y1 - y0);
+    }
+
+    // The cell a sample at p interpolates from.
+    glm::ivec3 cellAt(const glm::vec3& p) const {
+        return {cellOf(0, p.x), cellOf(1, p.y), cellOf(2, p.z)};
+    }
+
+    // Smallest and largest voxel over the corners of every cell in the box.
+    void boxRange(const CellBox& b, float& lo, float& hi) const {
+        T mn = data_[b.lo.x + stride_[1] * b.lo.y + stride_[2] * b.lo.z], mx = mn;
+        // Voxel ranges: a cell c covers voxels c and c + 1 (c alone on a 1-voxel axis).
+        const int x1 = b.hi.x + (next_[0] ? 1 : 0);
+        const int y1 = b.hi.y + (next_[1] ? 1 : 0);
+        const int z1 = b.hi.z + (next_[2] ? 1 : 0);
+        for (int z = b.lo.z; z <= z1; ++z) {
+            for (int y = b.lo.y; y <= y1; ++y) {
+                const T* row = data_ + stride_[1] * y + stride_[2] * z;
+                for (int x = b.lo.x; x <= x1; ++x) {
+                    const T v = row[x];
+                    mn = v < mn ? v : mn;
+                    mx = v > mx ? v : mx;
+                }
+            }
+        }
+        lo = static_cast<float>(mn);
+        hi = static_cast<float>(mx);
+    }
+
+    // Range over the 8 corners of one cell (the oracle's and the backtracking's test).
+    void cellRange(const glm::ivec3& cell, float& lo, float& hi) const {
+        const T* c = data_ + (cell.x + stride_[1] * cell.y + stride_[2] * cell.z);
+        const int64_t ox = next_[0], oy = next_[1], oz = next_[2];
+        const T v[8] = {c[0], c[ox], c[oy], c[ox + oy], c[oz], c[ox + oz], c[oy + oz], c[ox + oy + oz]};
+        T mn = v[0], mx = v[0];
+        for (int i = 1; i < 8; ++i) {
+            mn = v[i] < mn ? v[i] : mn;
+            mx = v[i] > mx ? v[i] : mx;
+        }
+        lo = static_cast<float>(mn);
+        hi = static_cast<float>(mx);
+    }
+
+private:
+    const T* data_;
+    glm::i64vec3 stride_;
+    glm::i64vec3 next_;
+    glm::vec3 maxPos_;
+    glm::ivec3 maxCell_;
+};
+
+}  // namespace leapscope

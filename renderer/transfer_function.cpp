@@ -1,0 +1,76 @@
+#include "renderer/transfer_function.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace leapscope {
+
+TransferFunction::TransferFunction(std::vector<TfPoint> points) : points_(std::move(points)) {
+    if (points_.empty()) throw std::invalid_argument("transfer function needs at least one point");
+    for (size_t i = 0; i < points_.size(); ++i) {
+        const TfPoint& p = points_[i];
+        std::ostringstream where;
+        where << "transfer function point " << i << " (value " << p.value << ")";
+        if (!std::isfinite(p.value)) throw std::invalid_argument(where.str() + ": value is not finite");
+        if (i > 0 && p.value < points_[i - 1].value) {
+            throw std::invalid_argument(where.str() + ": values must be non-decreasing");
+        }
+        for (int c = 0; c < 4; ++c) {
+            if (!(p.rgba[c] >= 0.0f && p.rgba[c] <= 1.0f)) {
+                throw std::invalid_argument(where.str() + ": colour and opacity must be in 0..1");
+            }
+        }
+    }
+}
+
+glm::vec4 TransferFunction::evaluate(double v) const {
+    if (v <= points_.front().value) return points_.front().rgba;
+    if (v >= points_.back().value) return points_.back().rgba;
+    // First point with value > v; the segment is [it-1, it].
+    auto it = std::upper_bound(points_.begin(), points_.end(), v,
+                               [](double x, const TfPoint& p) { return x < p.value; });
+    const TfPoint& a = *(it - 1);
+    const TfPoint& b = *it;
+    const double t = (v - a.value) / (b.value - a.value);  // b.value > a.value here
+    return glm::vec4(glm::dvec4(a.rgba) + t * (glm::dvec4(b.rgba) - glm::dvec4(a.rgba)));
+}
+
+ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
+    const auto& pts = tf.points();
+    double lo = pts.front().value, hi = pts.back().value;
+    // Table resolution: at least 4 entries across the narrowest non-degenerate segment, so
+    // narrow opacity bands survive tabulation; 4096 to 65536 entries.
+    double narrowest = hi - lo;
+    for (size_t i = 1; i < pts.size(); ++i) {
+        const double w = pts[i].value - pts[i - 1].value;
+        if (w > 0.0) narrowest = std::min(narrowest, w);
+    }
+    if (!(hi > lo)) {  // a single value: a step function around it
+        lo -= 0.5;
+        hi += 0.5;
+        narrowest = 1.0;
+    }
+    const double wanted = 4.0 * (hi - lo) / narrowest + 1.0;
+    const int n = static_cast<int>(std::clamp(wanted, 4096.0, 65536.0));
+
+    lo_ = static_cast<float>(lo);
+    scale_ = static_cast<float>((n - 1) / (hi - lo));
+    maxPos_ = static_cast<float>(n - 1);
+    lastSegment_ = n - 2;
+    rgba_.resize(n);
+    for (int e = 0; e < n; ++e) {
+        const double v = lo + (hi - lo) * e / (n - 1);
+        glm::vec4 c = tf.evaluate(v);
+        // Opacity correction in double; an opacity of exactly 0 stays exactly 0 and 1 stays 1.
+        const double a = c.a;
+        c.a = static_cast<float>(a >= 1.0 ? 1.0 : 1.0 - std::pow(1.0 - a, dtOverRef));
+        rgba_[e] = c;
+    }
+    nextOpaque_.resize(n + 1);
+    nextOpaque_[n] = n;
+    for (int e = n - 1; e >= 0; --e) nextOpaque_[e] = rgba_[e].a > 0.0f ? e : nextOpaque_[e + 1];
+}
+
+}  // namespace leapscope

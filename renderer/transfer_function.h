@@ -1,0 +1,111 @@
+// Transfer functions: piecewise-linear RGBA over the scalar value, post-classified.
+//
+// Post-classification: the renderer interpolates the scalar value first and classifies the
+// interpolated value (not the classified voxels). Colour and opacity are in 0..1; opacity is
+// "per reference step": a sample at step dt gets alpha' = 1 - (1 - alpha)^(dt / dtRef), so
+// the image converges as the step shrinks.
+//
+// For speed the function is tabulated once per frame (ClassifiedTable: microseconds, so the
+// transfer function may change every frame). The table is the definition the renderer uses:
+// sampling looks it up with linear interpolation between entries, and the empty-range test of
+// the leap machinery reads the same entries, so both agree exactly.
+#pragma once
+
+#include <glm/vec4.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace leapscope {
+
+struct TfPoint {
+    double value = 0.0;          // scalar value, in the volume's units (HU for CT)
+    glm::vec4 rgba{0.0f};        // colour and opacity, each 0..1
+};
+
+class TransferFunction {
+public:
+    TransferFunction() = default;
+    // Throws std::invalid_argument when there is no point, values are not finite or not
+    // non-decreasing, or a component is outside 0..1.
+    explicit TransferFunction(std::vector<TfPoint> points);
+
+    const std::vector<TfPoint>& points() const { return points_; }
+    // The exact piecewise-linear function (constant beyond the first and last points).
+    glm::vec4 evaluate(double value) const;
+
+private:
+    std::vector<TfPoint> points_{{0.0, glm::vec4(0.0f)}};
+};
+
+// The per-frame tabulation. Entry e holds the step-corrected RGBA at value lo + e / scale.
+class ClassifiedTable {
+public:
+    // dtOverRef = step / reference step (opacity correction exponent), > 0.
+    ClassifiedTable(const TransferFunction& tf, double dtOverRef);
+
+    int size() const { return static_cast<int>(rgba_.size()); }
+
+    // Continuous table position of a value, clamped to [0, size-1]. A single function used by
+    // both the sampler and the empty-range test: it is monotonic in v (correctly rounded
+    // subtraction and multiplication by a positive constant are), which the exactness argument
+    // needs.
+    float position(float v) const {
+        float x = (v - lo_) * scale_;
+        x = x > 0.0f ? x : 0.0f;  // also maps NaN to 0 (NaN voxels are sanitized anyway)
+        return x < maxPos_ ? x : maxPos_;
+    }
+    // Index of the table segment [e, e+1] a position falls in.
+    int segment(float x) const {
+        const int e = static_cast<int>(x);
+        return e < lastSegment_ ? e : lastSegment_;
+    }
+
+    // Classified, step-corrected sample: linear interpolation of the two table entries.
+    glm::vec4 lookup(float v) const {
+        const float x = position(v);
+        const int e = segment(x);
+        const float f = x - static_cast<float>(e);
+        const glm::vec4 a = rgba_[e], b = rgba_[e + 1];
+        return a + f * (b - a);
+    }
+    // Only the opacity of lookup(v), computed the same way.
+    float alpha(float v) const {
+        const float x = position(v);
+        const int e = segment(x);
+        const float f = x - static_cast<float>(e);
+        const float a = rgba_[e].a, b = rgba_[e + 1].a;
+        return a + f * (b - a);
+    }
+
+    // True when lookup(v) has opacity exactly 0 for every float v that trilinear interpolation
+    // can produce from corner values in [lo, hi]. Widens [lo, hi] by a bound on the rounding
+    // error of trilinear interpolation, then asks whether every table entry the widened range
+    // can touch is 0. One subtraction, two positions and one table read.
+    bool rangeIsEmpty(float lo, float hi) const {
+        const float mag = -lo > hi ? -lo : hi;  // max(|lo|, |hi|) since lo <= hi
+        const float margin = kTrilinearRelError * mag + kTrilinearAbsError;
+        const int e0 = segment(position(lo - margin));
+        const int e1 = segment(position(hi + margin)) + 1;
+        return nextOpaque_[e0] > e1;
+    }
+
+    // Bound on |fl(trilinear) - trilinear| relative to the largest corner magnitude: three
+    // nested lerps a + t(b - a), each with three roundings of at most 2^-24 relative to
+    // 2 * max|corner|, and input errors that a convex combination does not grow: under
+    // 18 * 2^-24 = 1.1e-6. We use 4e-6 for headroom; it widens the range by a few millionths
+    // of the value, far below a table entry for any sensible table.
+    static constexpr float kTrilinearRelError = 4e-6f;
+    static constexpr float kTrilinearAbsError = 1e-30f;
+
+    // True when no entry has opacity (nothing can ever be visible).
+    bool allTransparent() const { return nextOpaque_[0] >= size(); }
+
+private:
+    std::vector<glm::vec4> rgba_;
+    std::vector<int32_t> nextOpaque_;  // smallest entry index >= e with alpha > 0, or size()
+    float lo_ = 0.0f, scale_ = 1.0f, maxPos_ = 0.0f;
+    int lastSegment_ = 0;
+};
+
+}  // namespace leapscope

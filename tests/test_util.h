@@ -1,0 +1,45 @@
+// Small helpers shared by the renderer tests: a seeded PRNG and tiny random scenes.
+#pragma once
+
+#include "renderer/camera.h"
+#include "renderer/raycaster.h"
+#include "renderer/transfer_function.h"
+#include "renderer/volume.h"
+
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+namespace leapscope::test {
+
+// splitmix64: tiny, fast, and the same on every platform (std distributions are not).
+class Rng {
+public:
+    explicit Rng(uint64_t seed) : s_(seed) {}
+    uint64_t next() {
+        uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    double uniform() { return (next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
+    double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+    int integer(int lo, int hi) { return lo + static_cast<int>(next() % uint64_t(hi - lo + 1)); }
+    bool chance(double p) { return uniform() < p; }
+
+private:
+    uint64_t s_;
+};
+
+inline std::string describe(const Camera& c, int w, int h, const RenderSettings& s) {
+    std::ostringstream o;
+    o << projectionName(c.projection) << " eye (" << c.eye.x << ", " << c.eye.y << ", " << c.eye.z
+      << ") look_at (" << c.lookAt.x << ", " << c.lookAt.y << ", " << c.lookAt.z << ") up ("
+      << c.up.x << ", " << c.up.y << ", " << c.up.z << ") fov " << c.fovYDeg << " ortho "
+      << c.orthoHeightMm << " image " << w << "x" << h << " step " << s.stepMm
+      << (s.shading ? " shaded" : " unshaded");
+    return o.str();
+}
+
+}  // namespace leapscope::test
