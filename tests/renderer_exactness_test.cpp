@@ -1,0 +1,347 @@
+// Property tests of the central promise: with the leap buffer on (and with the oracle) the image
+// equals the plain image bit for bit, over many adversarial random scenes. No tolerance.
+#include "renderer/raycaster.h"
+#include "renderer/verify.h"
+#include "tests/test_util.h"
+
+#include <glm/geometric.hpp>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <vector>
+
+namespace leapscope {
+namespace {
+
+using test::Rng;
+
+struct Scene {
+    Volume volume;
+    TransferFunction tf;
+    Camera camera;
+    int width = 16, height = 16;
+    RenderSettings settings;
+    std::string what;
+};
+
+// Value written for "object" voxels and the background, per type.
+double objectValue(VoxelType t) { return t == VoxelType::I16 ? 1200.0 : t == VoxelType::F32 ? 0.8 : 200.0; }
+double backgroundValue(VoxelType t) { return t == VoxelType::I16 ? -1000.0 : 0.0; }
+
+Volume randomVolume(Rng& rng, std::string& what) {
+    const VoxelType types[] = {VoxelType::U8, VoxelType::U16, VoxelType::I16, VoxelType::F32};
+    const VoxelType type = types[rng.integer(0, 3)];
+    glm::i64vec3 dims;
+    for (int a = 0; a < 3; ++a) {
+        // Mostly small volumes, sometimes one or two voxels thick.
+        const double u = rng.uniform();
+        dims[a] = u < 0.1 ? 1 : u < 0.2 ? 2 : rng.integer(3, 20);
+    }
+    glm::dvec3 spacing;
+    for (int a = 0; a < 3; ++a) spacing[a] = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 3.0);
+    if (rng.chance(0.2)) spacing[rng.integer(0, 2)] *= 10.0 / (spacing.x + spacing.y + spacing.z) * 3;
+    const glm::dvec3 origin(rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-20, 20));
+    Volume v(type, dims, spacing, origin);
+    const double bg = backgroundValue(type), obj = objectValue(type);
+    for (int64_t k = 0; k < dims.z; ++k)
+        for (int64_t j = 0; j < dims.y; ++j)
+            for (int64_t i = 0; i < dims.x; ++i) v.setValue(i, j, k, bg);
+    auto randIndex = [&](int a) { return rng.integer(0, int(dims[a] - 1)); };
+    const int kind = rng.integer(0, 6);
+    switch (kind) {
+        case 0: {  // single voxels at random positions
+            const int n = rng.integer(1, 3);
+            for (int q = 0; q < n; ++q) v.setValue(randIndex(0), randIndex(1), randIndex(2), obj);
+            what = "single voxels";
+            break;
+        }
+        case 1: {  // a one-voxel-thin sheet perpendicular to an axis
+            const int a = rng.integer(0, 2);
+            const int at = randIndex(a);
+            for (int64_t k = 0; k < dims.z; ++k)
+                for (int64_t j = 0; j < dims.y; ++j)
+                    for (int64_t i = 0; i < dims.x; ++i) {
+                        const int64_t c[3] = {i, j, k};
+                        if (c[a] == at) v.setValue(i, j, k, obj);
+                    }
+            what = "thin sheet";
+            break;
+        }
+        case 2: {  // objects only on the volume border
+            for (int q = 0; q < 4; ++q) {
+                int64_t c[3] = {randIndex(0), randIndex(1), randIndex(2)};
+                const int a = rng.integer(0, 2);
+                c[a] = rng.chance(0.5) ? 0 : dims[a] - 1;
+                v.setValue(c[0], c[1], c[2], obj);
+            }
+            what = "border voxels";
+            break;
+        }
+        case 3: {  // smooth random values everywhere (stress for narrow bands)
+            for (int64_t k = 0; k < dims.z; ++k)
+                for (int64_t j = 0; j < dims.y; ++j)
+                    for (int64_t i = 0; i < dims.x; ++i) {
+                        v.setValue(i, j, k, bg + (obj - bg) * rng.uniform());
+                    }
+            what = "random field";
+            break;
+        }
+        case 4: {  // a ball
+            const glm::dvec3 c(rng.uniform(0, dims.x - 1), rng.uniform(0, dims.y - 1),
+                               rng.uniform(0, dims.z - 1));
+            const double r = rng.uniform(0.3, 4.0);
+            for (int64_t k = 0; k < dims.z; ++k)
+                for (int64_t j = 0; j < dims.y; ++j)
+                    for (int64_t i = 0; i < dims.x; ++i) {
+                        const double d = glm::length(glm::dvec3(i, j, k) - c);
+                        if (d < r) v.setValue(i, j, k, obj);
+                    }
+            what = "ball";
+            break;
+        }
+        case 5: {  // single voxels in front of a wall: a missed voxel shows against the wall
+            const int a = rng.integer(0, 2);
+            const int64_t at = rng.chance(0.5) ? 0 : dims[a] - 1;
+            for (int64_t k = 0; k < dims.z; ++k)
+                for (int64_t j = 0; j < dims.y; ++j)
+                    for (int64_t i = 0; i < dims.x; ++i) {
+                        const int64_t c[3] = {i, j, k};
+                        if (c[a] == at) v.setValue(i, j, k, obj);
+                    }
+            const int n = rng.integer(1, 6);
+            for (int q = 0; q < n; ++q) v.setValue(randIndex(0), randIndex(1), randIndex(2), obj);
+            what = "voxels before a wall";
+            break;
+        }
+        default: {  // sparse salt
+            const int n = rng.integer(2, 12);
+            for (int q = 0; q < n; ++q) {
+                v.setValue(randIndex(0), randIndex(1), randIndex(2), bg + (obj - bg) * rng.uniform());
+            }
+            what = "sparse salt";
+            break;
+        }
+    }
+    if (type == VoxelType::F32 && rng.chance(0.3)) {  // non-finite voxels
+        float* d = v.data<float>();
+        const float bad[] = {std::numeric_limits<float>::quiet_NaN(),
+                             std::numeric_limits<float>::infinity(),
+                             -std::numeric_limits<float>::infinity()};
+        d[rng.integer(0, int(v.voxelCount() - 1))] = bad[rng.integer(0, 2)];
+        v.sanitize();
+        what += " + non-finite";
+    }
+    return v;
+}
+
+TransferFunction randomTf(Rng& rng, VoxelType type, std::string& what) {
+    const double bg = backgroundValue(type), obj = objectValue(type);
+    std::vector<TfPoint> pts;
+    auto colour = [&](float a) {
+        return glm::vec4(rng.uniform(), rng.uniform(), rng.uniform(), a);
+    };
+    const int kind = rng.integer(0, 3);
+    if (kind == 0) {  // a narrow opacity band somewhere between background and object
+        const double c = bg + (obj - bg) * rng.uniform(0.05, 0.95);
+        const double w = (obj - bg) * rng.uniform(0.0005, 0.02);
+        pts = {{bg, colour(0)}, {c - w, colour(0)}, {c, colour(float(rng.uniform(0.2, 1.0)))},
+               {c + w, colour(0)}, {obj, colour(0)}};
+        what = "narrow band";
+    } else if (kind == 1) {  // a ramp to full opacity, sometimes exactly 1
+        const double c = bg + (obj - bg) * rng.uniform(0.1, 0.9);
+        const float top = rng.chance(0.5) ? 1.0f : float(rng.uniform(0.05, 1.0));
+        pts = {{bg, colour(0)}, {c, colour(0)}, {obj, colour(top)}};
+        what = "ramp";
+    } else if (kind == 2) {  // random piecewise-linear with zero stretches
+        double x = bg - 1;
+        const int n = rng.integer(2, 7);
+        for (int i = 0; i < n; ++i) {
+            x += (obj - bg + 2) / n * rng.uniform(0.2, 1.0);
+            pts.push_back({x, colour(rng.chance(0.5) ? 0.0f : float(rng.uniform()))});
+        }
+        what = "random";
+    } else {  // a step: opaque above a threshold, opacity exactly 1
+        const double c = bg + (obj - bg) * rng.uniform(0.1, 0.9);
+        pts = {{c, colour(0)}, {c, colour(1)}};
+        what = "step";
+    }
+    return TransferFunction(pts);
+}
+
+Camera randomCamera(Rng& rng, const Volume& v) {
+    const glm::dvec3 lo = v.boundsMinMm(), hi = v.boundsMaxMm();
+    const glm::dvec3 centre = 0.5 * (lo + hi);
+    const double size = glm::length(hi - lo);
+    Camera c;
+    c.projection = rng.chance(0.7) ? Projection::Perspective : Projection::Orthographic;
+    const double u = rng.uniform();
+    auto inside = [&] {
+        return glm::dvec3(rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y), rng.uniform(lo.z, hi.z));
+    };
+    if (u < 0.35) {
+        c.eye = inside();
+    } else if (u < 0.55) {
+        // Exactly on a face, edge, corner or voxel plane.
+        c.eye = inside();
+        const int axes = rng.integer(1, 3);
+        for (int q = 0; q < axes; ++q) {
+            const int a = rng.integer(0, 2);
+            const int64_t n = v.dims()[a];
+            const double choices[3] = {lo[a], hi[a],
+                                       v.origin()[a] + rng.integer(0, int(n - 1)) * v.spacing()[a]};
+            c.eye[a] = choices[rng.integer(0, 2)];
+        }
+    } else {
+        glm::dvec3 d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        if (glm::length(d) < 1e-3) d = {0, 0, 1};
+        c.eye = centre + glm::normalize(d) * size * rng.uniform(0.6, 3.0);
+    }
+    // Look at the volume, or exactly along an axis (zero direction components).
+    if (rng.chance(0.25)) {
+        glm::dvec3 dir(0.0);
+        dir[rng.integer(0, 2)] = rng.chance(0.5) ? 1.0 : -1.0;
+        c.lookAt = c.eye + dir;
+    } else {
+        c.lookAt = rng.chance(0.5) ? centre : inside();
+        if (glm::length(c.lookAt - c.eye) < 1e-6) c.lookAt = c.eye + glm::dvec3(0, 0, 1);
+    }
+    const glm::dvec3 view = glm::normalize(c.lookAt - c.eye);
+    do {
+        if (rng.chance(0.5)) {
+            c.up = glm::dvec3(0.0);
+            c.up[rng.integer(0, 2)] = 1.0;
+        } else {
+            c.up = glm::dvec3(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        }
+    } while (glm::length(glm::cross(view, c.up)) < 1e-3 * glm::length(c.up) ||
+             glm::length(c.up) < 1e-3);
+    const double fovs[] = {1.0, 170.0, rng.uniform(1.0, 170.0), rng.uniform(20.0, 100.0)};
+    c.fovYDeg = fovs[rng.integer(0, 3)];
+    c.orthoHeightMm = size * rng.uniform(0.05, 1.5);
+    return c;
+}
+
+// `realistic`: image sizes and fields of view of an interactive view (96 to 160 pixels, 30 to
+// 90 degrees), where leaping reaches deep; otherwise anything, down to 1-pixel images.
+Scene randomScene(uint64_t seed, bool realistic = false) {
+    Rng rng(seed);
+    Scene s;
+    std::string vwhat, twhat;
+    s.volume = randomVolume(rng, vwhat);
+    s.tf = randomTf(rng, s.volume.type(), twhat);
+    s.camera = randomCamera(rng, s.volume);
+    const int shape = rng.integer(0, 9);
+    if (shape == 0) {
+        s.width = 1;
+        s.height = rng.integer(1, 64);
+    } else if (shape == 1) {
+        s.width = rng.integer(1, 64);
+        s.height = 1;
+    } else {
+        s.width = rng.integer(2, 40);
+        s.height = rng.integer(2, 40);
+        if (rng.chance(0.3)) {  // a few larger images: finer rays let leaping reach deeper
+            s.width *= 3;
+            s.height *= 3;
+        }
+    }
+    if (realistic) {
+        s.width = rng.integer(96, 160);
+        s.height = rng.integer(96, 160);
+        s.camera.fovYDeg = rng.uniform(30.0, 90.0);
+    }
+    const double muMin = std::min({s.volume.spacing().x, s.volume.spacing().y, s.volume.spacing().z});
+    const double steps[] = {0.05, 4.0, rng.uniform(0.05, 4.0), rng.uniform(0.2, 1.0)};
+    s.settings.stepMm = steps[rng.integer(0, 3)] * muMin;
+    s.settings.referenceStepMm = muMin * rng.uniform(0.5, 2.0);
+    s.settings.shading = rng.chance(0.5);
+    s.settings.earlyTermination = rng.chance(0.3) ? 1.0f : 0.99f;
+    s.settings.tileSize = rng.integer(1, 9);
+    s.settings.maxDilationVoxels = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 4.0);
+    s.what = vwhat + ", " + twhat + " tf, " + test::describe(s.camera, s.width, s.height, s.settings);
+    return s;
+}
+
+bool hasNaN(const Image& img) {
+    for (const glm::vec4& p : img.pixels) {
+        for (int c = 0; c < 4; ++c) {
+            if (!std::isfinite(p[c])) return true;
+        }
+    }
+    return false;
+}
+
+struct Outcome {
+    int64_t leapedRays = 0, limited = 0, dropped = 0, samplesSaved = 0;
+};
+
+// Renders all three modes and checks exactness; returns what leaping did.
+void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
+    RenderSettings set = s.settings;
+    Image none, buf, orc;
+    set.leap = LeapMode::None;
+    const RenderStats a = render(s.volume, s.tf, s.camera, s.width, s.height, set, none);
+    set.leap = LeapMode::Buffer;
+    const RenderStats b = render(s.volume, s.tf, s.camera, s.width, s.height, set, buf);
+    set.leap = LeapMode::Oracle;
+    const RenderStats o = render(s.volume, s.tf, s.camera, s.width, s.height, set, orc);
+
+    const VerifyResult vb = compareImages(buf, none);
+    const VerifyResult vo = compareImages(orc, none);
+    ASSERT_TRUE(vb.pass()) << "seed " << seed << ": buffer differs in " << vb.differingPixels
+                           << " pixels, first at (" << vb.firstX << ", " << vb.firstY
+                           << "), max " << vb.maxDifference << "; " << s.what;
+    ASSERT_TRUE(vo.pass()) << "seed " << seed << ": oracle differs in " << vo.differingPixels
+                           << " pixels; " << s.what;
+    ASSERT_FALSE(hasNaN(none)) << "seed " << seed << ": " << s.what;
+    EXPECT_EQ(b.backtrackSteps, 0) << "seed " << seed << ": the proof says backtracking never "
+                                   << "moves; " << s.what;
+    if (b.leap == LeapMode::None) ++out.dropped;
+    out.limited += b.raysLimited > 0;
+    out.leapedRays += b.samplesInterpolated < a.samplesInterpolated;
+    out.samplesSaved += a.samplesInterpolated - b.samplesInterpolated;
+    EXPECT_LE(o.samplesInterpolated, b.samplesInterpolated) << "the oracle is the ideal";
+}
+
+class LeapExactness : public ::testing::TestWithParam<int> {};
+
+TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
+    // 100 scenes per shard, 4 shards: 400 scenes with fixed seeds.
+    Outcome out;
+    const int shard = GetParam();
+    for (int i = 0; i < 100; ++i) {
+        const uint64_t seed = 1000003ull * shard + i;
+        const Scene s = randomScene(seed);
+        checkScene(s, seed, out);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+    // The scenes must exercise leaping, not only fall back to plain casting (many are built to
+    // defeat it: 1-pixel images are all border detectors, fields of view of 170 degrees on a
+    // few pixels drop leaping).
+    EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
+    EXPECT_GT(out.samplesSaved, 0);
+    std::printf("shard %d: %d scenes leaped, %d limited, %d dropped\n", shard, int(out.leapedRays),
+                int(out.limited), int(out.dropped));
+    RecordProperty("dropped", int(out.dropped));
+    RecordProperty("limited", int(out.limited));
+}
+
+INSTANTIATE_TEST_SUITE_P(Shards, LeapExactness, ::testing::Range(0, 4));
+
+TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
+    Outcome out;
+    for (int i = 0; i < 60; ++i) {
+        const uint64_t seed = 77000 + i;
+        checkScene(randomScene(seed, true), seed, out);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+    EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
+    std::printf("realistic: %d scenes leaped, %d limited, %d dropped\n", int(out.leapedRays),
+                int(out.limited), int(out.dropped));
+}
+
+}  // namespace
+}  // namespace leapscope
