@@ -52,8 +52,14 @@ ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
         hi += 0.5;
         narrowest = 1.0;
     }
-    const double wanted = 4.0 * (hi - lo) / narrowest + 1.0;
+    const double wanted = 4.0 * (hi - lo) / narrowest + 3.0;
     const int n = static_cast<int>(std::clamp(wanted, 4096.0, 65536.0));
+    // One extra entry beyond each end point, where the function is constant: a value clamped
+    // to the table's end then interpolates two equal entries, so the empty-range test (which
+    // reads both entries of a segment) is exact there too.
+    const double pad = (hi - lo) / (n - 3);
+    lo -= pad;
+    hi += pad;
 
     lo_ = static_cast<float>(lo);
     scale_ = static_cast<float>((n - 1) / (hi - lo));
