@@ -1,0 +1,82 @@
+#include "renderer/leap_buffer.h"
+
+#include <gtest/gtest.h>
+
+namespace leapscope {
+namespace {
+
+TEST(LeapBuffer, ZigZagLatticeIsOneInFourInTheInterior) {
+    const int w = 400, h = 400;
+    int64_t interior = 0, detectors = 0;
+    for (int y = 1; y < h - 1; ++y)
+        for (int x = 1; x < w - 1; ++x) {
+            ++interior;
+            detectors += LeapBuffer::isDetector(x, y, w, h);
+        }
+    EXPECT_NEAR(double(detectors) / interior, 0.25, 0.005);
+}
+
+TEST(LeapBuffer, EveryBorderPixelIsADetector) {
+    for (int w : {1, 2, 3, 7}) {
+        for (int h : {1, 2, 5}) {
+            for (int x = 0; x < w; ++x) {
+                EXPECT_TRUE(LeapBuffer::isDetector(x, 0, w, h));
+                EXPECT_TRUE(LeapBuffer::isDetector(x, h - 1, w, h));
+            }
+            for (int y = 0; y < h; ++y) {
+                EXPECT_TRUE(LeapBuffer::isDetector(0, y, w, h));
+                EXPECT_TRUE(LeapBuffer::isDetector(w - 1, y, w, h));
+            }
+        }
+    }
+}
+
+TEST(LeapBuffer, EveryLeapPixelHasAnAdjacentDetector) {
+    // The exactness argument (raycaster.cpp) needs a detector among the 4 edge neighbours.
+    for (int w : {3, 4, 5, 17, 64}) {
+        for (int h : {3, 4, 9, 33}) {
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    if (LeapBuffer::isDetector(x, y, w, h)) continue;
+                    const bool adjacent = LeapBuffer::isDetector(x - 1, y, w, h) ||
+                                          LeapBuffer::isDetector(x + 1, y, w, h) ||
+                                          LeapBuffer::isDetector(x, y - 1, w, h) ||
+                                          LeapBuffer::isDetector(x, y + 1, w, h);
+                    EXPECT_TRUE(adjacent) << x << "," << y << " in " << w << "x" << h;
+                }
+        }
+    }
+}
+
+TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
+    const int w = 9, h = 9;
+    LeapBuffer lb;
+    lb.resize(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if (LeapBuffer::isDetector(x, y, w, h)) lb.storeDetector(x, y, 100 + 10 * x + y);
+    lb.fillRows(0, h);
+    for (int y = 1; y < h - 1; ++y)
+        for (int x = 1; x < w - 1; ++x) {
+            if (LeapBuffer::isDetector(x, y, w, h)) continue;
+            int m = 1 << 30;
+            const int nb[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+            for (const auto& q : nb)
+                if (LeapBuffer::isDetector(q[0], q[1], w, h)) m = std::min(m, 100 + 10 * q[0] + q[1]);
+            EXPECT_EQ(lb.at(x, y), m);
+        }
+}
+
+TEST(LeapBuffer, CountsSaturateInsteadOfWrapping) {
+    LeapBuffer lb;
+    lb.resize(1, 1);
+    lb.storeDetector(0, 0, 70000);
+    EXPECT_EQ(lb.at(0, 0), LeapBuffer::kSaturated);
+    lb.storeDetector(0, 0, int64_t(1) << 40);
+    EXPECT_EQ(lb.at(0, 0), LeapBuffer::kSaturated);
+    lb.storeDetector(0, 0, -3);
+    EXPECT_EQ(lb.at(0, 0), 0);
+}
+
+}  // namespace
+}  // namespace leapscope
