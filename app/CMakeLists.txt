@@ -1,0 +1,12 @@
+# Everything below the window: scene files and the headless commands, shared by the
+# executable and the tests.
+add_library(leapscope_app_core STATIC
+  commands.cpp
+  scene.cpp
+)
+target_link_libraries(leapscope_app_core
+  PUBLIC leapscope_datasets leapscope_renderer
+  PRIVATE nlohmann_json::nlohmann_json CLI11::CLI11)
+
+add_executable(leapscope main.cpp)
+target_link_libraries(leapscope PRIVATE leapscope_app_core)

@@ -48,8 +48,12 @@ CameraFrame::CameraFrame(const Camera& c, int width, int height)
 }
 
 void CameraFrame::ray(int x, int y, glm::dvec3& origin, glm::dvec3& direction) const {
-    const double u = x + 0.5 - 0.5 * width_;
-    const double v = 0.5 * height_ - (y + 0.5);
+    rayThrough(x + 0.5, y + 0.5, origin, direction);
+}
+
+void CameraFrame::rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const {
+    const double u = px - 0.5 * width_;
+    const double v = 0.5 * height_ - py;
     if (projection_ == Projection::Perspective) {
         origin = eye_;
         direction = glm::normalize(forward_ * focalPixels_ + right_ * u + up_ * v);

@@ -47,6 +47,8 @@ public:
 
     // Ray of pixel (x, y): origin (mm) and unit direction.
     void ray(int x, int y, glm::dvec3& origin, glm::dvec3& direction) const;
+    // Ray through image position (px, py) in pixel units (pixel (x, y) is (x + 0.5, y + 0.5)).
+    void rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const;
 
 private:
     Projection projection_;

@@ -42,6 +42,14 @@
 //     analogue is the paper's equation 4: when the pixel pitch exceeds the allowed dilation,
 //     leaping is dropped for the frame and the note says so.
 //
+// (7) Block rays, an extension of the paper's detectors. Near the eye, rays are far denser than
+//     voxels and neighbouring detectors test nearly the same cells. So one coarse detector per
+//     8 x 8 pixels, through the block's centre, first proves emptiness for all of them: its box
+//     at sample j is dilated to contain every detector's box at j (the same-index argument of
+//     (2) with the pixel distance to the block centre), so a detector starts its own tests
+//     where the block ray stopped. Block rays stop where their dilation reaches twice the
+//     detectors' limit; beyond that the detectors continue alone.
+//
 // (6) Image border (section 4.3): every border pixel is a detector, and in the zig-zag lattice
 //     every other pixel has an adjacent detector (leap_buffer.h), so (4) applies everywhere.
 // The counts are 16-bit and saturate; a saturated count only shortens a leap.
@@ -90,6 +98,7 @@ double msSince(Clock::time_point t0) {
 }
 
 constexpr int32_t kMaxSampleIndex = 1 << 30;
+constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
 
 // Per-thread counters, summed after each phase (integer sums: thread-count independent).
 struct Counters {
@@ -161,33 +170,39 @@ struct Frame {
     glm::vec3 dilationBias{0.0f};   // constant dilation in voxels (orthographic pitch, rounding)
     glm::dvec3 growLo, growHi;      // the box detectors test in (volume grown by the dilation)
     int32_t jCap = kMaxSampleIndex; // last index a detector may prove empty
+    // Block rays (point (7) above): one coarse detector per kBlock x kBlock pixels.
+    bool blocks = false;
+    glm::vec3 blockSlope{0.0f}, blockBias{0.0f};
+    glm::dvec3 blockGrowLo, blockGrowHi;
+    int32_t jCapBlock = 0;
 
     Frame(const CameraFrame& c) : cam(c) {}
 
-    Ray makeRay(int x, int y) const {
+    // The ray through image position (px, py), with its samples inside the box [lo, hi].
+    Ray rayThrough(double px, double py, const glm::dvec3& lo, const glm::dvec3& hi) const {
         glm::dvec3 o, d;
-        cam.ray(x, y, o, d);
+        cam.rayThrough(px, py, o, d);
         const glm::dvec3 ov = (o - origin) / spacing, dv = d / spacing;
         Ray r;
         r.o = glm::vec3(ov);
         r.d = glm::vec3(dv);
         r.dirWorld = glm::vec3(d);
         double t0, t1;
-        const bool hit = clipToBox(ov, dv, boxLo, boxHi, t0, t1);
+        const bool hit = clipToBox(ov, dv, lo, hi, t0, t1);
         latticeRange(hit, t0, t1, dtD, r.jBegin, r.jEnd);
         return r;
     }
+    Ray makeRay(int x, int y) const { return rayThrough(x + 0.5, y + 0.5, boxLo, boxHi); }
     // The detector's test range: the ray inside the grown box, at least its own samples.
+    // A ray that misses the grown box gets the empty range [kMax, kMax): all its samples are
+    // outside, so detect() proves them all (up to its depth limit).
     void detectorRange(int x, int y, const Ray& r, int32_t& j0, int32_t& j1) const {
-        glm::dvec3 o, d;
-        cam.ray(x, y, o, d);
-        const glm::dvec3 ov = (o - origin) / spacing, dv = d / spacing;
-        double t0, t1;
-        const bool hit = clipToBox(ov, dv, growLo, growHi, t0, t1);
-        latticeRange(hit, t0, t1, dtD, j0, j1);
+        const Ray g = rayThrough(x + 0.5, y + 0.5, growLo, growHi);
+        j0 = g.jBegin < g.jEnd ? g.jBegin : kMaxSampleIndex;
+        j1 = g.jBegin < g.jEnd ? g.jEnd : kMaxSampleIndex;
         if (r.jBegin < r.jEnd) {
-            j0 = hit ? std::min(j0, r.jBegin) : r.jBegin;
-            j1 = hit ? std::max(j1, r.jEnd) : r.jEnd;
+            j0 = std::min(j0, r.jBegin);
+            j1 = g.jBegin < g.jEnd ? std::max(j1, r.jEnd) : r.jEnd;
         }
     }
 };
@@ -215,7 +230,12 @@ glm::vec3 shadeSample(const VolumeView<T>& vol, const Frame& f, const glm::vec3&
     if (len2 > 0.0f && len2 <= std::numeric_limits<float>::max()) {
         ndotl = std::min(1.0f, std::abs(glm::dot(g, dir)) / std::sqrt(len2));
     }
-    const float spec = std::pow(ndotl, f.shade.shininess);
+    float spec = 1.0f;  // ndotl^shininess by squaring: std::pow would cost more than the sample
+    float base = ndotl;
+    for (int e = f.shade.shininess; e > 0; e >>= 1) {
+        if (e & 1) spec *= base;
+        base *= base;
+    }
     return col * (f.shade.ambient + f.shade.diffuse * ndotl) + glm::vec3(f.shade.specular * spec);
 }
 
@@ -247,17 +267,23 @@ glm::vec4 march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame
     return glm::vec4(C, A);
 }
 
-// A detector ray's empty-space search (section (3)): returns its count.
+// A detector's (or block ray's) empty-space search, points (3) and (7) above. Tests samples
+// [j0, min(j1, jLimit)) with boxes dilated by bias + slope * t, where [j0, j1) is the ray inside
+// the grown box, and returns the first index it could not prove empty. Samples outside the
+// grown box count as proved (an adjacent ray is then outside the volume), but only up to
+// jLimit, the depth to which the dilation and the grown box are valid: the count never
+// exceeds jLimit.
 template <typename T, Projection P>
-int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f, const Ray& r,
-               int32_t j0, int32_t j1, Counters& k) {
-    const int32_t jStop = std::min(j1, f.jCap + 1);
+int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, const Ray& r,
+               int32_t j0, int32_t j1, int32_t jLimit, glm::vec3 slope, glm::vec3 bias,
+               Counters& k) {
+    const int32_t jStop = std::min(j1, jLimit);
     CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
     for (int32_t j = j0; j < jStop; ++j) {
-        const glm::vec3 p = r.position(j, f.dt);
-        glm::vec3 delta = f.dilationBias;
+        const glm::vec3 p = r.position(j, dt);
+        glm::vec3 delta = bias;
         if constexpr (P == Projection::Perspective) {
-            delta += (static_cast<float>(j) * f.dt) * f.dilationSlope;
+            delta += (static_cast<float>(j) * dt) * slope;
         }
         const CellBox b{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
                          vol.cellOf(2, p.z - delta.z)},
@@ -270,7 +296,7 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame&
         if (!tf.rangeIsEmpty(lo, hi)) return j;
         known = b;
     }
-    return jStop;
+    return std::min(std::max(j0, jStop), jLimit);
 }
 
 template <typename F>
@@ -328,13 +354,42 @@ public:
         LeapBuffer lb;
         lb.resize(w, h);
         const auto t0 = Clock::now();
+        // Phase 0: block rays (point (7)), one per kBlock x kBlock pixels: how far empty space
+        // reaches for every detector of the block at once.
+        const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
+        std::vector<int32_t> blockStart(size_t(bw) * bh, kMaxSampleIndex), blockCount(size_t(bw) * bh, 0);
+        if (f_.blocks) {
+            tbb::enumerable_thread_specific<Counters> local;
+            tbb::parallel_for(tbb::blocked_range<int>(0, bw * bh), [&](const tbb::blocked_range<int>& b) {
+                Counters& k = local.local();
+                for (int i = b.begin(); i < b.end(); ++i) {
+                    const int x0 = (i % bw) * kBlock, y0 = (i / bw) * kBlock;
+                    const double cx = 0.5 * (x0 + std::min(x0 + kBlock, w));
+                    const double cy = 0.5 * (y0 + std::min(y0 + kBlock, h));
+                    const Ray r = f_.rayThrough(cx, cy, f_.blockGrowLo, f_.blockGrowHi);
+                    if (r.jBegin >= r.jEnd) continue;  // misses: proves nothing, costs nothing
+                    blockStart[i] = r.jBegin;
+                    blockCount[i] = detect<T, P>(vol_, tf_, f_.dt, r, r.jBegin, r.jEnd,
+                                                 f_.jCapBlock + 1, f_.blockSlope, f_.blockBias, k);
+                }
+            });
+            Counters k;
+            for (const Counters& c : local) k.add(c);
+            st.emptyCellTests += k.tests;
+            st.blockRays = int64_t(bw) * bh;
+        }
         // Phase 1: detector rays (section 3.1). They render their own pixel too.
         run(st, [&](int x, int y, Counters& k) {
             if (!LeapBuffer::isDetector(x, y, w, h)) return;
             const Ray r = f_.makeRay(x, y);
             int32_t j0, j1;
             f_.detectorRange(x, y, r, j0, j1);
-            const int32_t count = detect<T, P>(vol_, tf_, f_, r, j0, j1, k);
+            // The block proved [its start, its count) empty for this detector's boxes; that
+            // covers the detector's range only if the block started no later.
+            const size_t b = size_t(y / kBlock) * bw + x / kBlock;
+            const int32_t from = j0 >= blockStart[b] ? std::max(j0, blockCount[b]) : j0;
+            const int32_t count = detect<T, P>(vol_, tf_, f_.dt, r, from, j1, f_.jCap + 1,
+                                               f_.dilationSlope, f_.dilationBias, k);
             lb.storeDetector(x, y, count);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             const int32_t start = std::max(r.jBegin, std::min(count, r.jEnd));
@@ -479,6 +534,34 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
     }
     f.dilationSlope = glm::vec3(slope);
     f.dilationBias = glm::vec3(bias);
+
+    // Block rays (point (7)): the block ray's box must contain the box of every detector of
+    // the block, whose sample j is within (distance in pixels) * t / f of the block ray's; so
+    // its dilation is (farthest pixel centre + the detector's own 1 pixel) * t / f plus both
+    // rounding margins. Blocks may dilate twice as far as detectors before they stop.
+    const double blockPx = std::hypot(0.5 * (kBlock - 1), 0.5 * (kBlock - 1)) + 1.0;
+    const double blockMax = 2.0 * s.maxDilationVoxels;
+    glm::dvec3 bBias = 2.0 * bias, bSlope(0.0);
+    double tReachBlock = 0.0;
+    if (persp) {
+        const double biasMax = std::max({bBias.x, bBias.y, bBias.z});
+        bSlope = slope * blockPx;
+        const double tCapB = (blockMax - biasMax) * muMin * f.cam.focalPixels() / (blockPx * (1.0 + 1e-6));
+        f.jCapBlock = static_cast<int32_t>(std::clamp(std::floor(tCapB / f.dtD), -1.0, double(f.jCap)));
+        f.blocks = f.jCapBlock >= 4;
+        tReachBlock = std::min(tMax, (f.jCapBlock + 1) * f.dtD);
+    } else {
+        for (int a = 0; a < 3; ++a) bBias[a] = 2.0 * bias[a] + blockPx * f.cam.pixelMm() / f.spacing[a];
+        f.blocks = blockPx * f.cam.pixelMm() / muMin <= blockMax;
+        f.jCapBlock = kMaxSampleIndex - 1;
+        tReachBlock = tMax;
+    }
+    f.blockSlope = glm::vec3(bSlope);
+    f.blockBias = glm::vec3(bBias);
+    // One voxel more than needed, so a block never starts after one of its detectors.
+    const glm::dvec3 bGrow = bBias + bSlope * tReachBlock + 1.0;
+    f.blockGrowLo = f.boxLo - bGrow;
+    f.blockGrowHi = f.boxHi + bGrow;
     // Detectors must cover every depth at which an adjacent ray is inside the volume.
     glm::dvec3 grow = bias;
     const double tReach = std::min(tMax, f.jCap >= kMaxSampleIndex - 1 ? tMax : (f.jCap + 1) * f.dtD);

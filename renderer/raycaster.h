@@ -35,7 +35,7 @@ struct Shading {
     float ambient = 0.25f;
     float diffuse = 0.75f;
     float specular = 0.35f;
-    float shininess = 24.0f;
+    int shininess = 24;  // specular exponent
 };
 
 struct RenderSettings {
@@ -58,6 +58,7 @@ struct RenderStats {
     int64_t rays = 0;                  // pixels
     int64_t detectorRays = 0;          // Buffer: rays cast from detector pixels
     int64_t leapRays = 0;              // Buffer: rays cast from leap-buffer pixels
+    int64_t blockRays = 0;             // Buffer: coarse detectors, one per 8x8 pixels
     int64_t raysInVolume = 0;          // rays that have at least one sample in the volume
     int64_t samplesInterpolated = 0;   // trilinear samples classified (not counting gradients)
     int64_t gradientSamples = 0;       // trilinear samples taken for shading (6 per shaded sample)
@@ -67,7 +68,7 @@ struct RenderStats {
     int64_t raysLimited = 0;           // leap rays whose leap was cut by the depth bound or
                                        // by the 16-bit saturation
     int64_t backtrackSteps = 0;        // samples leap rays backtracked (0 when the proof holds)
-    double detectMs = 0.0;             // Buffer: detector rays
+    double detectMs = 0.0;             // Buffer: block and detector rays
     double fillMs = 0.0;               // Buffer: filling the leap buffer
     double castMs = 0.0;               // leap rays (Buffer) or all rays (None, Oracle)
     double totalMs = 0.0;              // the timed frame

@@ -72,11 +72,35 @@ public:
 
     // Smallest and largest voxel over the corners of every cell in the box.
     void boxRange(const CellBox& b, float& lo, float& hi) const {
-        T mn = data_[b.lo.x + stride_[1] * b.lo.y + stride_[2] * b.lo.z], mx = mn;
         // Voxel ranges: a cell c covers voxels c and c + 1 (c alone on a 1-voxel axis).
         const int x1 = b.hi.x + (next_[0] ? 1 : 0);
         const int y1 = b.hi.y + (next_[1] ? 1 : 0);
         const int z1 = b.hi.z + (next_[2] ? 1 : 0);
+        if (x1 - b.lo.x <= 2 && y1 - b.lo.y <= 2 && z1 - b.lo.z <= 2) {
+            // The common case (dilation under half a voxel): at most 3 voxels per axis. Read a
+            // fixed 3x3x3 pattern, repeating the last voxel where an axis spans fewer, so the
+            // loop has no data-dependent bounds.
+            const int64_t xs[3] = {b.lo.x, (b.lo.x + x1 + 1) / 2, x1};
+            const int64_t ys[3] = {stride_[1] * b.lo.y, stride_[1] * ((b.lo.y + y1 + 1) / 2),
+                                   stride_[1] * y1};
+            const int64_t zs[3] = {stride_[2] * b.lo.z, stride_[2] * ((b.lo.z + z1 + 1) / 2),
+                                   stride_[2] * z1};
+            T mn = data_[xs[0] + ys[0] + zs[0]], mx = mn;
+            for (int z = 0; z < 3; ++z) {
+                for (int y = 0; y < 3; ++y) {
+                    const T* row = data_ + ys[y] + zs[z];
+                    for (int x = 0; x < 3; ++x) {
+                        const T v = row[xs[x]];
+                        mn = v < mn ? v : mn;
+                        mx = v > mx ? v : mx;
+                    }
+                }
+            }
+            lo = static_cast<float>(mn);
+            hi = static_cast<float>(mx);
+            return;
+        }
+        T mn = data_[b.lo.x + stride_[1] * b.lo.y + stride_[2] * b.lo.z], mx = mn;
         for (int z = b.lo.z; z <= z1; ++z) {
             for (int y = b.lo.y; y <= y1; ++y) {
                 const T* row = data_ + stride_[1] * y + stride_[2] * z;

@@ -1,0 +1,310 @@
+#include "app/commands.h"
+
+#include "app/scene.h"
+#include "datasets/volume_io.h"
+#include "renderer/verify.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+
+namespace leapscope {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void writeFileAtomic(const std::string& path, const std::string& content) {
+    const fs::path p(path);
+    const fs::path tmp = p.parent_path() / ("." + p.filename().string() + ".tmp" + std::to_string(::getpid()));
+    {
+        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+        out << content;
+        out.close();
+        if (!out) {
+            std::error_code ec;
+            fs::remove(tmp, ec);
+            throw std::runtime_error(path + ": cannot write the file");
+        }
+    }
+    std::error_code ec;
+    fs::rename(tmp, p, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        throw std::runtime_error(path + ": cannot write the file: " + ec.message());
+    }
+}
+
+std::string machineDescription() {
+    std::string model = "unknown CPU";
+    std::ifstream cpu("/proc/cpuinfo");
+    for (std::string line; std::getline(cpu, line);) {
+        if (line.rfind("model name", 0) == 0) {
+            const size_t c = line.find(':');
+            if (c != std::string::npos) model = line.substr(c + 2);
+            break;
+        }
+    }
+    std::ostringstream m;
+    m << model << ", " << std::thread::hardware_concurrency() << " hardware threads";
+    return m.str();
+}
+
+namespace {
+
+// Progress of long work on stderr, one line rewritten in place, at most every whole percent.
+class Progress {
+public:
+    Progress(std::ostream& err, std::string what) : err_(err), what_(std::move(what)) {}
+    ~Progress() {
+        if (shown_) err_ << "\r" << what_ << ": done        \n" << std::flush;
+    }
+    ProgressCallback callback() {
+        return [this](double f) {
+            std::lock_guard<std::mutex> lock(m_);
+            const int pct = static_cast<int>(std::floor(std::clamp(f, 0.0, 1.0) * 100.0));
+            if (pct == last_) return;
+            last_ = pct;
+            shown_ = true;
+            err_ << "\r" << what_ << ": " << pct << "%" << std::flush;
+        };
+    }
+
+private:
+    std::ostream& err_;
+    std::string what_;
+    std::mutex m_;
+    int last_ = -1;
+    bool shown_ = false;
+};
+
+json statsJson(const RenderStats& s, const Scene& scene) {
+    json j;
+    j["leap"] = leapModeName(s.leap);
+    j["width"] = scene.width;
+    j["height"] = scene.height;
+    j["rays"] = s.rays;
+    j["detector_rays"] = s.detectorRays;
+    j["leap_rays"] = s.leapRays;
+    j["rays_in_volume"] = s.raysInVolume;
+    j["samples_interpolated"] = s.samplesInterpolated;
+    j["samples_per_ray"] = s.samplesPerRay();
+    j["gradient_samples"] = s.gradientSamples;
+    j["empty_cell_tests"] = s.emptyCellTests;
+    j["samples_leaped"] = s.samplesLeaped;
+    j["samples_skipped_by_detectors"] = s.samplesSkippedByDetectors;
+    j["rays_limited"] = s.raysLimited;
+    j["backtrack_steps"] = s.backtrackSteps;
+    j["time_ms"] = {{"detect", s.detectMs}, {"fill", s.fillMs}, {"cast", s.castMs},
+                    {"total", s.totalMs}, {"oracle_prepass_untimed", s.oraclePrepassMs}};
+    if (std::isfinite(s.leapDepthLimitMm)) j["leap_depth_limit_mm"] = s.leapDepthLimitMm;
+    j["leap_note"] = s.leapNote;
+    return j;
+}
+
+void printStats(std::ostream& out, const RenderStats& s) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%-7s %8.1f ms (detect %.1f, fill %.1f, cast %.1f)  %.1f samples/ray",
+                  leapModeName(s.leap), s.totalMs, s.detectMs, s.fillMs, s.castMs, s.samplesPerRay());
+    out << line << "\n";
+    if (!s.leapNote.empty()) out << "        note: " << s.leapNote << "\n";
+}
+
+// Options every rendering command shares.
+struct SceneOptions {
+    std::string scene;
+    int threads = 0;
+    std::string size;  // "WxH" override
+    double step = 0.0;
+    std::string shading;  // "", "on", "off"
+
+    void add(CLI::App* app) {
+        app->add_option("--scene", scene, "Scene file (JSON); default: the built-in synthetic colon")
+            ->check(CLI::ExistingFile);
+        app->add_option("--threads", threads, "Worker threads (default: all hardware threads)")
+            ->check(CLI::Range(1, 1024));
+        app->add_option("--size", size, "Image size WxH, overriding the scene (e.g. 512x512)");
+        app->add_option("--step", step, "Sample step in mm, overriding the scene")
+            ->check(CLI::PositiveNumber);
+        app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
+            ->check(CLI::IsMember({"on", "off"}));
+    }
+
+    Scene load(std::ostream& err) const {
+        Progress progress(err, "preparing the synthetic colon");
+        Scene s = scene.empty() ? defaultColonScene(progress.callback())
+                                : loadScene(scene, progress.callback());
+        if (!size.empty()) {
+            int w = 0, h = 0;
+            char x = 0;
+            std::istringstream in(size);
+            if (!(in >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384 ||
+                !in.eof()) {
+                throw CLI::ValidationError("--size", "expected WxH with 1..16384, got '" + size + "'");
+            }
+            s.width = w;
+            s.height = h;
+        }
+        if (step > 0.0) s.settings.stepMm = step;
+        if (!shading.empty()) s.settings.shading = shading == "on";
+        return s;
+    }
+};
+
+int cmdRender(const SceneOptions& so, const std::string& leap, const std::string& outPath,
+              const std::string& statsPath, std::ostream& out, std::ostream& err) {
+    Scene s = so.load(err);
+    if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
+    Image img;
+    const RenderStats st = render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, img);
+    writeImage(img, outPath);
+    if (!statsPath.empty()) writeFileAtomic(statsPath, statsJson(st, s).dump(2) + "\n");
+    out << "rendered " << s.volumeDescription << " at " << s.width << "x" << s.height << " to "
+        << outPath << "\n";
+    printStats(out, st);
+    return kExitOk;
+}
+
+int cmdVerify(const SceneOptions& so, const std::string& mode, const std::string& diffPath,
+              std::ostream& out, std::ostream& err) {
+    Scene s = so.load(err);
+    Image plain, leaped;
+    RenderSettings set = s.settings;
+    set.leap = LeapMode::None;
+    const RenderStats a = render(s.volume, s.tf, s.camera, s.width, s.height, set, plain);
+    set.leap = parseLeapMode(mode);
+    const RenderStats b = render(s.volume, s.tf, s.camera, s.width, s.height, set, leaped);
+    Image diff;
+    const VerifyResult v = compareImages(leaped, plain, diffPath.empty() ? nullptr : &diff, 16.0f);
+    if (!diffPath.empty()) writeImage(diff, diffPath);
+    printStats(out, a);
+    printStats(out, b);
+    out << "verify " << mode << " against none: " << v.differingPixels << " of " << v.pixels
+        << " pixels differ";
+    if (!v.pass()) {
+        out << ", largest difference " << v.maxDifference << ", first at (" << v.firstX << ", "
+            << v.firstY << "), PSNR " << v.psnr << " dB";
+    }
+    out << "\n" << (v.pass() ? "PASS: bit-identical\n" : "FAIL: images differ\n");
+    return v.pass() ? kExitOk : kExitVerifyFailed;
+}
+
+int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<int64_t>& dims,
+                 const std::vector<double>& spacing, bool gzip, std::ostream& out, std::ostream& err) {
+    ColonParams p;
+    p.seed = seed;
+    if (!dims.empty()) p.dims = {dims[0], dims[1], dims[2]};
+    if (!spacing.empty()) p.spacing = {spacing[0], spacing[1], spacing[2]};
+    const fs::path file(outPath);
+    const std::string ext = file.extension().string();
+    if (ext != ".nrrd" && ext != ".nhdr" && ext != ".mhd" && ext != ".mha") {
+        throw CLI::ValidationError("--out", "'" + outPath + "' must end in .nrrd, .mhd or .mha");
+    }
+    SyntheticColon colon = [&] {
+        Progress progress(err, "generating the synthetic colon");
+        return generateColon(p, progress.callback());
+    }();
+    VolumeSaveOptions opt;
+    opt.compress = gzip;
+    saveVolume(colon.volume, file, opt);
+    fs::path truth = file;
+    truth.replace_extension(".truth.json");
+    writeColonTruthJson(colon.truth, truth);
+    out << "wrote " << outPath << " (" << p.dims.x << "x" << p.dims.y << "x" << p.dims.z << " i16, "
+        << p.spacing.x << " x " << p.spacing.y << " x " << p.spacing.z << " mm) and " << truth.string()
+        << " (" << colon.truth.centerlineMm.size() << " centreline points, "
+        << colon.truth.polyps.size() << " polyps)\n";
+    return kExitOk;
+}
+
+}  // namespace
+
+int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+    CLI::App app{"leapscope: virtual endoscopy by CPU ray casting with exact light-weight space "
+                 "leaping (Lakare & Kaufman 2004).\nExit codes: 0 success, 1 verification "
+                 "failed, 2 bad usage or bad input.",
+                 "leapscope"};
+    app.require_subcommand(1);
+    app.footer("Run 'leapscope COMMAND --help' for a command's options.");
+
+    SceneOptions so;
+    std::string leap, outPath, statsPath, diffPath, mode = "buffer";
+    auto* render = app.add_subcommand("render", "Render one image of a scene (headless)");
+    so.add(render);
+    render->add_option("--leap", leap, "Leap mode, overriding the scene: none, buffer or oracle")
+        ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+    render->add_option("--out", outPath, "Image to write (.png, .jpg, .tif, .exr, ...)")->required();
+    render->add_option("--stats", statsPath, "Write the render statistics as JSON here");
+
+    SceneOptions vo;
+    auto* verify = app.add_subcommand(
+        "verify", "Render plain and leaped, compare pixel by pixel; exit 1 if any pixel differs");
+    vo.add(verify);
+    verify->add_option("--mode", mode, "Leap mode to check against none: buffer or oracle")
+        ->check(CLI::IsMember({"buffer", "oracle"}));
+    verify->add_option("--diff", diffPath, "Write the difference image (x16) here");
+
+    std::string colonOut;
+    uint64_t seed = 1;
+    std::vector<int64_t> dims;
+    std::vector<double> spacing;
+    bool gzip = true;
+    auto* mk = app.add_subcommand("make-colon", "Write the synthetic colon and its ground truth");
+    mk->add_option("--out", colonOut, "Volume file (.nrrd, .mhd or .mha); NAME.truth.json beside it")
+        ->required();
+    mk->add_option("--seed", seed, "Random seed (default 1)");
+    mk->add_option("--dims", dims, "Voxels X Y Z (default 512 512 361)")
+        ->expected(3)
+        ->check(CLI::Range(int64_t(4), int64_t(4096)));
+    mk->add_option("--spacing", spacing, "Voxel spacing X Y Z in mm (default 0.7 0.7 0.7)")
+        ->expected(3)
+        ->check(CLI::Range(0.01, 100.0));
+    mk->add_flag("!--raw", gzip, "Write uncompressed data (default: gzip)");
+
+    std::vector<const char*> argv{"leapscope"};
+    for (const std::string& a : args) argv.push_back(a.c_str());
+    try {
+        app.parse(static_cast<int>(argv.size()), argv.data());
+    } catch (const CLI::CallForHelp&) {
+        out << app.help();
+        return kExitOk;
+    } catch (const CLI::CallForAllHelp&) {
+        out << app.help("", CLI::AppFormatMode::All);
+        return kExitOk;
+    } catch (const CLI::ParseError& e) {
+        err << "leapscope: " << e.what() << "\n";
+        if (app.get_subcommands().empty()) err << "Run 'leapscope --help' for the commands.\n";
+        return kExitBadInput;
+    }
+
+    std::unique_ptr<tbb::global_control> threads;
+    const int nThreads = render->parsed() ? so.threads : verify->parsed() ? vo.threads : 0;
+    if (nThreads > 0) {
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nThreads);
+    }
+    try {
+        if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
+        if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
+        if (mk->parsed()) return cmdMakeColon(colonOut, seed, dims, spacing, gzip, out, err);
+    } catch (const CLI::Error& e) {
+        err << "leapscope: " << e.what() << "\n";
+        return kExitBadInput;
+    } catch (const std::exception& e) {
+        // SceneError, VolumeFileError, image-writing errors: they name the file and the problem.
+        err << "leapscope: " << e.what() << "\n";
+        return kExitBadInput;
+    }
+    return kExitBadInput;
+}
+
+}  // namespace leapscope

@@ -1,0 +1,61 @@
+// Scene files: a JSON file that says exactly what one rendering needs, and nothing more.
+//
+//   {
+//     "volume": {"file": "colon.nrrd"},                    (or {"generator": "colon", ...})
+//     "transfer_function": {"points": [[v, r, g, b, a], ...]},   (or {"preset": "colon"})
+//     "camera": {"projection": "perspective", "eye": [x, y, z], "look_at": [x, y, z],
+//                "up": [x, y, z], "fov_deg": 70},           (orthographic: "height_mm")
+//     "image": {"width": 512, "height": 512},
+//     "render": {"step_mm": 0.35, "shading": true, "leap": "buffer"}
+//   }
+//
+// What a scene leaves out costs nothing: shading is off unless asked for (no gradient work), an
+// orthographic camera takes the orthographic kernels. Unknown keys, wrong types and values out
+// of range are errors that name the file and the key (SceneError). A relative volume path is
+// relative to the scene file's folder. README.md lists every key.
+#pragma once
+
+#include "datasets/synthetic.h"
+#include "renderer/camera.h"
+#include "renderer/raycaster.h"
+#include "renderer/transfer_function.h"
+#include "renderer/volume.h"
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace leapscope {
+
+class SceneError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct Scene {
+    Volume volume;
+    std::string volumeDescription;   // file name or generator, for reports
+    std::optional<ColonTruth> truth; // the synthetic colon's ground truth, when that is the volume
+    TransferFunction tf;
+    Camera camera;
+    int width = 512, height = 512;
+    RenderSettings settings;
+};
+
+// The transfer-function presets a scene may name: "colon" (CT colonography: air clear, the
+// mucosa opaque and flesh-coloured) and "bone".
+TransferFunction transferFunctionPreset(const std::string& name);
+
+// Reads and validates a scene file; generators run (and the colon is cached) as needed.
+Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress = {});
+
+// The built-in scene: the synthetic colon at its default size, the colon preset, and a camera
+// inside the lumen looking along the centreline.
+Scene defaultColonScene(const ProgressCallback& progress = {});
+
+// A camera at `fraction` (0..1) of the way along a centreline, looking `aheadMm` further on.
+Camera cameraOnCenterline(const std::vector<glm::dvec3>& centerlineMm, double fraction,
+                          double aheadMm, double fovDeg);
+
+}  // namespace leapscope
