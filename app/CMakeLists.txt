@@ -1,6 +1,7 @@
 # Everything below the window: scene files and the headless commands, shared by the
 # executable and the tests.
 add_library(leapscope_app_core STATIC
+  bench.cpp
   commands.cpp
   scene.cpp
 )

@@ -1,5 +1,6 @@
 #include "app/commands.h"
 
+#include "app/bench.h"
 #include "app/scene.h"
 #include "datasets/volume_io.h"
 #include "renderer/verify.h"
@@ -227,6 +228,22 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
     return kExitOk;
 }
 
+int cmdBench(const SceneOptions& so, int frames, const std::string& modes, const std::string& jsonPath,
+             std::ostream& out, std::ostream& err) {
+    Scene s = so.load(err);
+    BenchOptions opt;
+    opt.frames = frames;
+    opt.modes.clear();
+    std::istringstream list(modes);
+    for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));
+    const BenchResult r = runBench(s, benchCameras(s, frames), opt, err);
+    printBench(r, out);
+    if (!jsonPath.empty()) writeFileAtomic(jsonPath, benchJson(r));
+    int64_t diff = 0;
+    for (const BenchModeResult& m : r.modes) diff += m.diffPixelsTotal;
+    return diff == 0 ? kExitOk : kExitVerifyFailed;
+}
+
 }  // namespace
 
 int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
@@ -271,6 +288,25 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         ->check(CLI::Range(0.01, 100.0));
     mk->add_flag("!--raw", gzip, "Write uncompressed data (default: gzip)");
 
+    SceneOptions bo;
+    int frames = 24;
+    std::string benchModes = "none,buffer,oracle", benchJsonPath;
+    auto* bench = app.add_subcommand(
+        "bench", "Time every leap mode over views along the colon (interleaved), check exactness");
+    bo.add(bench);
+    bench->add_option("--frames", frames, "Number of views (default 24)")->check(CLI::Range(1, 100000));
+    bench->add_option("--modes", benchModes, "Comma-separated leap modes (default none,buffer,oracle)")
+        ->check([](const std::string& v) {
+            std::istringstream list(v);
+            for (std::string m; std::getline(list, m, ',');) {
+                if (m != "none" && m != "buffer" && m != "oracle") {
+                    return "unknown leap mode '" + m + "' (choose none, buffer or oracle)";
+                }
+            }
+            return std::string();
+        });
+    bench->add_option("--json", benchJsonPath, "Write the results as JSON here");
+
     std::vector<const char*> argv{"leapscope"};
     for (const std::string& a : args) argv.push_back(a.c_str());
     try {
@@ -288,13 +324,17 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     }
 
     std::unique_ptr<tbb::global_control> threads;
-    const int nThreads = render->parsed() ? so.threads : verify->parsed() ? vo.threads : 0;
+    const int nThreads = render->parsed()   ? so.threads
+                         : verify->parsed() ? vo.threads
+                         : bench->parsed()  ? bo.threads
+                                            : 0;
     if (nThreads > 0) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nThreads);
     }
     try {
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
+        if (bench->parsed()) return cmdBench(bo, frames, benchModes, benchJsonPath, out, err);
         if (mk->parsed()) return cmdMakeColon(colonOut, seed, dims, spacing, gzip, out, err);
     } catch (const CLI::Error& e) {
         err << "leapscope: " << e.what() << "\n";

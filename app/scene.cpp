@@ -138,7 +138,11 @@ void readVolume(const Reader& r, const std::filesystem::path& sceneFile, Scene& 
         r.only({"file"});
         std::filesystem::path p = r.string("file");
         if (p.is_relative()) p = sceneFile.parent_path() / p;
-        scene.volume = loadVolume(p);  // VolumeFileError names the file and the problem
+        try {
+            scene.volume = loadVolume(p);
+        } catch (const std::exception& e) {  // VolumeFileError: "<volume file>: <problem>"
+            r.failKey("file", e.what());
+        }
         scene.volumeDescription = p.string();
         return;
     }

@@ -1,0 +1,158 @@
+#include "app/bench.h"
+
+#include "app/commands.h"
+#include "renderer/verify.h"
+
+#include <nlohmann/json.hpp>
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numeric>
+#include <ostream>
+
+namespace leapscope {
+
+namespace {
+double percentile(std::vector<double> v, double q) {
+    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+    std::sort(v.begin(), v.end());
+    const double pos = q * (v.size() - 1);
+    const size_t i = static_cast<size_t>(pos);
+    const double f = pos - i;
+    return i + 1 < v.size() ? v[i] + f * (v[i + 1] - v[i]) : v[i];
+}
+}  // namespace
+
+double BenchModeResult::mean() const {
+    return frameMs.empty() ? std::numeric_limits<double>::quiet_NaN()
+                           : std::accumulate(frameMs.begin(), frameMs.end(), 0.0) / frameMs.size();
+}
+double BenchModeResult::median() const { return percentile(frameMs, 0.5); }
+double BenchModeResult::p95() const { return percentile(frameMs, 0.95); }
+
+const BenchModeResult* BenchResult::find(LeapMode m) const {
+    for (const BenchModeResult& r : modes) {
+        if (r.mode == m) return &r;
+    }
+    return nullptr;
+}
+
+double BenchResult::oracleSavingShare() const {
+    const BenchModeResult *n = find(LeapMode::None), *b = find(LeapMode::Buffer),
+                          *o = find(LeapMode::Oracle);
+    if (!n || !b || !o) return std::numeric_limits<double>::quiet_NaN();
+    return (n->mean() - b->mean()) / (n->mean() - o->mean());
+}
+
+std::vector<Camera> benchCameras(const Scene& scene, int frames) {
+    std::vector<Camera> cams;
+    for (int i = 0; i < frames; ++i) {
+        if (scene.truth && scene.truth->centerlineMm.size() >= 2) {
+            // Spread over the colon, away from its closed ends.
+            const double f = 0.05 + 0.9 * (i + 0.5) / frames;
+            cams.push_back(cameraOnCenterline(scene.truth->centerlineMm, f, 20.0, scene.camera.fovYDeg));
+        } else {
+            cams.push_back(scene.camera);
+        }
+    }
+    return cams;
+}
+
+BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
+                     const BenchOptions& options, std::ostream& progress) {
+    BenchResult r;
+    r.machine = machineDescription();
+    r.threads = tbb::this_task_arena::max_concurrency();
+    r.frames = static_cast<int>(cameras.size());
+    r.width = scene.width;
+    r.height = scene.height;
+    r.path = scene.truth ? "cameras spread along the synthetic colon's centreline, looking 20 mm ahead"
+                         : "the scene's camera, repeated";
+    // Plain ray casting always runs: every other mode is checked against it, frame by frame.
+    std::vector<LeapMode> modes{LeapMode::None};
+    for (LeapMode m : options.modes) {
+        if (m != LeapMode::None) modes.push_back(m);
+    }
+    for (LeapMode m : modes) r.modes.push_back(BenchModeResult{m, {}, {}, 0.0, 0, 0});
+    Image plain, img;
+    for (size_t f = 0; f < cameras.size(); ++f) {
+        for (size_t m = 0; m < modes.size(); ++m) {
+            RenderSettings s = scene.settings;
+            s.leap = modes[m];
+            Image& target = modes[m] == LeapMode::None ? plain : img;
+            const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width, scene.height, s, target);
+            BenchModeResult& out = r.modes[m];
+            out.frameMs.push_back(st.totalMs);
+            out.leapMs.push_back(st.detectMs + st.fillMs);
+            out.samplesPerRay += st.samplesPerRay() / cameras.size();
+            out.raysLimited += st.raysLimited;
+            if (modes[m] != LeapMode::None) out.diffPixelsTotal += compareImages(img, plain).differingPixels;
+        }
+        progress << "\rbench: frame " << (f + 1) << " of " << cameras.size() << std::flush;
+    }
+    progress << "\n";
+    return r;
+}
+
+void printBench(const BenchResult& r, std::ostream& out) {
+    const BenchModeResult* none = r.find(LeapMode::None);
+    out << r.frames << " frames at " << r.width << "x" << r.height << ", " << r.threads
+        << " threads, " << r.machine << "\n" << "views: " << r.path << "\n\n";
+    char line[256];
+    std::snprintf(line, sizeof line, "%-7s %9s %9s %9s %7s %8s %12s %10s\n", "mode", "mean ms",
+                  "median", "p95", "fps", "speedup", "samples/ray", "diff px");
+    out << line;
+    for (const BenchModeResult& m : r.modes) {
+        std::snprintf(line, sizeof line, "%-7s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n",
+                      leapModeName(m.mode), m.mean(), m.median(), m.p95(), 1000.0 / m.mean(),
+                      none->mean() / m.mean(), m.samplesPerRay, (long long)m.diffPixelsTotal);
+        out << line;
+    }
+    if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
+        const double leap = std::accumulate(b->leapMs.begin(), b->leapMs.end(), 0.0) / b->leapMs.size();
+        std::snprintf(line, sizeof line,
+                      "\nleap buffer: %.0f%% of the oracle's saving; block and detector rays plus "
+                      "filling take %.0f%% of its frame; %lld leap rays depth-limited\n",
+                      100.0 * r.oracleSavingShare(), 100.0 * leap / b->mean(), (long long)b->raysLimited);
+        out << line;
+    }
+    bool exact = true;
+    for (const BenchModeResult& m : r.modes) exact = exact && m.diffPixelsTotal == 0;
+    out << (exact ? "every frame of every mode is bit-identical to plain ray casting\n"
+                  : "FAIL: some frames differ from plain ray casting\n");
+}
+
+std::string benchJson(const BenchResult& r) {
+    nlohmann::json j;
+    j["machine"] = r.machine;
+    j["threads"] = r.threads;
+    j["frames"] = r.frames;
+    j["width"] = r.width;
+    j["height"] = r.height;
+    j["path"] = r.path;
+    const BenchModeResult* none = r.find(LeapMode::None);
+    for (const BenchModeResult& m : r.modes) {
+        nlohmann::json e;
+        e["mean_ms"] = m.mean();
+        e["median_ms"] = m.median();
+        e["p95_ms"] = m.p95();
+        e["fps"] = 1000.0 / m.mean();
+        e["speedup_vs_none"] = none->mean() / m.mean();
+        e["samples_per_ray"] = m.samplesPerRay;
+        e["diff_pixels_total"] = m.diffPixelsTotal;
+        if (m.mode == LeapMode::Buffer) {
+            const double share = r.oracleSavingShare();
+            if (std::isfinite(share)) e["oracle_saving_share"] = share;
+            e["leap_overhead_share"] =
+                std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size() / m.mean();
+        }
+        j["modes"][leapModeName(m.mode)] = e;
+    }
+    return j.dump(2) + "\n";
+}
+
+}  // namespace leapscope

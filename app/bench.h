@@ -1,0 +1,53 @@
+// The playback benchmark: renders a sequence of views in every leap mode, interleaved frame by
+// frame so machine noise hits the modes alike, and reports times, speedups, samples per ray, the
+// share of the oracle's saving the leap buffer achieves, and the pixels that differ from plain
+// ray casting in every frame (which must be 0).
+#pragma once
+
+#include "app/scene.h"
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace leapscope {
+
+struct BenchOptions {
+    int frames = 24;
+    std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer, LeapMode::Oracle};
+};
+
+struct BenchModeResult {
+    LeapMode mode = LeapMode::None;
+    std::vector<double> frameMs;   // timed part of each frame
+    std::vector<double> leapMs;    // Buffer: block + detector rays and filling, per frame
+    double samplesPerRay = 0.0;    // mean over frames
+    int64_t diffPixelsTotal = 0;   // against none, over all frames
+    int64_t raysLimited = 0;
+    double mean() const;
+    double median() const;
+    double p95() const;
+};
+
+struct BenchResult {
+    std::string machine;
+    int threads = 0;
+    int frames = 0, width = 0, height = 0;
+    std::string path;  // what the frames follow
+    std::vector<BenchModeResult> modes;
+    const BenchModeResult* find(LeapMode m) const;
+    // (t_none - t_buffer) / (t_none - t_oracle) from the mean frame times; NaN if unavailable.
+    double oracleSavingShare() const;
+};
+
+// The views: for a scene with a centreline (the synthetic colon) `frames` cameras spread along it
+// looking ahead; otherwise the scene's camera for every frame.
+std::vector<Camera> benchCameras(const Scene& scene, int frames);
+
+BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
+                     const BenchOptions& options, std::ostream& progress);
+
+void printBench(const BenchResult& r, std::ostream& out);
+std::string benchJson(const BenchResult& r);
+
+}  // namespace leapscope

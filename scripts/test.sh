@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs the whole test suite under CTest.
+#   scripts/test.sh             Release build in build/
+#   scripts/test.sh --sanitize  Debug build with AddressSanitizer + UBSan in build-asan/
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/install-deps.sh"
+if [ "${1:-}" = "--sanitize" ]; then
+  BUILD_TYPE=Debug "$root/scripts/build.sh" "$root/build-asan" -DLEAPSCOPE_SANITIZE=ON
+  export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  ctest --test-dir "$root/build-asan" --output-on-failure -j 2
+else
+  "$root/scripts/build.sh" "$root/build"
+  ctest --test-dir "$root/build" --output-on-failure -j 2
+fi
