@@ -221,10 +221,7 @@ glm::vec3 shadeSample(const VolumeView<T>& vol, const Frame& f, const glm::vec3&
                       const glm::vec3& dir, const glm::vec3& col) {
     // Central differences of the interpolated field, one voxel either side, in index units
     // scaled per axis to world units (up to a common factor, which the normalisation removes).
-    const glm::vec3 ex(1, 0, 0), ey(0, 1, 0), ez(0, 0, 1);
-    const glm::vec3 g((vol.sample(p + ex) - vol.sample(p - ex)) * f.gradScale.x,
-                      (vol.sample(p + ey) - vol.sample(p - ey)) * f.gradScale.y,
-                      (vol.sample(p + ez) - vol.sample(p - ez)) * f.gradScale.z);
+    const glm::vec3 g = vol.centralDifference(p) * f.gradScale;
     const float len2 = glm::dot(g, g);
     float ndotl = 1.0f;  // flat field: face the viewer
     if (len2 > 0.0f && len2 <= std::numeric_limits<float>::max()) {

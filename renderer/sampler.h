@@ -65,6 +65,46 @@ public:
         return y0 + fz * (y1 - y0);
     }
 
+    // Central differences of the trilinear field, one voxel either side on each axis:
+    // (f(p+x) - f(p-x), f(p+y) - f(p-y), f(p+z) - f(p-z)), in index units. Away from the
+    // border the six shifted samples share p's fractional weights, so they are computed from
+    // the 32 voxels around p's cell, each read once; near the border each shifted sample is a
+    // full clamped sample. Which way is taken depends on p alone, so the result is a function
+    // of the position, the same in every leap mode.
+    glm::vec3 centralDifference(const glm::vec3& p) const {
+        float fx, fy, fz;
+        const int cx = cellOf(0, p.x, fx), cy = cellOf(1, p.y, fy), cz = cellOf(2, p.z, fz);
+        const bool interior = p.x >= 1.0f && p.y >= 1.0f && p.z >= 1.0f &&
+                              p.x < maxPos_.x - 1.0f && p.y < maxPos_.y - 1.0f &&
+                              p.z < maxPos_.z - 1.0f;
+        if (!interior) {
+            const glm::vec3 ex(1, 0, 0), ey(0, 1, 0), ez(0, 0, 1);
+            return {sample(p + ex) - sample(p - ex), sample(p + ey) - sample(p - ey),
+                    sample(p + ez) - sample(p - ez)};
+        }
+        const int64_t sx = 1, sy = stride_[1], sz = stride_[2];
+        const T* c = data_ + (cx + sy * cy + sz * cz);
+        auto lx = [&](const T* q) {  // lerp along x from voxel q
+            const float a = q[0], b = q[sx];
+            return a + fx * (b - a);
+        };
+        auto yz = [&](float x00, float x10, float x01, float x11) {  // then y, then z
+            const float y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+            return y0 + fz * (y1 - y0);
+        };
+        auto tri = [&](const T* q) { return yz(lx(q), lx(q + sy), lx(q + sz), lx(q + sy + sz)); };
+        const float gx = tri(c + sx) - tri(c - sx);
+        // y and z shifts share the x-lerps of the centre columns.
+        const float r0m = lx(c - sy), r00 = lx(c), r01 = lx(c + sy), r02 = lx(c + 2 * sy);
+        const float r1m = lx(c + sz - sy), r10 = lx(c + sz), r11 = lx(c + sz + sy),
+                    r12 = lx(c + sz + 2 * sy);
+        const float gy = yz(r01, r02, r11, r12) - yz(r0m, r00, r1m, r10);
+        const float q0m = lx(c - sz), q0p = lx(c - sz + sy), q2m = lx(c + 2 * sz),
+                    q2p = lx(c + 2 * sz + sy);
+        const float gz = yz(r10, r11, q2m, q2p) - yz(q0m, q0p, r00, r01);
+        return {gx, gy, gz};
+    }
+
     // The cell a sample at p interpolates from.
     glm::ivec3 cellAt(const glm::vec3& p) const {
         return {cellOf(0, p.x), cellOf(1, p.y), cellOf(2, p.z)};
