@@ -180,30 +180,44 @@ struct Frame {
 
     // The ray through image position (px, py), with its samples inside the box [lo, hi].
     Ray rayThrough(double px, double py, const glm::dvec3& lo, const glm::dvec3& hi) const {
-        glm::dvec3 o, d;
-        cam.rayThrough(px, py, o, d);
-        const glm::dvec3 ov = (o - origin) / spacing, dv = d / spacing;
         Ray r;
-        r.o = glm::vec3(ov);
-        r.d = glm::vec3(dv);
-        r.dirWorld = glm::vec3(d);
+        glm::dvec3 ov, dv;
+        setUp(px, py, r, ov, dv);
         double t0, t1;
         const bool hit = clipToBox(ov, dv, lo, hi, t0, t1);
         latticeRange(hit, t0, t1, dtD, r.jBegin, r.jEnd);
         return r;
     }
     Ray makeRay(int x, int y) const { return rayThrough(x + 0.5, y + 0.5, boxLo, boxHi); }
-    // The detector's test range: the ray inside the grown box, at least its own samples.
-    // A ray that misses the grown box gets the empty range [kMax, kMax): all its samples are
-    // outside, so detect() proves them all (up to its depth limit).
-    void detectorRange(int x, int y, const Ray& r, int32_t& j0, int32_t& j1) const {
-        const Ray g = rayThrough(x + 0.5, y + 0.5, growLo, growHi);
-        j0 = g.jBegin < g.jEnd ? g.jBegin : kMaxSampleIndex;
-        j1 = g.jBegin < g.jEnd ? g.jEnd : kMaxSampleIndex;
+
+    // A detector pixel's ray, and its test range [j0, j1): the ray inside the grown box, at
+    // least its own samples. A ray that misses the grown box gets [kMax, kMax): all its
+    // samples are outside, so detect() proves them all (up to its depth limit).
+    Ray detectorRay(int x, int y, int32_t& j0, int32_t& j1) const {
+        Ray r;
+        glm::dvec3 ov, dv;
+        setUp(x + 0.5, y + 0.5, r, ov, dv);
+        double t0, t1;
+        latticeRange(clipToBox(ov, dv, boxLo, boxHi, t0, t1), t0, t1, dtD, r.jBegin, r.jEnd);
+        const bool grown = clipToBox(ov, dv, growLo, growHi, t0, t1);
+        latticeRange(grown, t0, t1, dtD, j0, j1);
+        if (!grown || j0 >= j1) j0 = j1 = kMaxSampleIndex;
         if (r.jBegin < r.jEnd) {
             j0 = std::min(j0, r.jBegin);
-            j1 = g.jBegin < g.jEnd ? std::max(j1, r.jEnd) : r.jEnd;
+            j1 = j1 == kMaxSampleIndex ? r.jEnd : std::max(j1, r.jEnd);
         }
+        return r;
+    }
+
+private:
+    void setUp(double px, double py, Ray& r, glm::dvec3& ov, glm::dvec3& dv) const {
+        glm::dvec3 o, d;
+        cam.rayThrough(px, py, o, d);
+        ov = (o - origin) / spacing;
+        dv = d / spacing;
+        r.o = glm::vec3(ov);
+        r.d = glm::vec3(dv);
+        r.dirWorld = glm::vec3(d);
     }
 };
 
@@ -375,12 +389,14 @@ public:
             st.emptyCellTests += k.tests;
             st.blockRays = int64_t(bw) * bh;
         }
-        // Phase 1: detector rays (section 3.1). They render their own pixel too.
+        // Phase 1: detector rays (section 3.1) search for the first sample they cannot prove
+        // empty. (They composite their own pixel in phase 3, with everybody else, so that
+        // "detect" times only what leaping adds.)
+        std::vector<int32_t> detectorCount(size_t(w) * h, 0);
         run(st, [&](int x, int y, Counters& k) {
             if (!LeapBuffer::isDetector(x, y, w, h)) return;
-            const Ray r = f_.makeRay(x, y);
             int32_t j0, j1;
-            f_.detectorRange(x, y, r, j0, j1);
+            const Ray r = f_.detectorRay(x, y, j0, j1);
             // The block proved [its start, its count) empty for this detector's boxes; that
             // covers the detector's range only if the block started no later.
             const size_t b = size_t(y / kBlock) * bw + x / kBlock;
@@ -388,10 +404,7 @@ public:
             const int32_t count = detect<T, P>(vol_, tf_, f_.dt, r, from, j1, f_.jCap + 1,
                                                f_.dilationSlope, f_.dilationBias, k);
             lb.storeDetector(x, y, count);
-            if (r.jBegin < r.jEnd) ++k.raysInVolume;
-            const int32_t start = std::max(r.jBegin, std::min(count, r.jEnd));
-            k.skipped += start - r.jBegin;
-            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, start, k);
+            detectorCount[size_t(y) * w + x] = count;
         });
         st.detectMs = msSince(t0);
 
@@ -402,14 +415,21 @@ public:
                           [&](const tbb::blocked_range<int>& b) { lb.fillRows(b.begin(), b.end()); });
         st.fillMs = msSince(t1);
 
-        // Phase 3: leap rays (section 3.3), limited and backtracked (sections 4.1 and 4.4).
+        // Phase 3: cast. Detector rays start at their own count (every sample before it is in
+        // an empty cell); leap rays (section 3.3) one sample before their leap-buffer value,
+        // limited and backtracked (sections 4.1 and 4.4).
         const auto t2 = Clock::now();
         const int32_t limitCount = std::min<int32_t>(
             f_.jCap >= kMaxSampleIndex ? kMaxSampleIndex : f_.jCap + 1, LeapBuffer::kSaturated);
         run(st, [&](int x, int y, Counters& k) {
-            if (LeapBuffer::isDetector(x, y, w, h)) return;
             const Ray r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
+            if (LeapBuffer::isDetector(x, y, w, h)) {
+                const int32_t start = std::max(r.jBegin, std::min(detectorCount[size_t(y) * w + x], r.jEnd));
+                k.skipped += start - r.jBegin;
+                img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, start, k);
+                return;
+            }
             const int32_t count = lb.at(x, y);
             int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
             if (count >= limitCount && s < r.jEnd - 1) ++k.limited;

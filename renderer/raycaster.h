@@ -68,9 +68,9 @@ struct RenderStats {
     int64_t raysLimited = 0;           // leap rays whose leap was cut by the depth bound or
                                        // by the 16-bit saturation
     int64_t backtrackSteps = 0;        // samples leap rays backtracked (0 when the proof holds)
-    double detectMs = 0.0;             // Buffer: block and detector rays
+    double detectMs = 0.0;             // Buffer: block and detector rays' empty-space search
     double fillMs = 0.0;               // Buffer: filling the leap buffer
-    double castMs = 0.0;               // leap rays (Buffer) or all rays (None, Oracle)
+    double castMs = 0.0;               // compositing every ray (detector rays included)
     double totalMs = 0.0;              // the timed frame
     double oraclePrepassMs = 0.0;      // Oracle: the untimed brute-force search
     double leapDepthLimitMm = 0.0;     // Buffer: deepest leap allowed (inf when unlimited)
