@@ -138,6 +138,9 @@ std::vector<StiffCase> stiffCases() {
     return cs;
 }
 
+// gtest prints parameters; a name reads better than the bytes of the struct.
+void PrintTo(const StiffCase& c, std::ostream* os) { *os << c.name; }
+
 class Stiff : public ::testing::TestWithParam<StiffCase> {};
 
 TEST_P(Stiff, IsFiniteAndLeapingIsExactOrReported) {
