@@ -1,5 +1,11 @@
 # Synthetic volumes and volume-file loaders.
 add_library(leapscope_datasets STATIC
-  placeholder.cpp
+  volume_io.cpp
+  io_common.cpp
+  nrrd.cpp
+  metaimage.cpp
+  synthetic.cpp
+  colon.cpp
+  colon_cache.cpp
 )
 target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)

@@ -1,0 +1,109 @@
+#include "datasets/colon_cache.h"
+
+#include "datasets/io_common.h"
+#include "datasets/volume_io.h"
+
+#include <cstdlib>
+#include <optional>
+#include <stdexcept>
+
+namespace leapscope {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Gzip level 1: the colon's noise makes higher levels several times slower for a few percent.
+constexpr int kCacheCompressionLevel = 1;
+// Share of the progress bar spent generating; the rest is saving.
+constexpr double kGenerateShare = 0.8;
+
+const char* nonEmptyEnv(const char* name) {
+    const char* v = std::getenv(name);
+    return v && *v ? v : nullptr;
+}
+
+struct CachePaths {
+    fs::path nrrd, truth;
+};
+
+CachePaths cachePaths(const ColonParams& params) {
+    const fs::path dir = colonCacheDir();
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw VolumeFileError(dir, "cannot create the cache folder: " + ec.message());
+    const fs::path nrrd = dir / (colonCacheName(params) + ".nrrd");
+    return {nrrd, colonTruthPath(nrrd)};
+}
+
+// Generates and saves; returns the colon so a caller that wants it need not reload it.
+SyntheticColon generateAndSave(const ColonParams& params, const CachePaths& paths,
+                               const ProgressCallback& progress) {
+    ProgressCallback scaled;
+    if (progress) scaled = [&](double f) { progress(kGenerateShare * f); };
+    SyntheticColon colon = generateColon(params, scaled);
+    writeColonTruthJson(colon.truth, paths.truth);
+    VolumeSaveOptions options;
+    options.compress = true;
+    options.compressionLevel = kCacheCompressionLevel;
+    saveNrrd(colon.volume, paths.nrrd, options);
+    if (progress) progress(1.0);
+    return colon;
+}
+
+bool cached(const CachePaths& paths) {
+    std::error_code ec;
+    return fs::is_regular_file(paths.nrrd, ec) && fs::is_regular_file(paths.truth, ec);
+}
+
+}  // namespace
+
+fs::path colonCacheDir() {
+    if (const char* d = nonEmptyEnv("LEAPSCOPE_CACHE_DIR")) return fs::path(d);
+    if (const char* d = nonEmptyEnv("XDG_CACHE_HOME")) return fs::path(d) / "leapscope";
+    if (const char* d = nonEmptyEnv("HOME")) return fs::path(d) / ".cache" / "leapscope";
+    throw std::runtime_error("no cache folder: set LEAPSCOPE_CACHE_DIR, XDG_CACHE_HOME or HOME");
+}
+
+std::string colonCacheName(const ColonParams& p) {
+    const auto f = [](double v) { return detail::formatDouble(v); };
+    return "colon-v" + std::to_string(kColonGeneratorVersion) + "-seed" + std::to_string(p.seed) +
+           "-" + std::to_string(p.dims.x) + "x" + std::to_string(p.dims.y) + "x" +
+           std::to_string(p.dims.z) + "-" + f(p.spacing.x) + "x" + f(p.spacing.y) + "x" +
+           f(p.spacing.z) + "mm";
+}
+
+fs::path colonTruthPath(const fs::path& nrrd) {
+    fs::path truth = nrrd;
+    truth.replace_extension(".truth.json");
+    return truth;
+}
+
+fs::path cachedColon(const ColonParams& params, const ProgressCallback& progress) {
+    const CachePaths paths = cachePaths(params);
+    if (cached(paths)) {
+        if (progress) progress(1.0);
+        return paths.nrrd;
+    }
+    generateAndSave(params, paths, progress);
+    return paths.nrrd;
+}
+
+SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback& progress) {
+    const CachePaths paths = cachePaths(params);
+    if (cached(paths)) {
+        try {
+            SyntheticColon colon{loadNrrd(paths.nrrd), readColonTruthJson(paths.truth)};
+            if (colon.volume.type() == VoxelType::I16 && colon.volume.dims() == params.dims &&
+                colon.volume.spacing() == params.spacing) {
+                if (progress) progress(1.0);
+                return colon;
+            }
+        } catch (const VolumeFileError&) {
+            // Damaged or foreign files under our name: replace them below.
+        }
+    }
+    return generateAndSave(params, paths, progress);
+}
+
+}  // namespace leapscope

@@ -1,0 +1,35 @@
+// A disk cache of generated colons, so tools and benchmarks pay for the full-size colon once.
+//
+// Folder: $LEAPSCOPE_CACHE_DIR, else $XDG_CACHE_HOME/leapscope, else $HOME/.cache/leapscope.
+// Files: NAME.nrrd (gzip) and NAME.truth.json, where NAME encodes the generator version, seed,
+// dims and spacing, e.g. "colon-v2-seed1-512x512x361-0.7x0.7x0.7mm". Both are written atomically
+// (temporary file, then rename) with the truth first, so a present NRRD means a complete pair
+// and an interrupted generation leaves nothing that a later run would take for a cached colon.
+// Concurrent processes may both generate; the last rename wins with identical content.
+#pragma once
+
+#include "datasets/synthetic.h"
+
+#include <filesystem>
+#include <string>
+
+namespace leapscope {
+
+// Throws std::runtime_error when none of the environment variables is set.
+std::filesystem::path colonCacheDir();
+std::string colonCacheName(const ColonParams& params);
+// NAME.truth.json beside NAME.nrrd.
+std::filesystem::path colonTruthPath(const std::filesystem::path& nrrd);
+
+// The cached NRRD's path, generating and saving the colon first when it is not cached yet.
+// Progress covers generation and saving; a cache hit reports 1.0 at once. Throws
+// VolumeFileError when the folder or the files cannot be written.
+std::filesystem::path cachedColon(const ColonParams& params,
+                                  const ProgressCallback& progress = ProgressCallback());
+
+// The colon and its truth, from the cache (generated on first use). A cached pair that fails to
+// load or does not match the parameters is regenerated.
+SyntheticColon loadCachedColon(const ColonParams& params,
+                               const ProgressCallback& progress = ProgressCallback());
+
+}  // namespace leapscope

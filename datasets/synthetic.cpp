@@ -1,0 +1,203 @@
+// Small analytic scenes and the colon truth JSON. The colon generator is in colon.cpp.
+#include "datasets/synthetic.h"
+
+#include "datasets/io_common.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace leapscope {
+
+namespace {
+
+void checkIndex(const glm::i64vec3& dims, const glm::i64vec3& index) {
+    for (int a = 0; a < 3; ++a) {
+        if (index[a] < 0 || index[a] >= dims[a]) {
+            throw std::invalid_argument("voxel index " + std::to_string(index[a]) + " on axis " +
+                                        std::to_string(a) + " is outside 0.." +
+                                        std::to_string(dims[a] - 1));
+        }
+    }
+}
+
+// Calls f(i, j, k) for every voxel, x fastest.
+template <typename F>
+void forEachVoxel(const glm::i64vec3& n, F&& f) {
+    for (int64_t k = 0; k < n.z; ++k) {
+        for (int64_t j = 0; j < n.y; ++j) {
+            for (int64_t i = 0; i < n.x; ++i) f(i, j, k);
+        }
+    }
+}
+
+}  // namespace
+
+Volume makeSingleVoxel(glm::i64vec3 dims, glm::i64vec3 index, double value, VoxelType type) {
+    Volume v(type, dims);
+    checkIndex(dims, index);
+    v.setValue(index.x, index.y, index.z, value);
+    v.sanitize();
+    return v;
+}
+
+Volume makeThinSheet(glm::i64vec3 dims, int axis, int64_t index, double value, VoxelType type) {
+    Volume v(type, dims);
+    if (axis < 0 || axis > 2) {
+        throw std::invalid_argument("sheet axis " + std::to_string(axis) + " is not 0, 1 or 2");
+    }
+    glm::i64vec3 at(0);
+    at[axis] = index;
+    checkIndex(dims, at);
+    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
+        if (glm::i64vec3(i, j, k)[axis] == index) v.setValue(i, j, k, value);
+    });
+    v.sanitize();
+    return v;
+}
+
+Volume makeSphere(glm::i64vec3 dims, glm::dvec3 centerVoxels, double radiusVoxels, double value,
+                  VoxelType type) {
+    Volume v(type, dims);
+    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
+        const glm::dvec3 d = glm::dvec3(double(i), double(j), double(k)) - centerVoxels;
+        const double signedDistance = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z) - radiusVoxels;
+        // Smoothstep over one voxel centred on the surface: 1 inside, 0 outside.
+        const double t = std::clamp(0.5 - signedDistance, 0.0, 1.0);
+        v.setValue(i, j, k, value * t * t * (3.0 - 2.0 * t));
+    });
+    v.sanitize();
+    return v;
+}
+
+Volume makeLinearRamp(glm::i64vec3 dims, glm::dvec3 gradient, double offset, VoxelType type) {
+    Volume v(type, dims);
+    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
+        v.setValue(
+            i, j, k,
+            offset + gradient.x * double(i) + gradient.y * double(j) + gradient.z * double(k));
+    });
+    v.sanitize();
+    return v;
+}
+
+double marschnerLobb(glm::dvec3 p, double fM, double alpha) {
+    constexpr double pi = std::numbers::pi;
+    const double r = std::sqrt(p.x * p.x + p.y * p.y);
+    const double rhoR = std::cos(2.0 * pi * fM * std::cos(pi * r / 2.0));
+    return (1.0 - std::sin(pi * p.z / 2.0) + alpha * (1.0 + rhoR)) / (2.0 * (1.0 + alpha));
+}
+
+Volume makeMarschnerLobb(const MarschnerLobbParams& params) {
+    const glm::i64vec3 n = params.dims;
+    if (n.x < 2 || n.y < 2 || n.z < 2) {
+        throw std::invalid_argument("the Marschner-Lobb volume needs at least 2 voxels per axis");
+    }
+    const glm::dvec3 spacing = 2.0 / (glm::dvec3(n) - 1.0);
+    Volume v(VoxelType::F32, n, spacing, glm::dvec3(-1.0));
+    float* out = v.data<float>();
+    // Positions as -1 + 2 i / (n - 1) rather than origin + i * spacing, so that the end samples
+    // are exactly +-1.
+    const auto coord = [](int64_t i, int64_t count) {
+        return -1.0 + 2.0 * double(i) / double(count - 1);
+    };
+    forEachVoxel(n, [&](int64_t i, int64_t j, int64_t k) {
+        const glm::dvec3 p(coord(i, n.x), coord(j, n.y), coord(k, n.z));
+        out[v.index(i, j, k)] = float(marschnerLobb(p, params.fM, params.alpha));
+    });
+    v.sanitize();
+    return v;
+}
+
+// ---- Truth JSON ------------------------------------------------------------------------------
+
+namespace {
+
+nlohmann::json pointJson(const std::filesystem::path& file, const std::string& what,
+                         const glm::dvec3& p) {
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(p[a])) detail::fail(file, what + " is not finite");
+    }
+    return nlohmann::json::array({p.x, p.y, p.z});
+}
+
+glm::dvec3 pointFromJson(const std::filesystem::path& file, const std::string& what,
+                         const nlohmann::json& j) {
+    if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() ||
+        !j[2].is_number()) {
+        detail::fail(file, what + " is not an array of 3 numbers");
+    }
+    const glm::dvec3 p(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(p[a])) detail::fail(file, what + " is not finite");
+    }
+    return p;
+}
+
+}  // namespace
+
+void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& file) {
+    nlohmann::json centerline = nlohmann::json::array();
+    for (size_t i = 0; i < truth.centerlineMm.size(); ++i) {
+        centerline.push_back(
+            pointJson(file, "centerline_mm[" + std::to_string(i) + "]", truth.centerlineMm[i]));
+    }
+    nlohmann::json polyps = nlohmann::json::array();
+    for (size_t i = 0; i < truth.polyps.size(); ++i) {
+        const auto& p = truth.polyps[i];
+        const std::string what = "polyps[" + std::to_string(i) + "]";
+        if (!std::isfinite(p.radiusMm)) detail::fail(file, what + ".radius_mm is not finite");
+        polyps.push_back({{"center_mm", pointJson(file, what + ".center_mm", p.centerMm)},
+                          {"radius_mm", p.radiusMm}});
+    }
+    const nlohmann::json j = {{"centerline_mm", centerline}, {"polyps", polyps}};
+    detail::AtomicFile out(file);
+    out.write(j.dump() + "\n");
+    out.commit();
+}
+
+ColonTruth readColonTruthJson(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) detail::fail(file, "cannot be opened");
+    std::ostringstream text;
+    text << in.rdbuf();
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(text.str());
+    } catch (const nlohmann::json::parse_error& e) {
+        detail::fail(file, std::string("not valid JSON: ") + e.what());
+    }
+    if (!j.is_object() || !j.contains("centerline_mm") || !j["centerline_mm"].is_array()) {
+        detail::fail(file, "needs an array 'centerline_mm'");
+    }
+    if (!j.contains("polyps") || !j["polyps"].is_array()) {
+        detail::fail(file, "needs an array 'polyps'");
+    }
+    ColonTruth truth;
+    const auto& c = j["centerline_mm"];
+    for (size_t i = 0; i < c.size(); ++i) {
+        truth.centerlineMm.push_back(
+            pointFromJson(file, "centerline_mm[" + std::to_string(i) + "]", c[i]));
+    }
+    const auto& p = j["polyps"];
+    for (size_t i = 0; i < p.size(); ++i) {
+        const std::string what = "polyps[" + std::to_string(i) + "]";
+        if (!p[i].is_object() || !p[i].contains("center_mm") || !p[i].contains("radius_mm") ||
+            !p[i]["radius_mm"].is_number()) {
+            detail::fail(file, what + " needs 'center_mm' and a number 'radius_mm'");
+        }
+        const double r = p[i]["radius_mm"].get<double>();
+        if (!std::isfinite(r) || r <= 0.0) {
+            detail::fail(file, what + ".radius_mm must be finite and positive");
+        }
+        truth.polyps.push_back({pointFromJson(file, what + ".center_mm", p[i]["center_mm"]), r});
+    }
+    return truth;
+}
+
+}  // namespace leapscope

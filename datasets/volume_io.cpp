@@ -1,0 +1,37 @@
+#include "datasets/volume_io.h"
+
+#include "datasets/io_common.h"
+
+namespace leapscope {
+
+VolumeFileError::VolumeFileError(const std::filesystem::path& file, const std::string& problem)
+    : std::runtime_error(file.string() + ": " + problem), file_(file), problem_(problem) {}
+
+namespace {
+
+enum class Format { Nrrd, MetaImage };
+
+Format formatOf(const std::filesystem::path& file) {
+    const std::string ext = detail::toLower(file.extension().string());
+    if (ext == ".nrrd" || ext == ".nhdr") return Format::Nrrd;
+    if (ext == ".mhd" || ext == ".mha") return Format::MetaImage;
+    detail::fail(file, "unknown volume file extension " + detail::quoteForMessage(ext) +
+                           " (leapscope reads .nrrd, .nhdr, .mhd and .mha)");
+}
+
+}  // namespace
+
+Volume loadVolume(const std::filesystem::path& file) {
+    return formatOf(file) == Format::Nrrd ? loadNrrd(file) : loadMetaImage(file);
+}
+
+void saveVolume(const Volume& volume, const std::filesystem::path& file,
+                const VolumeSaveOptions& options) {
+    if (formatOf(file) == Format::Nrrd) {
+        saveNrrd(volume, file, options);
+    } else {
+        saveMetaImage(volume, file, options);
+    }
+}
+
+}  // namespace leapscope

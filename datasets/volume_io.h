@@ -1,0 +1,82 @@
+// Reading and writing scalar volumes as NRRD and MetaImage files.
+//
+// Supported: 3-D volumes of u8, u16, i16 and f32 voxels, x fastest, either byte order, raw or
+// zlib-compressed data, attached or detached headers.
+//   NRRD (.nrrd attached, .nhdr detached): magic NRRD0001..NRRD0005; encodings raw and gzip
+//   ("gz"); "data file"/"datafile" naming one file (no lists or formats); "line skip", "byte skip";
+//   spacing from "spacings" or axis-aligned "space directions"; origin from "space origin" or
+//   "axis mins". Rotated or sheared space directions are rejected: Volume is axis-aligned. An
+//   axis whose direction points backwards (negative diagonal entry) is reversed on load, keeping
+//   every voxel's world position; saving always writes positive directions.
+//   MetaImage (.mhd detached, .mha attached): ElementDataFile a file name or LOCAL; ElementType
+//   MET_UCHAR, MET_USHORT, MET_SHORT, MET_FLOAT; CompressedData (zlib); ElementSpacing or
+//   ElementSize; Offset, Origin or Position; BinaryDataByteOrderMSB or ElementByteOrderMSB;
+//   HeaderSize; a TransformMatrix that is diagonal with entries +-1 (-1 reverses the axis).
+//
+// Loading validates the header before allocating anything: dimension count, positive sizes,
+// element type, finite positive spacing, the byte count in 64 bits with overflow checks, the bytes
+// the file holds (raw data must match exactly; compressed data must inflate to exactly the
+// expected size, and the allocation is refused when the compressed size could not possibly hold
+// it), and that a referenced data file resolves (following symlinks) to a file inside the header's
+// folder. f32 volumes are sanitized after loading (see renderer/volume.h); sanitizedVoxels() of
+// the result tells how many voxels changed.
+//
+// Saving is atomic: data goes to a temporary file in the target's folder that is renamed over
+// the target when complete, so a failed or interrupted save never leaves a partial file under
+// the target name (for detached formats the data file is renamed first, then the header).
+//
+// Every failure throws VolumeFileError naming the file and the problem.
+#pragma once
+
+#include "renderer/volume.h"
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+namespace leapscope {
+
+// what() is "<file>: <problem>".
+class VolumeFileError : public std::runtime_error {
+  public:
+    VolumeFileError(const std::filesystem::path& file, const std::string& problem);
+
+    const std::filesystem::path& file() const { return file_; }
+    const std::string& problem() const { return problem_; }
+
+  private:
+    std::filesystem::path file_;
+    std::string problem_;
+};
+
+enum class ByteOrder { Little, Big };
+
+struct VolumeSaveOptions {
+    // NRRD: "encoding: gzip"; MetaImage: "CompressedData = True" (zlib stream).
+    bool compress = false;
+    ByteOrder byteOrder = ByteOrder::Little;
+    // zlib level, 1 (fastest) to 9 (smallest); used when compress is set.
+    int compressionLevel = 6;
+};
+
+// Loads by extension (case-insensitive): .nrrd and .nhdr as NRRD, .mhd and .mha as MetaImage.
+Volume loadVolume(const std::filesystem::path& file);
+Volume loadNrrd(const std::filesystem::path& file);
+Volume loadMetaImage(const std::filesystem::path& file);
+
+// Saves by extension as loadVolume reads it.
+void saveVolume(const Volume& volume, const std::filesystem::path& file,
+                const VolumeSaveOptions& options = VolumeSaveOptions());
+
+// A .nhdr target gets a detached data file beside it, NAME.raw (NAME.raw.gz when compressed);
+// any other extension gets an attached header.
+void saveNrrd(const Volume& volume, const std::filesystem::path& file, bool gzip);
+void saveNrrd(const Volume& volume, const std::filesystem::path& file,
+              const VolumeSaveOptions& options = VolumeSaveOptions());
+
+// A .mhd target gets a detached data file beside it, NAME.raw (NAME.zraw when compressed); any
+// other extension (.mha) gets the data after the header (ElementDataFile = LOCAL).
+void saveMetaImage(const Volume& volume, const std::filesystem::path& file,
+                   const VolumeSaveOptions& options = VolumeSaveOptions());
+
+}  // namespace leapscope
