@@ -3,11 +3,13 @@
 add_library(leapscope_app_core STATIC
   bench.cpp
   commands.cpp
+  plot.cpp
   scene.cpp
+  tradeoff.cpp
 )
 target_link_libraries(leapscope_app_core
-  PUBLIC leapscope_datasets leapscope_renderer
-  PRIVATE nlohmann_json::nlohmann_json CLI11::CLI11)
+  PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer
+  PRIVATE nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::OIIO)
 
 add_executable(leapscope main.cpp)
 target_link_libraries(leapscope PRIVATE leapscope_app_core)

@@ -2,6 +2,7 @@
 
 #include "app/bench.h"
 #include "app/scene.h"
+#include "app/tradeoff.h"
 #include "datasets/volume_io.h"
 #include "renderer/verify.h"
 
@@ -19,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 namespace leapscope {
 
@@ -244,6 +246,45 @@ int cmdBench(const SceneOptions& so, int frames, const std::string& modes, const
     return diff == 0 ? kExitOk : kExitVerifyFailed;
 }
 
+template <typename T>
+std::vector<T> parseList(const std::string& text, const std::string& option) {
+    std::vector<T> out;
+    std::istringstream list(text);
+    for (std::string item; std::getline(list, item, ',');) {
+        std::istringstream one(item);
+        T v{};
+        if (!(one >> v) || !one.eof() || !(v > T(0))) {
+            throw CLI::ValidationError(option, "expected positive numbers separated by commas, got '" + text + "'");
+        }
+        out.push_back(v);
+    }
+    if (out.empty()) throw CLI::ValidationError(option, "needs at least one value");
+    return out;
+}
+
+int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, const std::string& sizes,
+                const std::string& csvPath, const std::string& plotPath, std::ostream& out,
+                std::ostream& err) {
+    TradeoffOptions opt;
+    opt.frames = frames;
+    opt.stepsVoxels = parseList<double>(steps, "--steps");
+    opt.sizes = parseList<int>(sizes, "--sizes");
+    for (int s : opt.sizes) {
+        if (s > 4096) throw CLI::ValidationError("--sizes", "sizes go up to 4096");
+    }
+    opt.referenceStepVoxels = *std::min_element(opt.stepsVoxels.begin(), opt.stepsVoxels.end()) / 4.0;
+    Scene s = so.load(err);
+    const std::vector<TradeoffRow> rows = runTradeoff(s, benchCameras(s, frames), opt, err);
+    printTradeoff(rows, out);
+    writeFileAtomic(csvPath, tradeoffCsv(rows));
+    writeTradeoffPlot(rows, plotPath, "leapscope: image error against time per frame, " +
+                                          std::to_string(frames) + " views along the colon");
+    out << "wrote " << csvPath << " and " << plotPath << "\n";
+    int64_t diff = 0;
+    for (const TradeoffRow& r : rows) diff += r.diffPixelsVsNone;
+    return diff == 0 ? kExitOk : kExitVerifyFailed;
+}
+
 }  // namespace
 
 int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
@@ -307,6 +348,19 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         });
     bench->add_option("--json", benchJsonPath, "Write the results as JSON here");
 
+    SceneOptions to;
+    int tradeFrames = 4;
+    std::string tradeSteps = "0.125,0.25,0.5,1,2", tradeSizes = "256,512";
+    std::string csvPath = "tradeoff.csv", plotPath = "tradeoff.png";
+    auto* trade = app.add_subcommand(
+        "tradeoff", "Image error against time per frame, over step sizes, image sizes and leap modes");
+    to.add(trade);
+    trade->add_option("--frames", tradeFrames, "Views along the colon (default 4)")->check(CLI::Range(1, 1000));
+    trade->add_option("--steps", tradeSteps, "Steps in voxels, comma-separated (default 0.125,0.25,0.5,1,2)");
+    trade->add_option("--sizes", tradeSizes, "Square image sizes, comma-separated (default 256,512)");
+    trade->add_option("--csv", csvPath, "CSV to write (default tradeoff.csv)");
+    trade->add_option("--plot", plotPath, "Plot to write (default tradeoff.png)");
+
     std::vector<const char*> argv{"leapscope"};
     for (const std::string& a : args) argv.push_back(a.c_str());
     try {
@@ -327,6 +381,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     const int nThreads = render->parsed()   ? so.threads
                          : verify->parsed() ? vo.threads
                          : bench->parsed()  ? bo.threads
+                         : trade->parsed()  ? to.threads
                                             : 0;
     if (nThreads > 0) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nThreads);
@@ -335,6 +390,9 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
         if (bench->parsed()) return cmdBench(bo, frames, benchModes, benchJsonPath, out, err);
+        if (trade->parsed()) {
+            return cmdTradeoff(to, tradeFrames, tradeSteps, tradeSizes, csvPath, plotPath, out, err);
+        }
         if (mk->parsed()) return cmdMakeColon(colonOut, seed, dims, spacing, gzip, out, err);
     } catch (const CLI::Error& e) {
         err << "leapscope: " << e.what() << "\n";

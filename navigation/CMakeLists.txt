@@ -1,1 +1,15 @@
-# Camera paths and flight control (added with the navigation issue).
+# Camera paths and flight control: distance fields, the lumen and its centreline, rotation-
+# minimising camera frames, the flight controller and recorded paths. No window dependency.
+add_library(leapscope_navigation STATIC
+  camera_path.cpp
+  centerline.cpp
+  default_path.cpp
+  distance_field.cpp
+  flight.cpp
+  json_file.cpp
+  lumen.cpp
+  recorded_path.cpp
+)
+target_link_libraries(leapscope_navigation
+  PUBLIC leapscope_datasets leapscope_renderer
+  PRIVATE nlohmann_json::nlohmann_json)

@@ -4,7 +4,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config
   libglm-dev libtbb-dev libopenimageio-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
-  libgtest-dev
+  libgtest-dev fonts-dejavu-core
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,191 @@
+#include "navigation/recorded_path.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "navigation/camera_path.h"
+#include "navigation/json_file.h"
+
+namespace leapscope {
+
+namespace {
+
+using namespace navigation_detail;
+
+// A quaternion this close to unit length is taken as a rounded unit quaternion.
+constexpr double kUnitTolerance = 1e-3;
+
+// The validation shared by the reader, the writer and appendPose: an empty optional means the
+// pose is fine; otherwise the key and the problem.
+struct Problem {
+    std::string key, message;
+};
+
+std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
+    if (!std::isfinite(p.t)) return Problem{"t", "must be finite"};
+    if (previous && !(p.t > previous->t)) return Problem{"t", "times must increase"};
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(p.position[a])) return Problem{"position", "must be finite"};
+    }
+    const glm::dquat& q = p.orientation;
+    if (!(std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) {
+        return Problem{"orientation", "must be finite"};
+    }
+    const double norm = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    if (!(std::abs(norm - 1.0) <= kUnitTolerance)) {
+        return Problem{"orientation",
+                       "must be a unit quaternion (its norm is " + std::to_string(norm) + ")"};
+    }
+    if (!(p.fovDeg > 0.0 && p.fovDeg < 180.0)) return Problem{"fov_deg", "must be in (0, 180)"};
+    return std::nullopt;
+}
+
+std::string poseKey(size_t i, const std::string& key) { return dotted(indexed("poses", i), key); }
+
+// Barry-Goldman pyramid for a Catmull-Rom segment between knots t1 and t2.
+glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2,
+                      const glm::dvec3& p3, double t0, double t1, double t2, double t3, double u) {
+    const glm::dvec3 a1 = ((t1 - u) * p0 + (u - t0) * p1) / (t1 - t0);
+    const glm::dvec3 a2 = ((t2 - u) * p1 + (u - t1) * p2) / (t2 - t1);
+    const glm::dvec3 a3 = ((t3 - u) * p2 + (u - t2) * p3) / (t3 - t2);
+    const glm::dvec3 b1 = ((t2 - u) * a1 + (u - t0) * a2) / (t2 - t0);
+    const glm::dvec3 b2 = ((t3 - u) * a2 + (u - t1) * a3) / (t3 - t1);
+    return ((t2 - u) * b1 + (u - t1) * b2) / (t2 - t1);
+}
+
+}  // namespace
+
+PathPose poseFromCamera(double t, const Camera& camera) {
+    const glm::dvec3 view = camera.lookAt - camera.eye;
+    if (!(glm::length(view) > 0.0) || !(glm::length(glm::cross(glm::normalize(view), camera.up)) >
+                                        1e-9 * glm::length(camera.up))) {
+        throw std::invalid_argument(
+            "poseFromCamera: degenerate camera (look_at == eye or up "
+            "parallel to the view)");
+    }
+    PathPose p;
+    p.t = t;
+    p.position = camera.eye;
+    p.orientation = orientationFromAxes(view, camera.up);
+    p.fovDeg = camera.fovYDeg;
+    return p;
+}
+
+Camera cameraFromPose(const PathPose& pose) {
+    Camera c;
+    c.projection = Projection::Perspective;
+    c.eye = pose.position;
+    c.lookAt = pose.position + 10.0 * forwardOf(pose.orientation);
+    c.up = upOf(pose.orientation);
+    c.fovYDeg = pose.fovDeg;
+    return c;
+}
+
+void appendPose(RecordedPath& path, const PathPose& pose) {
+    const std::optional<Problem> problem =
+        checkPose(pose, path.poses.empty() ? nullptr : &path.poses.back());
+    if (problem)
+        throw std::invalid_argument("appendPose: " + problem->key + ": " + problem->message);
+    path.poses.push_back(pose);
+    path.poses.back().orientation = glm::normalize(pose.orientation);
+}
+
+PathPose samplePath(const RecordedPath& path, double t, PathInterpolation interpolation) {
+    const std::vector<PathPose>& k = path.poses;
+    if (k.empty()) throw std::invalid_argument("samplePath: the path has no poses");
+    if (!std::isfinite(t)) throw std::invalid_argument("samplePath: t must be finite");
+    if (t <= k.front().t) return k.front();
+    if (t >= k.back().t) return k.back();
+    const size_t i = size_t(std::upper_bound(k.begin(), k.end(), t,
+                                             [](double a, const PathPose& p) { return a < p.t; }) -
+                            k.begin()) -
+                     1;
+    const PathPose &a = k[i], &b = k[i + 1];
+    if (t == a.t) return a;  // exactly the key, without the spline's roundings
+    const double u = (t - a.t) / (b.t - a.t);
+    PathPose out;
+    out.t = t;
+    if (interpolation == PathInterpolation::Linear) {
+        out.position = a.position + u * (b.position - a.position);
+    } else {
+        // A missing neighbour at either end is extrapolated along the end chord, so a path
+        // of two poses plays back at constant velocity.
+        const PathPose* before = i > 0 ? &k[i - 1] : nullptr;
+        const PathPose* after = i + 2 < k.size() ? &k[i + 2] : nullptr;
+        const glm::dvec3 p0 = before ? before->position : 2.0 * a.position - b.position;
+        const double t0 = before ? before->t : 2.0 * a.t - b.t;
+        const glm::dvec3 p3 = after ? after->position : 2.0 * b.position - a.position;
+        const double t3 = after ? after->t : 2.0 * b.t - a.t;
+        out.position = catmullRom(p0, a.position, b.position, p3, t0, a.t, b.t, t3, t);
+    }
+    glm::dquat qb = b.orientation;
+    if (glm::dot(a.orientation, qb) < 0.0) qb = -qb;  // the shorter arc
+    out.orientation = glm::normalize(glm::slerp(a.orientation, qb, u));
+    out.fovDeg = a.fovDeg + u * (b.fovDeg - a.fovDeg);
+    return out;
+}
+
+void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& file) {
+    if (path.poses.empty()) fail(file, "poses", "a path needs at least one pose");
+    std::string text = "{\n  \"format\": \"leapscope-path\",\n  \"version\": " +
+                       std::to_string(kRecordedPathVersion) + ",\n  \"poses\": [\n";
+    const auto num = [](double v) { return Json(v).dump(); };
+    for (size_t i = 0; i < path.poses.size(); ++i) {
+        const PathPose& p = path.poses[i];
+        if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
+            fail(file, poseKey(i, problem->key), "cannot write: " + problem->message);
+        }
+        const glm::dquat& q = p.orientation;
+        text += "    {\"t\": " + num(p.t) + ", \"position\": [" + num(p.position.x) + ", " +
+                num(p.position.y) + ", " + num(p.position.z) + "], \"orientation\": [" + num(q.w) +
+                ", " + num(q.x) + ", " + num(q.y) + ", " + num(q.z) +
+                "], \"fov_deg\": " + num(p.fovDeg) + (i + 1 < path.poses.size() ? "},\n" : "}\n");
+    }
+    text += "  ]\n}\n";
+    writeFileAtomic(file, text);
+}
+
+RecordedPath readRecordedPath(const std::filesystem::path& file) {
+    const Json root = readJsonFile(file);
+    checkObject(file, root, "", {"format", "version", "poses"});
+    const Json& format = member(file, root, "", "format");
+    if (!format.is_string() || format.get<std::string>() != "leapscope-path") {
+        fail(file, "format", "must be \"leapscope-path\"");
+    }
+    const Json& version = member(file, root, "", "version");
+    if (!version.is_number_integer()) fail(file, "version", "must be an integer");
+    if (version.get<int64_t>() != kRecordedPathVersion) {
+        fail(file, "version",
+             "version " + version.dump() + " is not supported (this build reads version " +
+                 std::to_string(kRecordedPathVersion) + ")");
+    }
+    const Json& poses = array(file, member(file, root, "", "poses"), "poses");
+    if (poses.empty()) fail(file, "poses", "a path needs at least one pose");
+
+    RecordedPath path;
+    path.poses.reserve(poses.size());
+    for (size_t i = 0; i < poses.size(); ++i) {
+        const std::string where = indexed("poses", i);
+        const Json& j = poses[i];
+        checkObject(file, j, where, {"t", "position", "orientation", "fov_deg"});
+        PathPose p;
+        p.t = finiteNumber(file, member(file, j, where, "t"), poseKey(i, "t"));
+        p.position = vec3(file, member(file, j, where, "position"), poseKey(i, "position"));
+        double q[4];
+        numbers(file, member(file, j, where, "orientation"), poseKey(i, "orientation"), q, 4);
+        p.orientation = glm::dquat(q[0], q[1], q[2], q[3]);
+        p.fovDeg = finiteNumber(file, member(file, j, where, "fov_deg"), poseKey(i, "fov_deg"));
+        if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
+            fail(file, poseKey(i, problem->key), problem->message);
+        }
+        p.orientation = glm::normalize(p.orientation);
+        path.poses.push_back(p);
+    }
+    return path;
+}
+
+}  // namespace leapscope

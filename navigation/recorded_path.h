@@ -1,0 +1,69 @@
+// A recorded flight: camera poses at increasing times, saved as versioned JSON and played back
+// with interpolation.
+//
+//   {"format": "leapscope-path", "version": 1,
+//    "poses": [{"t": 0.0, "position": [x, y, z], "orientation": [w, x, y, z], "fov_deg": 70},
+//              ...]}
+//
+// t in seconds, position in world mm, orientation a unit quaternion mapping camera axes to world
+// axes (camera_path.h: +x right, +y up, -z the view direction), fov_deg the vertical field of
+// view. Poses: at least one, times finite and strictly increasing.
+//
+// Playback. Between two poses the position follows a Catmull-Rom spline parameterised by time
+// (Barry-Goldman form with the poses' times as knots: it passes through every pose and moves at
+// constant velocity where the poses do), the orientation the shorter slerp arc, the field of
+// view linearly. Before the first pose and after the last the path holds still.
+#pragma once
+
+#include <filesystem>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+#include <vector>
+
+#include "navigation/file_error.h"
+#include "renderer/camera.h"
+
+namespace leapscope {
+
+constexpr int kRecordedPathVersion = 1;
+
+struct PathPose {
+    double t = 0.0;  // s
+    glm::dvec3 position{0.0};
+    glm::dquat orientation{1.0, 0.0, 0.0, 0.0};  // w, x, y, z
+    double fovDeg = 70.0;
+};
+
+struct RecordedPath {
+    std::vector<PathPose> poses;
+    double durationSeconds() const {
+        return poses.empty() ? 0.0 : poses.back().t - poses.front().t;
+    }
+};
+
+enum class PathInterpolation { CatmullRom, Linear };
+
+// Pose <-> perspective camera. The camera's up need only not be parallel to its view (it is
+// made orthogonal, as CameraFrame does); fromCamera throws std::invalid_argument otherwise.
+// toCamera looks at the point 10 mm ahead.
+PathPose poseFromCamera(double t, const Camera& camera);
+Camera cameraFromPose(const PathPose& pose);
+
+// Appends a pose; its time must exceed the last pose's and every value must be valid as for a
+// file (std::invalid_argument otherwise). The orientation is normalised.
+void appendPose(RecordedPath& path, const PathPose& pose);
+
+// The pose at time t (header comment). Throws std::invalid_argument for an empty path or a
+// non-finite t.
+PathPose samplePath(const RecordedPath& path, double t,
+                    PathInterpolation interpolation = PathInterpolation::CatmullRom);
+
+// Writing validates like reading, so a written file always reads back; it is atomic
+// (temporary file, then rename). Reading checks every value: the format string, a known
+// version, keys, finite numbers, increasing times, unit quaternions (norm within 1e-3 of 1,
+// then normalised), fov_deg in (0, 180). Both throw NavigationFileError naming the file and the
+// problem, e.g. "path.json: poses[3].t: times must increase".
+void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& file);
+RecordedPath readRecordedPath(const std::filesystem::path& file);
+
+}  // namespace leapscope
