@@ -1,6 +1,7 @@
 #include "app/bench.h"
 
 #include "app/commands.h"
+#include "navigation/default_path.h"
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
@@ -60,6 +61,24 @@ std::vector<Camera> benchCameras(const Scene& scene, int frames) {
         }
     }
     return cams;
+}
+
+std::vector<Camera> benchCameras(const RecordedPath& path, int frames) {
+    if (path.poses.empty()) throw std::invalid_argument("the path has no poses");
+    std::vector<Camera> cams;
+    const double t0 = path.poses.front().t, d = path.durationSeconds();
+    for (int i = 0; i < frames; ++i) {
+        cams.push_back(cameraFromPose(samplePath(path, t0 + d * (i + 0.5) / frames)));
+    }
+    return cams;
+}
+
+RecordedPath defaultColonPath(const Scene& colon) {
+    const std::filesystem::path shipped =
+        std::filesystem::path(LEAPSCOPE_DATA_DIR) / "paths" / "colon-default.path.json";
+    if (std::filesystem::exists(shipped)) return readRecordedPath(shipped);
+    if (!colon.truth) throw std::invalid_argument("the built-in colon has no centreline");
+    return defaultColonFlightPath(*colon.truth);
 }
 
 BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "app/scene.h"
+#include "navigation/recorded_path.h"
 
 #include <iosfwd>
 #include <string>
@@ -40,9 +41,15 @@ struct BenchResult {
     double oracleSavingShare() const;
 };
 
-// The views: for a scene with a centreline (the synthetic colon) `frames` cameras spread along it
-// looking ahead; otherwise the scene's camera for every frame.
+// The views: `frames` poses spread evenly in time over a recorded path when one is given; else,
+// for a scene with a centreline (the synthetic colon), cameras spread along it looking ahead;
+// otherwise the scene's camera for every frame.
 std::vector<Camera> benchCameras(const Scene& scene, int frames);
+std::vector<Camera> benchCameras(const RecordedPath& path, int frames);
+
+// The recorded path shipped for the built-in colon (datasets/paths/colon-default.path.json),
+// or, when that file is not there, the same path made again from the colon's centreline.
+RecordedPath defaultColonPath(const Scene& builtInColon);
 
 BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress);

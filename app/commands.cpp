@@ -4,6 +4,9 @@
 #include "app/scene.h"
 #include "app/tradeoff.h"
 #include "datasets/volume_io.h"
+#include "navigation/centerline.h"
+#include "navigation/default_path.h"
+#include "navigation/recorded_path.h"
 #include "renderer/verify.h"
 
 #include <CLI/CLI.hpp>
@@ -230,15 +233,28 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
     return kExitOk;
 }
 
-int cmdBench(const SceneOptions& so, int frames, const std::string& modes, const std::string& jsonPath,
-             std::ostream& out, std::ostream& err) {
+int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, const std::string& modes,
+             const std::string& jsonPath, std::ostream& out, std::ostream& err) {
     Scene s = so.load(err);
+    // Views: the given path; with no scene, the built-in colon's shipped path; else the scene.
+    std::vector<Camera> cameras;
+    std::string views;
+    if (!pathFile.empty()) {
+        cameras = benchCameras(readRecordedPath(pathFile), frames);
+        views = "recorded path " + pathFile;
+    } else if (so.scene.empty()) {
+        cameras = benchCameras(defaultColonPath(s), frames);
+        views = "the built-in colon's default path (datasets/paths/colon-default.path.json)";
+    } else {
+        cameras = benchCameras(s, frames);
+    }
     BenchOptions opt;
     opt.frames = frames;
     opt.modes.clear();
     std::istringstream list(modes);
     for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));
-    const BenchResult r = runBench(s, benchCameras(s, frames), opt, err);
+    BenchResult r = runBench(s, cameras, opt, err);
+    if (!views.empty()) r.path = views;
     printBench(r, out);
     if (!jsonPath.empty()) writeFileAtomic(jsonPath, benchJson(r));
     int64_t diff = 0;
@@ -274,7 +290,9 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
     }
     opt.referenceStepVoxels = *std::min_element(opt.stepsVoxels.begin(), opt.stepsVoxels.end()) / 4.0;
     Scene s = so.load(err);
-    const std::vector<TradeoffRow> rows = runTradeoff(s, benchCameras(s, frames), opt, err);
+    const std::vector<Camera> cameras = so.scene.empty() ? benchCameras(defaultColonPath(s), frames)
+                                                         : benchCameras(s, frames);
+    const std::vector<TradeoffRow> rows = runTradeoff(s, cameras, opt, err);
     printTradeoff(rows, out);
     writeFileAtomic(csvPath, tradeoffCsv(rows));
     writeTradeoffPlot(rows, plotPath, "leapscope: image error against time per frame, " +
@@ -283,6 +301,33 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
     int64_t diff = 0;
     for (const TradeoffRow& r : rows) diff += r.diffPixelsVsNone;
     return diff == 0 ? kExitOk : kExitVerifyFailed;
+}
+
+int cmdCenterline(const SceneOptions& so, const std::string& outPath, std::ostream& out, std::ostream& err) {
+    Scene s = so.load(err);
+    std::vector<glm::dvec3> line;
+    {
+        Progress progress(err, "extracting the centreline");
+        line = extractCenterline(s.volume, CenterlineSettings{}, progress.callback());
+    }
+    writeCenterlineJson(line, outPath);
+    out << "wrote " << outPath << ": " << line.size() << " points, " << polylineLengthMm(line)
+        << " mm\n";
+    if (s.truth) {
+        const PolylineDeviation d = deviationFromPolyline(line, s.truth->centerlineMm);
+        out << "deviation from the generator's centreline: mean " << d.meanMm << " mm, max "
+            << d.maxMm << " mm\n";
+    }
+    return kExitOk;
+}
+
+int cmdMakePath(const std::string& outPath, std::ostream& out, std::ostream& err) {
+    const Scene s = SceneOptions{}.load(err);
+    const RecordedPath path = defaultColonFlightPath(*s.truth);
+    writeRecordedPath(path, outPath);
+    out << "wrote " << outPath << ": " << path.poses.size() << " poses, " << path.durationSeconds()
+        << " s through the built-in colon\n";
+    return kExitOk;
 }
 
 }  // namespace
@@ -347,6 +392,15 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
             return std::string();
         });
     bench->add_option("--json", benchJsonPath, "Write the results as JSON here");
+    std::string benchPath;
+    bench->add_option("--path", benchPath, "Recorded path to play (default: the built-in colon's)")
+        ->check(CLI::ExistingFile);
+
+    SceneOptions co;
+    std::string centerlineOut;
+    auto* cl = app.add_subcommand("centerline", "Extract the lumen's centreline from the volume");
+    co.add(cl);
+    cl->add_option("--out", centerlineOut, "JSON to write: {\"points_mm\": [[x, y, z], ...]}")->required();
 
     SceneOptions to;
     int tradeFrames = 4;
@@ -360,6 +414,11 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     trade->add_option("--sizes", tradeSizes, "Square image sizes, comma-separated (default 256,512)");
     trade->add_option("--csv", csvPath, "CSV to write (default tradeoff.csv)");
     trade->add_option("--plot", plotPath, "Plot to write (default tradeoff.png)");
+
+    std::string pathOut;
+    auto* mp = app.add_subcommand("make-path",
+                                  "Write the default autopilot path through the built-in colon");
+    mp->add_option("--out", pathOut, "Recorded path (JSON) to write")->required();
 
     std::vector<const char*> argv{"leapscope"};
     for (const std::string& a : args) argv.push_back(a.c_str());
@@ -382,6 +441,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
                          : verify->parsed() ? vo.threads
                          : bench->parsed()  ? bo.threads
                          : trade->parsed()  ? to.threads
+                         : cl->parsed()     ? co.threads
                                             : 0;
     if (nThreads > 0) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nThreads);
@@ -389,10 +449,12 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     try {
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
-        if (bench->parsed()) return cmdBench(bo, frames, benchModes, benchJsonPath, out, err);
+        if (bench->parsed()) return cmdBench(bo, benchPath, frames, benchModes, benchJsonPath, out, err);
+        if (cl->parsed()) return cmdCenterline(co, centerlineOut, out, err);
         if (trade->parsed()) {
             return cmdTradeoff(to, tradeFrames, tradeSteps, tradeSizes, csvPath, plotPath, out, err);
         }
+        if (mp->parsed()) return cmdMakePath(pathOut, out, err);
         if (mk->parsed()) return cmdMakeColon(colonOut, seed, dims, spacing, gzip, out, err);
     } catch (const CLI::Error& e) {
         err << "leapscope: " << e.what() << "\n";
