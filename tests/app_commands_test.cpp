@@ -1,6 +1,9 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
 #include "app/commands.h"
+#include "app/bench.h"
 #include "app/scene.h"
+#include "navigation/default_path.h"
+#include "navigation/recorded_path.h"
 
 #include <gtest/gtest.h>
 
@@ -155,12 +158,106 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
     EXPECT_EQ(run({"make-colon", "--out", vol.string(), "--dims", "64", "64"}).code, kExitBadInput);
 }
 
+TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
+    const fs::path json = dir_ / "bench.json";
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--json", json.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("bit-identical"), std::string::npos) << r.out;
+    std::ifstream in(json);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const char* key : {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
+                            "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\""}) {
+        EXPECT_NE(text.find(key), std::string::npos) << key;
+    }
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code, kExitBadInput);
+}
+
+TEST_F(Commands, BenchPlaysARecordedPath) {
+    RecordedPath path;
+    Camera c;
+    c.eye = {11.5, 11.5, -20};
+    c.lookAt = {11.5, 11.5, 11.5};
+    appendPose(path, poseFromCamera(0.0, c));
+    c.eye = {11.5, 14.5, -18};
+    appendPose(path, poseFromCamera(2.0, c));
+    writeRecordedPath(path, dir_ / "p.json");
+    const Result r = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "p.json").string(),
+                          "--frames", "2", "--modes", "buffer"});
+    EXPECT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("recorded path"), std::string::npos) << r.out;
+    write("bad.path.json", "{\"format\": \"leapscope-path\", \"version\": 9, \"poses\": []}");
+    const Result bad = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
+    EXPECT_EQ(bad.code, kExitBadInput);
+    EXPECT_NE(bad.err.find("bad.path.json"), std::string::npos) << bad.err;
+}
+
+TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
+    const fs::path csv = dir_ / "t.csv", png = dir_ / "t.png";
+    const Result r = run({"tradeoff", "--scene", ballScene().string(), "--frames", "1", "--sizes",
+                          "32", "--steps", "0.5,2", "--csv", csv.string(), "--plot", png.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    std::ifstream in(csv);
+    std::string header, line;
+    std::getline(in, header);
+    EXPECT_EQ(header.rfind("width,height,step_voxels,step_mm,mode,mean_ms,rms", 0), 0u) << header;
+    int rows = 0;
+    double rmsFine = -1, rmsCoarse = -1;
+    while (std::getline(in, line)) {
+        ++rows;
+        // Leaped rows match plain rows pixel for pixel: the last column is 0.
+        EXPECT_EQ(line.substr(line.rfind(',') + 1), "0") << line;
+        std::vector<std::string> f;
+        std::stringstream ls(line);
+        for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+        if (f[4] == "none") (f[2] == "0.5" ? rmsFine : rmsCoarse) = std::stod(f[6]);
+    }
+    EXPECT_EQ(rows, 4);  // 2 steps x 2 modes
+    EXPECT_LT(rmsFine, rmsCoarse) << "a finer step must be closer to the reference";
+    EXPECT_GT(fs::file_size(png), 1000u);
+    EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code, kExitBadInput);
+}
+
+TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {
+    const fs::path vol = dir_ / "c.nrrd";
+    ASSERT_EQ(run({"make-colon", "--out", vol.string(), "--dims", "128", "128", "96", "--spacing",
+                   "2.8", "2.8", "2.8"}).code, kExitOk);
+    const fs::path scene = write("c.json", R"({"volume": {"file": "c.nrrd"},
+        "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
+    const Result r = run({"centerline", "--scene", scene.string(), "--out", (dir_ / "line.json").string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("points"), std::string::npos);
+    EXPECT_TRUE(fs::exists(dir_ / "line.json"));
+}
+
 TEST(Scene, CameraOnCenterlineLooksAlongIt) {
     const std::vector<glm::dvec3> line = {{0, 0, 0}, {10, 0, 0}, {20, 0, 0}};
     const Camera c = cameraOnCenterline(line, 0.5, 5.0, 60.0);
     EXPECT_NEAR(c.eye.x, 10.0, 1e-12);
     EXPECT_NEAR(c.lookAt.x, 15.0, 1e-12);
     EXPECT_NO_THROW(CameraFrame(c, 4, 4));
+}
+
+}  // namespace
+}  // namespace leapscope
+
+namespace leapscope {
+namespace {
+
+TEST(DefaultPath, ShippedFileMatchesTheBuiltInColon) {
+    // The shipped path is made by `leapscope make-path` from the built-in colon; if the colon
+    // generator changes, this fails until the file is made again.
+    const std::filesystem::path shipped =
+        std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." / ".." / "datasets" / "paths" /
+        "colon-default.path.json";
+    const RecordedPath file = readRecordedPath(shipped);
+    const RecordedPath made = defaultColonFlightPath(generateColon(ColonParams{}).truth);
+    ASSERT_EQ(file.poses.size(), made.poses.size());
+    for (size_t i = 0; i < file.poses.size(); ++i) {
+        // JSON keeps 17 significant digits; 1e-9 mm and 1e-12 leave room for the last one.
+        EXPECT_NEAR(file.poses[i].t, made.poses[i].t, 1e-12);
+        for (int a = 0; a < 3; ++a) EXPECT_NEAR(file.poses[i].position[a], made.poses[i].position[a], 1e-9);
+        EXPECT_NEAR(file.poses[i].fovDeg, made.poses[i].fovDeg, 1e-12);
+    }
 }
 
 }  // namespace
