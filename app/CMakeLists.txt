@@ -6,6 +6,8 @@ add_library(leapscope_app_core STATIC
   plot.cpp
   scene.cpp
   tradeoff.cpp
+  fly/fly_options.cpp
+  fly/keys.cpp
 )
 target_link_libraries(leapscope_app_core
   PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer
@@ -14,5 +16,66 @@ target_link_libraries(leapscope_app_core
 # Shipped data (the default recorded path) is read from the source tree.
 target_compile_definitions(leapscope_app_core PRIVATE LEAPSCOPE_DATA_DIR="${PROJECT_SOURCE_DIR}/datasets")
 
+# The fly-through's parts that need no window (numbered files, the render worker,
+# navigation set-up, the screenshot rule): unit-tested in leapscope_tests.
+add_library(leapscope_fly_core STATIC
+  fly/navigation_setup.cpp
+  fly/numbered_file.cpp
+  fly/render_worker.cpp
+  fly/screenshot_check.cpp
+)
+target_link_libraries(leapscope_fly_core PUBLIC leapscope_app_core)
+
 add_executable(leapscope main.cpp)
 target_link_libraries(leapscope PRIVATE leapscope_app_core)
+
+# The window: GLFW + OpenGL 3.3 + Dear ImGui. Only this target links them. Debian's
+# libimgui-dev ships libimgui.so and, as example sources, the GLFW and OpenGL3 backends; those
+# may be gzip-compressed (Debian compresses large files under /usr/share/doc), so a .gz is
+# unpacked into the build folder. Without the packages leapscope builds without the window and
+# `leapscope fly` says so.
+pkg_check_modules(GLFW IMPORTED_TARGET glfw3)
+pkg_check_modules(IMGUI IMPORTED_TARGET imgui)
+find_package(OpenGL COMPONENTS OpenGL)
+set(LEAPSCOPE_IMGUI_BACKENDS_DIR "/usr/share/doc/libimgui-dev/examples/backends"
+    CACHE PATH "Folder with imgui_impl_glfw.cpp and imgui_impl_opengl3.cpp (or .cpp.gz)")
+find_path(LEAPSCOPE_IMGUI_BACKEND_INCLUDE imgui_impl_glfw.h
+          PATHS /usr/include/imgui/backends ${LEAPSCOPE_IMGUI_BACKENDS_DIR} NO_DEFAULT_PATH)
+set(backend_sources "")
+foreach(backend imgui_impl_glfw imgui_impl_opengl3)
+  set(src "${LEAPSCOPE_IMGUI_BACKENDS_DIR}/${backend}.cpp")
+  set(unpacked "${CMAKE_CURRENT_BINARY_DIR}/imgui_backends/${backend}.cpp")
+  if(EXISTS "${src}")
+    list(APPEND backend_sources "${src}")
+  elseif(EXISTS "${src}.gz")
+    file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/imgui_backends")
+    execute_process(COMMAND gzip -dc "${src}.gz" OUTPUT_FILE "${unpacked}" RESULT_VARIABLE rc)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR "cannot unpack ${src}.gz")
+    endif()
+    list(APPEND backend_sources "${unpacked}")
+  endif()
+endforeach()
+list(LENGTH backend_sources backend_count)
+
+if(GLFW_FOUND AND IMGUI_FOUND AND OpenGL_OpenGL_FOUND AND LEAPSCOPE_IMGUI_BACKEND_INCLUDE
+   AND backend_count EQUAL 2)
+  add_library(leapscope_imgui_backends STATIC ${backend_sources})
+  target_include_directories(leapscope_imgui_backends PUBLIC ${LEAPSCOPE_IMGUI_BACKEND_INCLUDE})
+  target_link_libraries(leapscope_imgui_backends PUBLIC PkgConfig::IMGUI PkgConfig::GLFW OpenGL::OpenGL
+                        ${CMAKE_DL_LIBS})
+
+  add_library(leapscope_fly STATIC fly/fly_app.cpp fly/overlay.cpp)
+  target_link_libraries(leapscope_fly PUBLIC leapscope_fly_core leapscope_imgui_backends
+                        PRIVATE PkgConfig::OIIO)
+  target_link_libraries(leapscope PRIVATE leapscope_fly)
+  target_compile_definitions(leapscope PRIVATE LEAPSCOPE_HAVE_FLY=1)
+  set(LEAPSCOPE_HAVE_FLY ON PARENT_SCOPE)
+else()
+  message(WARNING "GLFW, Dear ImGui (with its backends) or OpenGL not found: building leapscope "
+                  "without the fly-through window (scripts/install-deps.sh installs them)")
+endif()
+
+# The headless screenshot check: `leapscope fly` under Xvfb, then the pixel rule.
+add_executable(leapscope_shot_check fly/shot_check_main.cpp)
+target_link_libraries(leapscope_shot_check PRIVATE leapscope_fly_core PkgConfig::OIIO)

@@ -1,6 +1,8 @@
 #include "app/commands.h"
 
 #include "app/bench.h"
+#include "app/fly/fly_options.h"
+#include "app/fly/keys.h"
 #include "app/scene.h"
 #include "app/tradeoff.h"
 #include "datasets/volume_io.h"
@@ -15,6 +17,7 @@
 #include <tbb/info.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -330,15 +333,119 @@ int cmdMakePath(const std::string& outPath, std::ostream& out, std::ostream& err
     return kExitOk;
 }
 
+// Options of `leapscope fly` (and of `leapscope` with no arguments).
+struct FlyCommandOptions {
+    std::string scene, volume, path, size, shading, leap, screenshot;
+    int threads = 0, frames = 0;
+    double step = 0.0;
+    bool verify = false, noAdaptive = false;
+};
+
+// "WxH" with 1..16384, else CLI::ValidationError naming the option.
+void parseSize(const std::string& text, const std::string& option, int& w, int& h) {
+    char x = 0;
+    std::istringstream in(text);
+    if (!(in >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384 || !in.eof()) {
+        throw CLI::ValidationError(option, "expected WxH with 1..16384, got '" + text + "'");
+    }
+}
+
+int cmdFly(const FlyCommandOptions& o, std::ostream& out, std::ostream& err) {
+    if (!flyRunner) {
+        err << "leapscope fly: this leapscope was built without the window (GLFW, Dear ImGui "
+               "and OpenGL were not found; scripts/install-deps.sh installs them). The headless "
+               "commands render, verify and bench work.\n";
+        return kExitBadInput;
+    }
+    FlyOptions f;
+    if (!o.size.empty()) parseSize(o.size, "--size", f.width, f.height);
+    if (!o.frames && !o.screenshot.empty()) {
+        throw CLI::ValidationError("--screenshot", "needs --frames N (batch mode)");
+    }
+    f.builtInColon = o.scene.empty() && o.volume.empty();
+    f.pathFile = o.path;
+    f.frames = o.frames;
+    f.screenshot = o.screenshot;
+    f.verify = o.verify;
+    f.adaptive = !o.noAdaptive;
+    f.loadScene = [o](std::ostream& e) {
+        Scene s;
+        if (!o.volume.empty()) {
+            // A bare volume: the colon preset, a camera at its centre (the flight then starts
+            // on the extracted centreline), a step of half the finest spacing.
+            s.volume = loadVolume(o.volume);
+            s.volumeDescription = o.volume;
+            s.tf = transferFunctionPreset("colon");
+            const glm::dvec3 c = 0.5 * (s.volume.boundsMinMm() + s.volume.boundsMaxMm());
+            s.camera.eye = c;
+            s.camera.lookAt = c + glm::dvec3(0.0, 0.0, 10.0);
+            s.camera.fovYDeg = 70.0;
+            const glm::dvec3 sp = s.volume.spacing();
+            s.settings.stepMm = 0.5 * std::min({sp.x, sp.y, sp.z});
+            s.settings.shading = true;
+        } else {
+            Progress progress(e, "preparing the synthetic colon");
+            s = o.scene.empty() ? defaultColonScene(progress.callback())
+                                : loadScene(o.scene, progress.callback());
+        }
+        if (o.step > 0.0) s.settings.stepMm = o.step;
+        if (!o.shading.empty()) s.settings.shading = o.shading == "on";
+        if (!o.leap.empty()) s.settings.leap = parseLeapMode(o.leap);
+        return s;
+    };
+    return flyRunner(f, out, err);
+}
+
+std::string flyKeysFooter() {
+    std::string text = "Keys in the window:\n";
+    for (const KeyHelp& k : keyHelp()) {
+        std::string keys = k.keys;
+        keys.resize(std::max<size_t>(keys.size() + 1, 22), ' ');
+        text += "  " + keys + k.what + "\n";
+    }
+    text += "Without a display the window cannot open (exit 2): use render, verify or bench, or\n"
+            "xvfb-run -a leapscope fly --frames 10 --screenshot shot.png for a headless check.";
+    return text;
+}
+
 }  // namespace
 
 int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
     CLI::App app{"leapscope: virtual endoscopy by CPU ray casting with exact light-weight space "
                  "leaping (Lakare & Kaufman 2004).\nExit codes: 0 success, 1 verification "
-                 "failed, 2 bad usage or bad input.",
+                 "failed, 2 bad usage or bad input.\nWith no command, 'leapscope' opens the "
+                 "fly-through window on the built-in synthetic colon (leapscope fly).",
                  "leapscope"};
     app.require_subcommand(1);
     app.footer("Run 'leapscope COMMAND --help' for a command's options.");
+
+    FlyCommandOptions fo;
+    auto* fly = app.add_subcommand(
+        "fly", "Fly through the colon in a window (the default): autopilot along the centreline, "
+               "live statistics, side-by-side verification");
+    auto* flyScene = fly->add_option("--scene", fo.scene, "Scene file (JSON); default: the built-in colon")
+                         ->check(CLI::ExistingFile);
+    fly->add_option("--volume", fo.volume, "A CT volume (.nrrd, .nhdr, .mhd, .mha) to fly through, "
+                                           "with the colon preset")
+        ->check(CLI::ExistingFile)
+        ->excludes(flyScene);
+    fly->add_option("--path", fo.path, "Recorded path (JSON) for F6 to play")->check(CLI::ExistingFile);
+    fly->add_option("--size", fo.size, "Window size WxH (default 1024x768)");
+    fly->add_option("--threads", fo.threads, "Render threads (default: all hardware threads)")
+        ->check(CLI::Range(1, 1024));
+    fly->add_option("--step", fo.step, "Sample step in mm, overriding the scene")->check(CLI::PositiveNumber);
+    fly->add_option("--shading", fo.shading, "Gradient shading on or off, overriding the scene")
+        ->check(CLI::IsMember({"on", "off"}));
+    fly->add_option("--leap", fo.leap, "Leap mode to start with: none, buffer or oracle")
+        ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+    fly->add_flag("--verify", fo.verify, "Start in verification mode (leap buffer | plain)");
+    fly->add_flag("--no-adaptive", fo.noAdaptive, "Always render at full resolution");
+    fly->add_option("--frames", fo.frames, "Batch mode: fly the autopilot for N frames, then exit "
+                                           "(exit 1 if verification found a difference)")
+        ->check(CLI::Range(1, 1000000));
+    fly->add_option("--screenshot", fo.screenshot, "Batch mode: write the window (with the "
+                                                   "overlay) to this PNG after the last frame");
+    fly->footer(flyKeysFooter());
 
     SceneOptions so;
     std::string leap, outPath, statsPath, diffPath, mode = "buffer";
@@ -422,6 +529,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
 
     std::vector<const char*> argv{"leapscope"};
     for (const std::string& a : args) argv.push_back(a.c_str());
+    if (args.empty()) argv.push_back("fly");  // no arguments: the window
     try {
         app.parse(static_cast<int>(argv.size()), argv.data());
     } catch (const CLI::CallForHelp&) {
@@ -437,7 +545,8 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     }
 
     std::unique_ptr<tbb::global_control> threads;
-    const int nThreads = render->parsed()   ? so.threads
+    const int nThreads = fly->parsed()      ? fo.threads
+                         : render->parsed() ? so.threads
                          : verify->parsed() ? vo.threads
                          : bench->parsed()  ? bo.threads
                          : trade->parsed()  ? to.threads
@@ -447,6 +556,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nThreads);
     }
     try {
+        if (fly->parsed()) return cmdFly(fo, out, err);
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
         if (bench->parsed()) return cmdBench(bo, benchPath, frames, benchModes, benchJsonPath, out, err);

@@ -9,3 +9,21 @@ target_compile_definitions(leapscope_tests PRIVATE
   LEAPSCOPE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 include(GoogleTest)
 gtest_discover_tests(leapscope_tests DISCOVERY_TIMEOUT 120)
+
+# The fly-through window (app/fly/): its window-free parts are in the test binary; the window
+# itself is checked headless, under Xvfb, by app/fly/fly_headless_test.sh.
+target_link_libraries(leapscope_tests PRIVATE leapscope_fly_core)
+if(LEAPSCOPE_HAVE_FLY)
+  set(fly_test_script ${PROJECT_SOURCE_DIR}/app/fly/fly_headless_test.sh)
+  set(fly_test_dir ${CMAKE_CURRENT_BINARY_DIR}/fly)
+  add_test(NAME fly_screenshot_headless
+           COMMAND sh ${fly_test_script} shot $<TARGET_FILE:leapscope>
+                   $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-shot)
+  add_test(NAME fly_verify_headless
+           COMMAND sh ${fly_test_script} shot $<TARGET_FILE:leapscope>
+                   $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-verify-shot --verify)
+  add_test(NAME fly_without_display COMMAND sh ${fly_test_script} nodisplay $<TARGET_FILE:leapscope>)
+  set_tests_properties(fly_screenshot_headless fly_verify_headless PROPERTIES
+                       TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
+  set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
+endif()

@@ -1,0 +1,53 @@
+#!/bin/sh
+# CTest driver for the fly-through window without a screen (tests/CMakeLists.txt).
+#   fly_headless_test.sh shot LEAPSCOPE CHECKER OUTDIR NAME [fly options...]
+#       leapscope fly under Xvfb for a few frames, then the screenshot rule; exit 77 (skip)
+#       only when xvfb-run is not installed.
+#   fly_headless_test.sh nodisplay LEAPSCOPE
+#       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
+set -u
+mode=$1
+leapscope=$2
+case "$mode" in
+shot)
+    checker=$3 outdir=$4 name=$5
+    shift 5
+    if ! command -v xvfb-run >/dev/null 2>&1; then
+        echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
+        exit 77
+    fi
+    mkdir -p "$outdir"
+    shot="$outdir/$name.png"
+    rm -f "$shot"
+    # The colon's cache inside the build folder, so a clean build starts clean.
+    LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
+        xvfb-run -a -s "-screen 0 1280x800x24" \
+        "$leapscope" fly --size 256x256 --frames 10 --screenshot "$shot" "$@"
+    rc=$?
+    if [ $rc -ne 0 ]; then
+        echo "FAIL: leapscope fly exited with $rc"
+        exit 1
+    fi
+    exec "$checker" "$shot"
+    ;;
+nodisplay)
+    out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
+    rc=$?
+    echo "$out"
+    if [ $rc -ne 2 ]; then
+        echo "FAIL: expected exit 2 without a display, got $rc"
+        exit 1
+    fi
+    for word in "cannot open a window" "render" "verify" "bench"; do
+        if ! printf '%s' "$out" | grep -q "$word"; then
+            echo "FAIL: the message does not mention '$word'"
+            exit 1
+        fi
+    done
+    echo "PASS"
+    ;;
+*)
+    echo "usage: $0 shot|nodisplay ..." >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,127 @@
+#include "app/fly/keys.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace leapscope {
+
+FlyAction actionForKey(Key key) {
+    switch (key) {
+        case Key::Space:
+            return FlyAction::ToggleAutopilot;
+        case Key::R:
+            return FlyAction::ReverseDirection;
+        case Key::Plus:
+            return FlyAction::SpeedUp;
+        case Key::Minus:
+            return FlyAction::SpeedDown;
+        case Key::L:
+            return FlyAction::CycleLeapMode;
+        case Key::V:
+            return FlyAction::ToggleVerification;
+        case Key::F5:
+            return FlyAction::ToggleRecording;
+        case Key::F6:
+            return FlyAction::PlayPath;
+        case Key::F12:
+        case Key::P:
+            return FlyAction::Screenshot;
+        case Key::H:
+        case Key::F1:
+            return FlyAction::ToggleHelp;
+        case Key::Escape:
+            return FlyAction::Quit;
+        default:
+            return FlyAction::None;  // movement keys act while held, not on press
+    }
+}
+
+bool applyPilotAction(PilotState& pilot, FlyAction action) {
+    switch (action) {
+        case FlyAction::ToggleAutopilot:
+            pilot.autopilot = !pilot.autopilot;
+            return true;
+        case FlyAction::ReverseDirection:
+            pilot.reverse = !pilot.reverse;
+            return true;
+        case FlyAction::SpeedUp:
+            pilot.speedScale = std::min(pilot.speedScale * kSpeedStep, kMaxSpeedScale);
+            return true;
+        case FlyAction::SpeedDown:
+            pilot.speedScale = std::max(pilot.speedScale / kSpeedStep, kMinSpeedScale);
+            return true;
+        default:
+            return false;
+    }
+}
+
+LeapMode nextLeapMode(LeapMode mode) {
+    switch (mode) {
+        case LeapMode::None:
+            return LeapMode::Buffer;
+        case LeapMode::Buffer:
+            return LeapMode::Oracle;
+        case LeapMode::Oracle:
+            return LeapMode::None;
+    }
+    return LeapMode::Buffer;
+}
+
+namespace {
+
+float axis(bool positive, bool negative) {
+    return (positive ? 1.0f : 0.0f) - (negative ? 1.0f : 0.0f);
+}
+
+// Axis value that turns `deg` degrees in dt at full rate `rate`, clamped to [-1, 1].
+float dragAxis(double deg, double dt, double rate) {
+    if (dt <= 0.0 || rate <= 0.0 || !std::isfinite(deg)) return 0.0f;
+    return static_cast<float>(std::clamp(deg / (rate * dt), -1.0, 1.0));
+}
+
+}  // namespace
+
+FlightInput flightInputFromKeys(const HeldKeys& k, double mouseDx, double mouseDy, double dtSeconds,
+                                double turnDegPerS, PilotState& pilot) {
+    FlightInput in;
+    in.forward = axis(k[Key::W], k[Key::S]);
+    in.strafe = axis(k[Key::D], k[Key::A]);
+    // yaw > 0 turns left, pitch > 0 looks up (flight.h); dragging right turns right and
+    // dragging down looks down, as mouse look does in games.
+    in.yaw = std::clamp(axis(k[Key::Left], k[Key::Right]) -
+                            dragAxis(mouseDx * kMouseDegPerPixel, dtSeconds, turnDegPerS),
+                        -1.0f, 1.0f);
+    in.pitch = std::clamp(axis(k[Key::Up], k[Key::Down]) -
+                              dragAxis(mouseDy * kMouseDegPerPixel, dtSeconds, turnDegPerS),
+                          -1.0f, 1.0f);
+    in.roll = axis(k[Key::E], k[Key::Q]);
+    const bool manual =
+        in.forward != 0 || in.strafe != 0 || in.yaw != 0 || in.pitch != 0 || in.roll != 0;
+    if (manual) pilot.autopilot = false;
+    in.autopilot = pilot.autopilot;
+    in.reverse = pilot.reverse;
+    in.speedScale = pilot.speedScale;
+    return in;
+}
+
+const std::vector<KeyHelp>& keyHelp() {
+    static const std::vector<KeyHelp> help{
+        {"W / S", "fly forward / back"},
+        {"A / D", "strafe left / right"},
+        {"Arrows, mouse drag", "look around"},
+        {"Q / E", "roll left / right"},
+        {"Space", "autopilot on / off (manual keys take over)"},
+        {"R", "reverse the autopilot's direction"},
+        {"+ / -", "faster / slower"},
+        {"L", "cycle leap mode: none, buffer, oracle"},
+        {"V", "verification: leap buffer left, plain ray casting right"},
+        {"F5", "record a path / stop and save it (leapscope-path-NNN.json)"},
+        {"F6", "play the last recorded path (or --path) / stop"},
+        {"F12 or P", "screenshot of the window (leapscope-shot-NNN.png)"},
+        {"H or F1", "this help"},
+        {"Esc", "quit"},
+    };
+    return help;
+}
+
+}  // namespace leapscope

@@ -1,0 +1,26 @@
+// The flight for the fly-through window: a FlightController over the lumen's distance field,
+// following the colon's truth centreline or one extracted from the volume.
+#pragma once
+
+#include <iosfwd>
+#include <memory>
+#include <string>
+
+#include "app/scene.h"
+#include "navigation/flight.h"
+
+namespace leapscope {
+
+struct FlyNavigation {
+    std::unique_ptr<FlightController> flight;
+    bool autopilotAvailable = false;
+    std::string note;  // shown in the overlay when something is missing (why: manual flight)
+};
+
+// Segments the lumen and uses the scene's truth centreline when there is one, else extracts a
+// centreline. When that fails the flight is manual along the scene camera (no autopilot);
+// when even the lumen fails, manual flight without walls inside a box around the volume.
+// Progress and notes go to `err`.
+FlyNavigation setUpNavigation(const Scene& scene, std::ostream& err);
+
+}  // namespace leapscope
