@@ -198,7 +198,8 @@ struct Frame {
         glm::dvec3 ov, dv;
         setUp(x + 0.5, y + 0.5, r, ov, dv);
         double t0, t1;
-        latticeRange(clipToBox(ov, dv, boxLo, boxHi, t0, t1), t0, t1, dtD, r.jBegin, r.jEnd);
+        const bool inside = clipToBox(ov, dv, boxLo, boxHi, t0, t1);  // before t0, t1 are read
+        latticeRange(inside, t0, t1, dtD, r.jBegin, r.jEnd);
         const bool grown = clipToBox(ov, dv, growLo, growHi, t0, t1);
         latticeRange(grown, t0, t1, dtD, j0, j1);
         if (!grown || j0 >= j1) j0 = j1 = kMaxSampleIndex;
@@ -568,7 +569,10 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
         f.blocks = f.jCapBlock >= 4;
         tReachBlock = std::min(tMax, (f.jCapBlock + 1) * f.dtD);
     } else {
-        for (int a = 0; a < 3; ++a) bBias[a] = 2.0 * bias[a] + blockPx * f.cam.pixelMm() / f.spacing[a];
+        // bias already holds the detector's one pixel pitch: add the distance to the centre.
+        for (int a = 0; a < 3; ++a) {
+            bBias[a] = 2.0 * bias[a] + (blockPx - 1.0) * (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
+        }
         f.blocks = blockPx * f.cam.pixelMm() / muMin <= blockMax;
         f.jCapBlock = kMaxSampleIndex - 1;
         tReachBlock = tMax;

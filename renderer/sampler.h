@@ -12,6 +12,8 @@
 #include <glm/vec3.hpp>
 
 #include <cstdint>
+#include <limits>
+#include <type_traits>
 
 namespace leapscope {
 
@@ -21,6 +23,31 @@ struct CellBox {
     bool contains(const CellBox& b) const {
         return lo.x <= b.lo.x && lo.y <= b.lo.y && lo.z <= b.lo.z && hi.x >= b.hi.x &&
                hi.y >= b.hi.y && hi.z >= b.hi.z;
+    }
+};
+
+// Running min/max over voxels. For float voxels a NaN widens the range to everything: a NaN
+// corner makes every sample of its cell NaN, which classifies as the table's first entry, and a
+// box mixes such cells with others, so only the whole table is a safe answer. (Loaders replace
+// NaN anyway, see volume.h; this keeps render() exact for volumes that were never sanitized.)
+template <typename T>
+struct RangeAccumulator {
+    T mn, mx;
+    bool nan = false;
+    explicit RangeAccumulator(T first) : mn(first), mx(first) { add(first); }
+    void add(T v) {
+        if constexpr (std::is_floating_point_v<T>) nan = nan || v != v;
+        mn = v < mn ? v : mn;
+        mx = v > mx ? v : mx;
+    }
+    void result(float& lo, float& hi) const {
+        if (nan) {
+            lo = -std::numeric_limits<float>::infinity();
+            hi = std::numeric_limits<float>::infinity();
+            return;
+        }
+        lo = static_cast<float>(mn);
+        hi = static_cast<float>(mx);
     }
 };
 
@@ -125,34 +152,24 @@ public:
                                    stride_[1] * y1};
             const int64_t zs[3] = {stride_[2] * b.lo.z, stride_[2] * ((b.lo.z + z1 + 1) / 2),
                                    stride_[2] * z1};
-            T mn = data_[xs[0] + ys[0] + zs[0]], mx = mn;
+            RangeAccumulator<T> r(data_[xs[0] + ys[0] + zs[0]]);
             for (int z = 0; z < 3; ++z) {
                 for (int y = 0; y < 3; ++y) {
                     const T* row = data_ + ys[y] + zs[z];
-                    for (int x = 0; x < 3; ++x) {
-                        const T v = row[xs[x]];
-                        mn = v < mn ? v : mn;
-                        mx = v > mx ? v : mx;
-                    }
+                    for (int x = 0; x < 3; ++x) r.add(row[xs[x]]);
                 }
             }
-            lo = static_cast<float>(mn);
-            hi = static_cast<float>(mx);
+            r.result(lo, hi);
             return;
         }
-        T mn = data_[b.lo.x + stride_[1] * b.lo.y + stride_[2] * b.lo.z], mx = mn;
+        RangeAccumulator<T> r(data_[b.lo.x + stride_[1] * b.lo.y + stride_[2] * b.lo.z]);
         for (int z = b.lo.z; z <= z1; ++z) {
             for (int y = b.lo.y; y <= y1; ++y) {
                 const T* row = data_ + stride_[1] * y + stride_[2] * z;
-                for (int x = b.lo.x; x <= x1; ++x) {
-                    const T v = row[x];
-                    mn = v < mn ? v : mn;
-                    mx = v > mx ? v : mx;
-                }
+                for (int x = b.lo.x; x <= x1; ++x) r.add(row[x]);
             }
         }
-        lo = static_cast<float>(mn);
-        hi = static_cast<float>(mx);
+        r.result(lo, hi);
     }
 
     // Range over the 8 corners of one cell (the oracle's and the backtracking's test).
@@ -160,13 +177,9 @@ public:
         const T* c = data_ + (cell.x + stride_[1] * cell.y + stride_[2] * cell.z);
         const int64_t ox = next_[0], oy = next_[1], oz = next_[2];
         const T v[8] = {c[0], c[ox], c[oy], c[ox + oy], c[oz], c[ox + oz], c[oy + oz], c[ox + oy + oz]};
-        T mn = v[0], mx = v[0];
-        for (int i = 1; i < 8; ++i) {
-            mn = v[i] < mn ? v[i] : mn;
-            mx = v[i] > mx ? v[i] : mx;
-        }
-        lo = static_cast<float>(mn);
-        hi = static_cast<float>(mx);
+        RangeAccumulator<T> r(v[0]);
+        for (int i = 1; i < 8; ++i) r.add(v[i]);
+        r.result(lo, hi);
     }
 
 private:

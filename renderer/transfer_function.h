@@ -85,6 +85,9 @@ public:
     bool rangeIsEmpty(float lo, float hi) const {
         const float mag = -lo > hi ? -lo : hi;  // max(|lo|, |hi|) since lo <= hi
         const float margin = kTrilinearRelError * mag + kTrilinearAbsError;
+        // Infinite corners (an unsanitized f32 volume) make the margin infinite or NaN;
+        // position() sends -inf and NaN to 0 and +inf to the last entry, so the test then
+        // covers the whole table.
         const int e0 = segment(position(lo - margin));
         const int e1 = segment(position(hi + margin)) + 1;
         return nextOpaque_[e0] > e1;

@@ -38,6 +38,12 @@ Volume::Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm, glm::dve
                 << " x " << dims.z;
             throw std::invalid_argument(msg.str());
         }
+        if (dims[a] > kMaxAxisVoxels) {
+            std::ostringstream msg;
+            msg << "volume axis of " << dims[a] << " voxels is longer than the " << kMaxAxisVoxels
+                << " that float sample positions can address";
+            throw std::invalid_argument(msg.str());
+        }
         if (!std::isfinite(spacingMm[a]) || spacingMm[a] <= 0.0) {
             std::ostringstream msg;
             msg << "voxel spacing must be finite and positive, got " << spacingMm.x << " "

@@ -32,6 +32,9 @@ enum class VoxelType { U8, U16, I16, F32 };
 const char* voxelTypeName(VoxelType type);
 size_t voxelTypeSize(VoxelType type);
 
+// Longest axis: sample positions are floats, exact for integers up to 2^24.
+constexpr int64_t kMaxAxisVoxels = int64_t(1) << 24;
+
 // Finite bound for f32 voxels (see the header comment). 1e18 squared times 3 is below FLT_MAX.
 constexpr float kMaxVoxelMagnitude = 1e18f;
 
@@ -46,7 +49,8 @@ class Volume {
 public:
     Volume() = default;
 
-    // Allocates a zero-filled volume. Throws std::invalid_argument on a non-positive size,
+    // Allocates a zero-filled volume. Throws std::invalid_argument on a non-positive size, an
+    // axis longer than kMaxAxisVoxels,
     // non-finite or non-positive spacing, non-finite origin, or a byte count that overflows.
     Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm = glm::dvec3(1.0),
            glm::dvec3 originMm = glm::dvec3(0.0));
@@ -59,8 +63,9 @@ public:
     size_t byteCount() const { return bytes_.size(); }
 
     // Linear index of voxel (i, j, k), 64-bit so volumes past 2^32 voxels index correctly.
-    int64_t index(int64_t i, int64_t j, int64_t k) const {
-        return i + dims_.x * (j + dims_.y * k);
+    int64_t index(int64_t i, int64_t j, int64_t k) const { return linearIndex(dims_, i, j, k); }
+    static int64_t linearIndex(glm::i64vec3 dims, int64_t i, int64_t j, int64_t k) {
+        return i + dims.x * (j + dims.y * k);
     }
 
     // Typed access; T must match type() (checked, throws std::logic_error).

@@ -67,6 +67,8 @@ TEST(RaycasterAnalytic, HomogeneousSlabHasClosedFormOpacity) {
     // samples j = 38 .. 198, 161 of them.
     const int n = 161;
     const double expected = 1.0 - std::pow(1.0 - a, n * s.stepMm / s.referenceStepMm);
+    const Image plain = renderWith(v, tf, c, 8, 8, s, LeapMode::None);
+    EXPECT_TRUE(compareImages(renderWith(v, tf, c, 8, 8, s, LeapMode::Buffer), plain).pass());
     for (LeapMode mode : {LeapMode::None, LeapMode::Buffer}) {
         const Image img = renderWith(v, tf, c, 8, 8, s, mode);
         const glm::vec4 p = img.at(4, 4);

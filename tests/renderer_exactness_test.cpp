@@ -131,8 +131,10 @@ Volume randomVolume(Rng& rng, std::string& what) {
                              std::numeric_limits<float>::infinity(),
                              -std::numeric_limits<float>::infinity()};
         d[rng.integer(0, int(v.voxelCount() - 1))] = bad[rng.integer(0, 2)];
-        v.sanitize();
-        what += " + non-finite";
+        // Loaders sanitize; render() must stay exact for volumes nobody sanitized, too.
+        const bool sanitized = rng.chance(0.5);
+        if (sanitized) v.sanitize();
+        what += sanitized ? " + non-finite (sanitized)" : " + non-finite (raw)";
     }
     return v;
 }

@@ -135,6 +135,21 @@ std::vector<StiffCase> stiffCases() {
                     perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}));
         add(c);
     }
+    {
+        // Review counterexample: a NaN voxel that nobody sanitized, and a transfer function
+        // opaque at its low end (where NaN samples classify) but clear at the data's value.
+        StiffCase c = make("UnsanitizedNaNVoxel",
+                           [] {
+                               Volume v(VoxelType::F32, {16, 16, 16});
+                               float* d = v.data<float>();
+                               for (int64_t i = 0; i < v.voxelCount(); ++i) d[i] = 100.0f;
+                               d[v.index(8, 8, 8)] = std::numeric_limits<float>::quiet_NaN();
+                               return v;
+                           },
+                           TransferFunction({{0.0, {1, 0, 0, 1}}, {10.0, {1, 1, 1, 0}}, {200.0, {1, 1, 1, 0}}}),
+                           perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}, 40), 64, 64);
+        add(c);
+    }
     return cs;
 }
 

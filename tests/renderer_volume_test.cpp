@@ -9,20 +9,23 @@ namespace leapscope {
 namespace {
 
 TEST(Volume, IndexesPast32BitsWithoutOverflow) {
-    // Only the arithmetic: a 2^33-voxel volume is not allocated here.
+    // The same arithmetic Volume::index uses, on a 2^33-voxel grid (not allocated here).
+    const glm::i64vec3 dims{2048, 2048, 2048};
+    EXPECT_EQ(Volume::linearIndex(dims, 2047, 2047, 2047), int64_t(8589934591));
+    EXPECT_EQ(Volume::linearIndex(dims, 0, 0, 1024), int64_t(1) << 32);
     Volume v(VoxelType::U8, {4, 4, 4});
     EXPECT_EQ(v.index(3, 3, 3), 63);
-    const int64_t nx = 2048, ny = 2048;
-    const int64_t k = 2047;
-    EXPECT_EQ(int64_t(2047) + nx * (2047 + ny * k), int64_t(8589934591));
+    EXPECT_EQ(v.index(1, 2, 3), Volume::linearIndex({4, 4, 4}, 1, 2, 3));
 }
 
 TEST(Volume, RejectsBadSizesAndSpacing) {
     EXPECT_THROW(Volume(VoxelType::U8, {0, 1, 1}), std::invalid_argument);
     EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {0.0, 1.0, 1.0}), std::invalid_argument);
     EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {std::nan(""), 1.0, 1.0}), std::invalid_argument);
-    const int64_t big = int64_t(1) << 40;
-    EXPECT_THROW(Volume(VoxelType::F32, {big, big, big}), std::invalid_argument);
+    const int64_t big = int64_t(1) << 22;
+    EXPECT_THROW(Volume(VoxelType::F32, {big, big, big}), std::invalid_argument);  // overflow
+    // An axis past 2^24 voxels cannot be addressed by float sample positions.
+    EXPECT_THROW(Volume(VoxelType::U8, {kMaxAxisVoxels + 1, 1, 1}), std::invalid_argument);
 }
 
 TEST(Volume, SanitizesNonFiniteFloatVoxels) {
