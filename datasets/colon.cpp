@@ -9,6 +9,8 @@
 // handful of segments instead of the whole course, and cells far from the colon are plain fat.
 #include "datasets/synthetic.h"
 
+#include "datasets/catmull_rom.h"
+
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <glm/common.hpp>
@@ -82,23 +84,6 @@ double smoothstep01(double t) {
     return t * t * (3.0 - 2.0 * t);
 }
 
-// Centripetal Catmull-Rom between p1 and p2 (Barry-Goldman pyramid), t in [0, 1]; the
-// centripetal knots keep the curve free of cusps and self-loops within a segment.
-glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2,
-                      const glm::dvec3& p3, double t) {
-    const double t0 = 0.0;
-    const double t1 = t0 + std::sqrt(length(p1 - p0));
-    const double t2 = t1 + std::sqrt(length(p2 - p1));
-    const double t3 = t2 + std::sqrt(length(p3 - p2));
-    const double u = t1 + t * (t2 - t1);
-    const glm::dvec3 a1 = ((t1 - u) * p0 + (u - t0) * p1) / (t1 - t0);
-    const glm::dvec3 a2 = ((t2 - u) * p1 + (u - t1) * p2) / (t2 - t1);
-    const glm::dvec3 a3 = ((t3 - u) * p2 + (u - t2) * p3) / (t3 - t2);
-    const glm::dvec3 b1 = ((t2 - u) * a1 + (u - t0) * a2) / (t2 - t0);
-    const glm::dvec3 b2 = ((t3 - u) * a2 + (u - t1) * a3) / (t3 - t1);
-    return ((t2 - u) * b1 + (u - t1) * b2) / (t2 - t1);
-}
-
 // The lumen axis with everything the voxel pass needs per ~1 mm sample.
 struct Course {
     std::vector<glm::dvec3> point, normal, binormal;
@@ -136,7 +121,7 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
     };
     const auto evalAt = [&](double u) {  // u in [0, kControlCount - 1]
         const int s = std::min(int(u), kControlCount - 2);
-        return catmullRom(controlAt(s - 1), controlAt(s), controlAt(s + 1), controlAt(s + 2),
+        return centripetalCatmullRom(controlAt(s - 1), controlAt(s), controlAt(s + 1), controlAt(s + 2),
                           u - s);
     };
 

@@ -1,5 +1,7 @@
 #include "navigation/recorded_path.h"
 
+#include "datasets/catmull_rom.h"
+
 #include <algorithm>
 #include <cmath>
 #include <glm/geometric.hpp>
@@ -45,17 +47,6 @@ std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
 }
 
 std::string poseKey(size_t i, const std::string& key) { return dotted(indexed("poses", i), key); }
-
-// Barry-Goldman pyramid for a Catmull-Rom segment between knots t1 and t2.
-glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2,
-                      const glm::dvec3& p3, double t0, double t1, double t2, double t3, double u) {
-    const glm::dvec3 a1 = ((t1 - u) * p0 + (u - t0) * p1) / (t1 - t0);
-    const glm::dvec3 a2 = ((t2 - u) * p1 + (u - t1) * p2) / (t2 - t1);
-    const glm::dvec3 a3 = ((t3 - u) * p2 + (u - t2) * p3) / (t3 - t2);
-    const glm::dvec3 b1 = ((t2 - u) * a1 + (u - t0) * a2) / (t2 - t0);
-    const glm::dvec3 b2 = ((t3 - u) * a2 + (u - t1) * a3) / (t3 - t1);
-    return ((t2 - u) * b1 + (u - t1) * b2) / (t2 - t1);
-}
 
 }  // namespace
 

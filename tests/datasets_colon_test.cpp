@@ -5,6 +5,8 @@
 #include "datasets/volume_io.h"
 
 #include <gtest/gtest.h>
+
+#include "tests/test_util.h"
 #include <oneapi/tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
@@ -23,15 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path testDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "_" + info->name();
-    for (char& c : name) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-    const fs::path dir = fs::path(::testing::TempDir()) / "leapscope_datasets" / name;
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
+using test::testDir;
 
 // 256 x 256 x 192 mm at 2 mm voxels, as the brief's small test colon.
 ColonParams smallColon(uint64_t seed = 1) { return {seed, {128, 128, 96}, glm::dvec3(2.0)}; }

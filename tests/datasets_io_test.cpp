@@ -5,6 +5,8 @@
 #include "datasets/volume_io.h"
 
 #include <gtest/gtest.h>
+
+#include "tests/test_util.h"
 #include <zlib.h>
 
 #include <cmath>
@@ -19,15 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // A fresh, empty folder for the running test.
-fs::path testDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "_" + info->name();
-    for (char& c : name) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-    const fs::path dir = fs::path(::testing::TempDir()) / "leapscope_datasets" / name;
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
+using test::testDir;
 
 void writeFile(const fs::path& path, const std::string& bytes) {
     std::FILE* f = std::fopen(path.c_str(), "wb");

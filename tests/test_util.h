@@ -6,7 +6,11 @@
 #include "renderer/transfer_function.h"
 #include "renderer/volume.h"
 
+#include <gtest/gtest.h>
+
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -31,6 +35,18 @@ public:
 private:
     uint64_t s_;
 };
+
+// A new, empty folder for the running test: <gtest TempDir>/leapscope_tests/<suite>_<test>.
+inline std::filesystem::path testDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+    for (char& c : name) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+    const std::filesystem::path dir =
+        std::filesystem::path(::testing::TempDir()) / "leapscope_tests" / name;
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    return dir;
+}
 
 inline std::string describe(const Camera& c, int w, int h, const RenderSettings& s) {
     std::ostringstream o;
