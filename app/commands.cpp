@@ -417,7 +417,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
                  "fly-through window on the built-in synthetic colon (leapscope fly).",
                  "leapscope"};
     app.require_subcommand(1);
-    app.footer("Run 'leapscope COMMAND --help' for a command's options.");
+    app.footer("Run 'leapscope COMMAND --help' for a command's options.\n");
 
     FlyCommandOptions fo;
     auto* fly = app.add_subcommand(
