@@ -2,6 +2,7 @@
 // (poll, NewFrame, panels, Render, RenderDrawData, swap), shutdown in reverse.
 #include "app/fly/fly_app.h"
 
+#include "app/bench.h"
 #include "app/commands.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
@@ -291,6 +292,9 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
     s.pilot.autopilot = nav.autopilotAvailable;
     if (!opt.pathFile.empty()) {
         s.playPath = readRecordedPath(opt.pathFile);
+        s.havePlayPath = true;
+    } else if (opt.builtInColon) {
+        s.playPath = defaultColonPath(scene);  // F6 plays the shipped path until one is recorded
         s.havePlayPath = true;
     }
 

@@ -116,7 +116,7 @@ const std::vector<KeyHelp>& keyHelp() {
         {"L", "cycle leap mode: none, buffer, oracle"},
         {"V", "verification: leap buffer left, plain ray casting right"},
         {"F5", "record a path / stop and save it (leapscope-path-NNN.json)"},
-        {"F6", "play the last recorded path (or --path) / stop"},
+        {"F6", "play the last recorded path (or --path, or the colon's default path) / stop"},
         {"F12 or P", "screenshot of the window (leapscope-shot-NNN.png)"},
         {"H or F1", "this help"},
         {"Esc", "quit"},
