@@ -17,12 +17,7 @@ namespace fs = std::filesystem;
 
 using test::testDir;
 
-void writeFile(const fs::path& path, const std::string& bytes) {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    ASSERT_NE(f, nullptr) << path;
-    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
-    std::fclose(f);
-}
+using test::writeFile;
 
 std::string gzip(const std::string& data) {
     z_stream zs{};

@@ -23,12 +23,7 @@ namespace fs = std::filesystem;
 // A fresh, empty folder for the running test.
 using test::testDir;
 
-void writeFile(const fs::path& path, const std::string& bytes) {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    ASSERT_NE(f, nullptr) << path;
-    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
-    std::fclose(f);
-}
+using test::writeFile;
 
 // zlib's own compressor, independent of the writer under test; gzip or zlib framing.
 std::string compress(const std::string& data, bool gzip) {

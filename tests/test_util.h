@@ -10,6 +10,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <cstdint>
 #include <sstream>
@@ -46,6 +47,14 @@ inline std::filesystem::path testDir() {
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     return dir;
+}
+
+// Writes bytes to a file, as a test fixture (asserts on failure).
+inline void writeFile(const std::filesystem::path& path, const std::string& bytes) {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr) << path;
+    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
+    std::fclose(f);
 }
 
 inline std::string describe(const Camera& c, int w, int h, const RenderSettings& s) {
