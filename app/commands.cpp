@@ -105,6 +105,7 @@ json statsJson(const RenderStats& s, const Scene& scene) {
     j["rays"] = s.rays;
     j["detector_rays"] = s.detectorRays;
     j["leap_rays"] = s.leapRays;
+    j["block_rays"] = s.blockRays;
     j["rays_in_volume"] = s.raysInVolume;
     j["samples_interpolated"] = s.samplesInterpolated;
     j["samples_per_ray"] = s.samplesPerRay();
