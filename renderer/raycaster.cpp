@@ -103,8 +103,9 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
 // Per-thread counters, summed after each phase (integer sums: thread-count independent).
 struct Counters {
     int64_t raysInVolume = 0, samples = 0, gradient = 0, tests = 0, leaped = 0, skipped = 0,
-            limited = 0, backtrack = 0;
+            limited = 0, backtrack = 0, detectors = 0;
     void add(const Counters& o) {
+        detectors += o.detectors;
         raysInVolume += o.raysInVolume;
         samples += o.samples;
         gradient += o.gradient;
@@ -176,7 +177,7 @@ struct Frame {
     glm::dvec3 blockGrowLo, blockGrowHi;
     int32_t jCapBlock = 0;
 
-    Frame(const CameraFrame& c) : cam(c) {}
+    explicit Frame(const CameraFrame& c) : cam(c) {}
 
     // The ray through image position (px, py), with its samples inside the box [lo, hi].
     Ray rayThrough(double px, double py, const glm::dvec3& lo, const glm::dvec3& hi) const {
@@ -262,9 +263,10 @@ glm::vec4 march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame
         const glm::vec3 p = r.position(j, f.dt);
         const float v = vol.sample(p);
         ++n;
-        const float a = tf.alpha(v);
+        const ClassifiedTable::Place q = tf.place(v);
+        const float a = tf.alpha(q);
         if (!(a > 0.0f)) continue;  // transparent: compositing it would change nothing
-        glm::vec3 col(tf.lookup(v));
+        glm::vec3 col(tf.rgba(q));
         if constexpr (Shade) {
             col = shadeSample(vol, f, p, r.dirWorld, col);
             ++shaded;
@@ -406,6 +408,7 @@ public:
                                                f_.dilationSlope, f_.dilationBias, k);
             lb.storeDetector(x, y, count);
             detectorCount[size_t(y) * w + x] = count;
+            ++k.detectors;
         });
         st.detectMs = msSince(t0);
 
@@ -445,12 +448,7 @@ public:
         });
         st.castMs = msSince(t2);
         st.totalMs = msSince(t0);
-        int64_t detectors = 0;
-        for (int y = 0; y < h; ++y) {
-            for (int x = 0; x < w; ++x) detectors += LeapBuffer::isDetector(x, y, w, h);
-        }
-        st.detectorRays = detectors;
-        st.leapRays = int64_t(w) * h - detectors;
+        st.leapRays = int64_t(w) * h - st.detectorRays;
     }
 
 private:
@@ -470,6 +468,7 @@ private:
         st.samplesSkippedByDetectors += k.skipped;
         st.raysLimited += k.limited;
         st.backtrackSteps += k.backtrack;
+        st.detectorRays += k.detectors;
     }
 
     VolumeView<T> vol_;

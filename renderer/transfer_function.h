@@ -61,22 +61,28 @@ public:
         return e < lastSegment_ ? e : lastSegment_;
     }
 
-    // Classified, step-corrected sample: linear interpolation of the two table entries.
-    glm::vec4 lookup(float v) const {
+    // Where a value falls in the table: segment [e, e+1] and the fraction f along it.
+    struct Place {
+        int e;
+        float f;
+    };
+    Place place(float v) const {
         const float x = position(v);
         const int e = segment(x);
-        const float f = x - static_cast<float>(e);
-        const glm::vec4 a = rgba_[e], b = rgba_[e + 1];
-        return a + f * (b - a);
+        return {e, x - static_cast<float>(e)};
     }
-    // Only the opacity of lookup(v), computed the same way.
-    float alpha(float v) const {
-        const float x = position(v);
-        const int e = segment(x);
-        const float f = x - static_cast<float>(e);
-        const float a = rgba_[e].a, b = rgba_[e + 1].a;
-        return a + f * (b - a);
+    // Classified, step-corrected sample: linear interpolation of the two table entries. The
+    // ray caster asks alpha() first and rgba() only for visible samples, from one place().
+    float alpha(Place q) const {
+        const float a = rgba_[q.e].a, b = rgba_[q.e + 1].a;
+        return a + q.f * (b - a);
     }
+    glm::vec4 rgba(Place q) const {
+        const glm::vec4 a = rgba_[q.e], b = rgba_[q.e + 1];
+        return a + q.f * (b - a);
+    }
+    float alpha(float v) const { return alpha(place(v)); }
+    glm::vec4 lookup(float v) const { return rgba(place(v)); }
 
     // True when lookup(v) has opacity exactly 0 for every float v that trilinear interpolation
     // can produce from corner values in [lo, hi]. Widens [lo, hi] by a bound on the rounding
@@ -100,9 +106,6 @@ public:
     // of the value, far below a table entry for any sensible table.
     static constexpr float kTrilinearRelError = 4e-6f;
     static constexpr float kTrilinearAbsError = 1e-30f;
-
-    // True when no entry has opacity (nothing can ever be visible).
-    bool allTransparent() const { return nextOpaque_[0] >= size(); }
 
 private:
     std::vector<glm::vec4> rgba_;

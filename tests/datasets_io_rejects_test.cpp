@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/test_util.h"
-#include <zlib.h>
+#include "tests/test_zlib.h"
 
 #include <string>
 #include <vector>
@@ -19,19 +19,7 @@ using test::testDir;
 
 using test::writeFile;
 
-std::string gzip(const std::string& data) {
-    z_stream zs{};
-    EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, 31, 8, Z_DEFAULT_STRATEGY), Z_OK);
-    std::string out(deflateBound(&zs, uLong(data.size())) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = uInt(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = uInt(out.size());
-    EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
+std::string gzip(const std::string& data) { return test::compress(data, true); }
 
 // Loading `file` throws VolumeFileError whose message starts with the file's name and contains
 // `problem`.

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/test_util.h"
-#include <zlib.h>
+#include "tests/test_zlib.h"
 
 #include <cmath>
 #include <cstring>
@@ -25,20 +25,7 @@ using test::testDir;
 
 using test::writeFile;
 
-// zlib's own compressor, independent of the writer under test; gzip or zlib framing.
-std::string compress(const std::string& data, bool gzip) {
-    z_stream zs{};
-    EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, gzip ? 31 : 15, 8, Z_DEFAULT_STRATEGY), Z_OK);
-    std::string out(deflateBound(&zs, uLong(data.size())) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = uInt(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = uInt(out.size());
-    EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
+using test::compress;
 
 std::string bytesOf(const Volume& v) {
     return std::string(static_cast<const char*>(v.rawData()), v.byteCount());
