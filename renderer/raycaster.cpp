@@ -58,6 +58,7 @@
 
 #include "renderer/leap_buffer.h"
 #include "renderer/sampler.h"
+#include "renderer/simd.h"
 
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
@@ -230,55 +231,101 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
     return tf.rangeIsEmpty(lo, hi);
 }
 
-// Headlight shading of a sample with colour `col` at p (two-sided Blinn-Phong; with the light
-// at the eye the half vector is the view vector).
+// Headlight shading of four samples with colours `col` at p (two-sided Blinn-Phong; with the
+// light at the eye the half vector is the view vector). Each lane's arithmetic is scalar float
+// arithmetic in a fixed order (simd.h), so a sample's colour is a function of its position,
+// direction and classified colour alone.
 template <typename T>
-glm::vec3 shadeSample(const VolumeView<T>& vol, const Frame& f, const glm::vec3& p,
-                      const glm::vec3& dir, const glm::vec3& col) {
+simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, const simd::V3& dir,
+                const simd::V3& col) {
+    using namespace simd;
     // Central differences of the interpolated field, one voxel either side, in index units
     // scaled per axis to world units (up to a common factor, which the normalisation removes).
-    const glm::vec3 g = vol.centralDifference(p) * f.gradScale;
-    const float len2 = glm::dot(g, g);
-    float ndotl = 1.0f;  // flat field: face the viewer
-    if (len2 > 0.0f && len2 <= std::numeric_limits<float>::max()) {
-        ndotl = std::min(1.0f, std::abs(glm::dot(g, dir)) / std::sqrt(len2));
-    }
-    float spec = 1.0f;  // ndotl^shininess by squaring: std::pow would cost more than the sample
-    float base = ndotl;
+    const V3 cd = vol.centralDifference4(p);
+    const V3 g{cd.x * f.gradScale.x, cd.y * f.gradScale.y, cd.z * f.gradScale.z};
+    const Vf len2 = (g.x * g.x + g.y * g.y) + g.z * g.z;  // glm::dot's order
+    const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
+    Vf root;
+#if defined(__SSE2__)
+    root = reinterpret_cast<Vf>(_mm_sqrt_ps(reinterpret_cast<__m128>(len2)));
+#else
+    for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(len2[l]);
+#endif
+    const Vf gd = (g.x * dir.x + g.y * dir.y) + g.z * dir.z;
+    const Vf q = reinterpret_cast<Vf>(reinterpret_cast<Vi>(gd) & splat(0x7fffffff)) / root;  // |gd| / root
+    const Vf ndotl = select(ok, select(q < 1.0f, q, splat(1.0f)), splat(1.0f));  // std::min(1, q)
+    Vf spec = splat(1.0f), base = ndotl;  // ndotl^shininess by squaring, cheaper than pow
     for (int e = f.shade.shininess; e > 0; e >>= 1) {
         if (e & 1) spec *= base;
         base *= base;
     }
-    return col * (f.shade.ambient + f.shade.diffuse * ndotl) + glm::vec3(f.shade.specular * spec);
+    const Vf lit = f.shade.ambient + f.shade.diffuse * ndotl;
+    const Vf highlight = f.shade.specular * spec;
+    return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
 }
 
-// Front-to-back compositing of samples [j, r.jEnd).
+// Front-to-back compositing, the kernel every mode renders with, for four rays side by side
+// (simd.h). Lane l composites samples [start[l], rays[l]->jEnd) of its ray; lanes from `lanes`
+// on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
+// a ray stops once its opacity reaches the early-termination threshold. Each lane computes
+// what a scalar loop over its own ray would, in the same order, so a pixel depends only on its
+// ray and its first sample, never on the rays sharing its packet. The packet steps while any
+// lane is active; shading runs when any lane has a visible sample, with the other lanes
+// borrowing that lane's position so every lane reads voxels where a visible sample does.
 template <typename T, bool Shade>
-glm::vec4 march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f, const Ray& r,
-                int32_t j, Counters& k) {
-    glm::vec3 C(0.0f);
-    float A = 0.0f;
-    int64_t n = 0, shaded = 0;
-    for (; j < r.jEnd; ++j) {
-        const glm::vec3 p = r.position(j, f.dt);
-        const float v = vol.sample(p);
-        ++n;
-        const ClassifiedTable::Place q = tf.place(v);
-        const float a = tf.alpha(q);
-        if (!(a > 0.0f)) continue;  // transparent: compositing it would change nothing
-        glm::vec3 col(tf.rgba(q));
-        if constexpr (Shade) {
-            col = shadeSample(vol, f, p, r.dirWorld, col);
-            ++shaded;
-        }
-        const float w = (1.0f - A) * a;
-        C += w * col;
-        A += w;
-        if (A >= f.ert) break;
+void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
+            const Ray* const rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
+            glm::vec4 out[simd::kLanes], Counters& k) {
+    using namespace simd;
+    V3 o, d, dir;
+    Vi j, jEnd;
+    for (int l = 0; l < kLanes; ++l) {
+        const Ray& r = *rays[l < lanes ? l : 0];
+        o.x[l] = r.o.x, o.y[l] = r.o.y, o.z[l] = r.o.z;
+        d.x[l] = r.d.x, d.y[l] = r.d.y, d.z[l] = r.d.z;
+        dir.x[l] = r.dirWorld.x, dir.y[l] = r.dirWorld.y, dir.z[l] = r.dirWorld.z;
+        jEnd[l] = r.jEnd;
+        j[l] = l < lanes ? start[l] : r.jEnd;
     }
+    Vi active = j < jEnd;
+    V3 C{splat(0.0f), splat(0.0f), splat(0.0f)};
+    Vf A = splat(0.0f);
+    int64_t n = 0, shaded = 0;
+    while (any(active)) {
+        const Vf t = toFloat(j) * f.dt;  // Ray::position()
+        const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
+        const Vf v = vol.sample4(p);
+        n += count(active);
+        const ClassifiedTable::Place4 q = tf.place4(v);
+        const Vf a = tf.alpha4(q);
+        const Vi vis = active & (a > 0.0f);  // transparent samples change nothing
+        if (any(vis)) {
+            V3 col{};
+            int lead = -1;
+            for (int l = 0; l < kLanes; ++l) {
+                const glm::vec4 c = vis[l] ? tf.rgba(q, l) : glm::vec4(0.0f);
+                col.x[l] = c.r, col.y[l] = c.g, col.z[l] = c.b;
+                if (vis[l] && lead < 0) lead = l;
+            }
+            if constexpr (Shade) {
+                const V3 ps{select(vis, p.x, splat(p.x[lead])), select(vis, p.y, splat(p.y[lead])),
+                            select(vis, p.z, splat(p.z[lead]))};
+                col = shade4(vol, f, ps, dir, col);
+                shaded += count(vis);
+            }
+            const Vf w = (1.0f - A) * a;
+            C.x = select(vis, C.x + w * col.x, C.x);
+            C.y = select(vis, C.y + w * col.y, C.y);
+            C.z = select(vis, C.z + w * col.z, C.z);
+            A = select(vis, A + w, A);
+            active &= ~(vis & (A >= f.ert));
+        }
+        j += 1;
+        active &= j < jEnd;
+    }
+    for (int l = 0; l < lanes; ++l) out[l] = glm::vec4(C.x[l], C.y[l], C.z[l], A[l]);
     k.samples += n;
     k.gradient += 6 * shaded;
-    return glm::vec4(C, A);
 }
 
 // A detector's (or block ray's) empty-space search, points (3) and (7) above. Tests samples
@@ -332,10 +379,10 @@ public:
 
     void plain(RenderStats& st) {
         const auto t0 = Clock::now();
-        run(st, [&](int x, int y, Counters& k) {
-            const Ray r = f_.makeRay(x, y);
+        runPackets(st, [&](int x, int y, int l, Ray& r, Counters& k) {
+            r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
-            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, r.jBegin, k);
+            return r.jBegin;
         });
         st.castMs = st.totalMs = msSince(t0);
     }
@@ -353,12 +400,12 @@ public:
         });
         st.oraclePrepassMs = msSince(t0);
         const auto t1 = Clock::now();
-        run(st, [&](int x, int y, Counters& k) {
-            const Ray r = f_.makeRay(x, y);
+        runPackets(st, [&](int x, int y, int, Ray& r, Counters& k) {
+            r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             const int32_t j = first[static_cast<size_t>(y) * w + x];
             k.leaped += j - r.jBegin;
-            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, j, k);
+            return j;
         });
         st.castMs = st.totalMs = msSince(t1);
     }
@@ -425,14 +472,13 @@ public:
         const auto t2 = Clock::now();
         const int32_t limitCount = std::min<int32_t>(
             f_.jCap >= kMaxSampleIndex ? kMaxSampleIndex : f_.jCap + 1, LeapBuffer::kSaturated);
-        run(st, [&](int x, int y, Counters& k) {
-            const Ray r = f_.makeRay(x, y);
+        runPackets(st, [&](int x, int y, int, Ray& r, Counters& k) {
+            r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             if (LeapBuffer::isDetector(x, y, w, h)) {
                 const int32_t start = std::max(r.jBegin, std::min(detectorCount[size_t(y) * w + x], r.jEnd));
                 k.skipped += start - r.jBegin;
-                img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, start, k);
-                return;
+                return start;
             }
             const int32_t count = lb.at(x, y);
             int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
@@ -444,7 +490,7 @@ public:
             }
             if (s > r.jBegin && s < r.jEnd) ++k.tests;  // the backtracking check itself
             k.leaped += s - r.jBegin;
-            img_.at(x, y) = march<T, Shade>(vol_, tf_, f_, r, s, k);
+            return s;
         });
         st.castMs = msSince(t2);
         st.totalMs = msSince(t0);
@@ -458,6 +504,36 @@ private:
         tbb::enumerable_thread_specific<Counters> local;
         forEachTile(img_.width, img_.height, s_.tileSize,
                     [&](int x, int y) { f(x, y, local.local()); });
+        addCounters(st, local);
+    }
+
+    // The cast: rays in packets of up to four pixels along a tile row. start(x, y, lane, ray,
+    // counters) sets up pixel (x, y)'s ray and returns its first sample; march() composites them.
+    template <typename F>
+    void runPackets(RenderStats& st, F&& start) {
+        tbb::enumerable_thread_specific<Counters> local;
+        const int tile = s_.tileSize;
+        tbb::parallel_for(tbb::blocked_range2d<int>(0, img_.height, tile, 0, img_.width, tile),
+                          [&](const tbb::blocked_range2d<int>& b) {
+            Counters& k = local.local();
+            Ray rays[simd::kLanes];
+            const Ray* lanes[simd::kLanes];
+            int32_t j0[simd::kLanes];
+            glm::vec4 out[simd::kLanes];
+            for (int l = 0; l < simd::kLanes; ++l) lanes[l] = &rays[l];
+            for (int y = b.rows().begin(); y < b.rows().end(); ++y) {
+                for (int x = b.cols().begin(); x < b.cols().end(); x += simd::kLanes) {
+                    const int n = std::min(simd::kLanes, b.cols().end() - x);
+                    for (int l = 0; l < n; ++l) j0[l] = start(x + l, y, l, rays[l], k);
+                    march<T, Shade>(vol_, tf_, f_, lanes, j0, n, out, k);
+                    for (int l = 0; l < n; ++l) img_.at(x + l, y) = out[l];
+                }
+            }
+        });
+        addCounters(st, local);
+    }
+
+    void addCounters(RenderStats& st, const tbb::enumerable_thread_specific<Counters>& local) {
         Counters k;
         for (const Counters& c : local) k.add(c);
         st.raysInVolume += k.raysInVolume;

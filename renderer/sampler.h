@@ -7,13 +7,19 @@
 // the same voxel.
 #pragma once
 
+#include "renderer/simd.h"
 #include "renderer/volume.h"
 
 #include <glm/vec3.hpp>
 
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <type_traits>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace leapscope {
 
@@ -54,7 +60,7 @@ struct RangeAccumulator {
 template <typename T>
 class VolumeView {
 public:
-    explicit VolumeView(const Volume& v) : data_(v.data<T>()) {
+    explicit VolumeView(const Volume& v) : data_(v.data<T>()), count_(v.voxelCount()) {
         const glm::i64vec3 n = v.dims();
         stride_ = {1, n.x, n.x * n.y};
         for (int a = 0; a < 3; ++a) {
@@ -132,6 +138,89 @@ public:
         return {gx, gy, gz};
     }
 
+    // ---- Four-lane versions (simd.h): lane l equals the scalar function at
+    // (x[l], y[l], z[l]) bit for bit. Every lane must hold a real position (any float: cellOf
+    // clamps it), since every lane reads voxels.
+
+    simd::Vi cellOf4(int a, simd::Vf x, simd::Vf& frac) const {
+        using namespace simd;
+        x = select(x > 0.0f, x, splat(0.0f));  // NaN goes to 0 too
+        x = select(x < maxPos_[a], x, splat(maxPos_[a]));
+        Vi c = truncToInt(x);
+        c = select(c < maxCell_[a], c, splat(maxCell_[a]));
+        frac = x - toFloat(c);
+        return c;
+    }
+
+    simd::Vf sample4(const simd::V3& p) const {
+        using namespace simd;
+        Vf fx, fy, fz;
+        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
+        const T* c[kLanes];
+        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const int64_t oy = next_[1], oz = next_[2];
+        Vf c000, c100, c010, c110, c001, c101, c011, c111;
+        xPair(c, 0, c000, c100);
+        xPair(c, oy, c010, c110);
+        xPair(c, oz, c001, c101);
+        xPair(c, oy + oz, c011, c111);
+        const Vf x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
+        const Vf x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
+        const Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+        return y0 + fz * (y1 - y0);
+    }
+
+    simd::V3 centralDifference4(const simd::V3& p) const {
+        using namespace simd;
+        const Vi interior = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) &
+                            (p.x < maxPos_.x - 1.0f) & (p.y < maxPos_.y - 1.0f) &
+                            (p.z < maxPos_.z - 1.0f);
+        if (count(interior) != kLanes) {  // near the border: the scalar code, lane by lane
+            V3 g;
+            for (int l = 0; l < kLanes; ++l) {
+                const glm::vec3 gl = centralDifference(glm::vec3(p.x[l], p.y[l], p.z[l]));
+                g.x[l] = gl.x;
+                g.y[l] = gl.y;
+                g.z[l] = gl.z;
+            }
+            return g;
+        }
+        Vf fx, fy, fz;
+        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
+        const T* c[kLanes];
+        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const int64_t sy = stride_[1], sz = stride_[2];
+        auto lerp = [](Vf a, Vf b, Vf t) { return a + t * (b - a); };
+        auto yz = [&](Vf x00, Vf x10, Vf x01, Vf x11) {
+            const Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+            return y0 + fz * (y1 - y0);
+        };
+        // The four central rows (y, y+1) x (z, z+1) need voxels x-1 .. x+2: lerps at x-1, x and
+        // x+1 (the scalar code's lx(q - 1), lx(q), lx(q + 1)).
+        Vf m[4], o[4], pl[4];
+        const int64_t central[4] = {0, sy, sz, sy + sz};
+        for (int r = 0; r < 4; ++r) {
+            Vf a, b, cc, d;
+            xPair(c, central[r] - 1, a, b);
+            xPair(c, central[r] + 1, cc, d);
+            m[r] = lerp(a, b, fx);
+            o[r] = lerp(b, cc, fx);
+            pl[r] = lerp(cc, d, fx);
+        }
+        auto lx = [&](int64_t off) {
+            Vf a, b;
+            xPair(c, off, a, b);
+            return lerp(a, b, fx);
+        };
+        const Vf gx = yz(pl[0], pl[1], pl[2], pl[3]) - yz(m[0], m[1], m[2], m[3]);
+        const Vf r0m = lx(-sy), r00 = o[0], r01 = o[1], r02 = lx(2 * sy);
+        const Vf r1m = lx(sz - sy), r10 = o[2], r11 = o[3], r12 = lx(sz + 2 * sy);
+        const Vf gy = yz(r01, r02, r11, r12) - yz(r0m, r00, r1m, r10);
+        const Vf q0m = lx(-sz), q0p = lx(-sz + sy), q2m = lx(2 * sz), q2p = lx(2 * sz + sy);
+        const Vf gz = yz(r10, r11, q2m, q2p) - yz(q0m, q0p, r00, r01);
+        return {gx, gy, gz};
+    }
+
     // The cell a sample at p interpolates from.
     glm::ivec3 cellAt(const glm::vec3& p) const {
         return {cellOf(0, p.x), cellOf(1, p.y), cellOf(2, p.z)};
@@ -143,6 +232,9 @@ public:
         const int x1 = b.hi.x + (next_[0] ? 1 : 0);
         const int y1 = b.hi.y + (next_[1] ? 1 : 0);
         const int z1 = b.hi.z + (next_[2] ? 1 : 0);
+        if constexpr (kSimdRange) {
+            if (boxRange16(b, x1, y1, z1, lo, hi)) return;
+        }
         if (x1 - b.lo.x <= 2 && y1 - b.lo.y <= 2 && z1 - b.lo.z <= 2) {
             // The common case (dilation under half a voxel): at most 3 voxels per axis. Read a
             // fixed 3x3x3 pattern, repeating the last voxel where an axis spans fewer, so the
@@ -183,7 +275,97 @@ public:
     }
 
 private:
+    // Voxels q[l][off] and q[l][off + next_x] of each lane as floats. For 16-bit voxels on an
+    // axis of at least 2 voxels the two are adjacent in memory and come in one 32-bit load
+    // (little-endian: the first voxel is the low half); the conversion is exact either way.
+    void xPair(const T* const q[simd::kLanes], int64_t off, simd::Vf& a, simd::Vf& b) const {
+        using namespace simd;
+        constexpr bool k16 = (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>) &&
+                             __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
+        if constexpr (k16) {
+            if (next_[0] == 1) {
+                Vi w;
+                for (int l = 0; l < kLanes; ++l) {
+                    int32_t t;
+                    std::memcpy(&t, q[l] + off, sizeof t);
+                    w[l] = t;
+                }
+                if constexpr (std::is_signed_v<T>) {
+                    a = toFloat((w << 16) >> 16);
+                    b = toFloat(w >> 16);
+                } else {
+                    a = toFloat(w & 0xFFFF);
+                    b = toFloat(reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16));
+                }
+                return;
+            }
+        }
+        for (int l = 0; l < kLanes; ++l) {
+            a[l] = static_cast<float>(q[l][off]);
+            b[l] = static_cast<float>(q[l][off + next_[0]]);
+        }
+    }
+
+#if defined(__SSE2__)
+    static constexpr bool kSimdRange = std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>;
+#else
+    static constexpr bool kSimdRange = false;
+#endif
+
+    // boxRange for 16-bit voxels (the CT types) with SSE2: each row of the box is read 8 voxels
+    // at a time and reduced with pminsw / pmaxsw (unsigned values are flipped by 0x8000 into
+    // signed order and back). The last chunk of a row is masked: lanes past the row end take
+    // the neutral value. That chunk may read up to 7 voxels past the row, which is harmless
+    // inside the array; when it would run past the array's end the function declines (returns
+    // false) and the scalar loops answer. The result is the exact min and max either way.
+    bool boxRange16(const CellBox& b, int x1, int y1, int z1, float& lo, float& hi) const {
+#if defined(__SSE2__)
+        if constexpr (kSimdRange) {
+            const int64_t len = int64_t(x1) - b.lo.x + 1;  // voxels per row, >= 1
+            const int64_t full = (len - 1) / 8, tail = len - 8 * full;  // tail in 1..8
+            const int64_t lastRead = x1 + (8 - tail) + stride_[1] * y1 + stride_[2] * z1;
+            if (lastRead >= count_) return false;
+            alignas(16) static const int16_t kOnes[16] = {-1, -1, -1, -1, -1, -1, -1, -1,
+                                                          0,  0,  0,  0,  0,  0,  0,  0};
+            const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - tail));
+            const __m128i flip = _mm_set1_epi16(std::is_same_v<T, uint16_t> ? int16_t(-32768) : 0);
+            const __m128i top = _mm_set1_epi16(32767), bottom = _mm_set1_epi16(-32768);
+            const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
+            __m128i mn = top, mx = bottom;
+            for (int z = b.lo.z; z <= z1; ++z) {
+                for (int y = b.lo.y; y <= y1; ++y) {
+                    const T* row = data_ + b.lo.x + stride_[1] * y + stride_[2] * z;
+                    for (int64_t c = 0; c < full; ++c) {
+                        const __m128i v = _mm_xor_si128(
+                            _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 8 * c)), flip);
+                        mn = _mm_min_epi16(mn, v);
+                        mx = _mm_max_epi16(mx, v);
+                    }
+                    const __m128i v = _mm_and_si128(
+                        _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 8 * full)), flip),
+                        keep);
+                    mn = _mm_min_epi16(mn, _mm_or_si128(v, fillMin));
+                    mx = _mm_max_epi16(mx, _mm_or_si128(v, fillMax));
+                }
+            }
+            // Horizontal reduction over the 8 lanes.
+            mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0x4E));
+            mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0x4E));
+            mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0xB1));
+            mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0xB1));
+            mn = _mm_min_epi16(mn, _mm_shufflelo_epi16(mn, 0xB1));
+            mx = _mm_max_epi16(mx, _mm_shufflelo_epi16(mx, 0xB1));
+            const int16_t fl = std::is_same_v<T, uint16_t> ? int16_t(-32768) : 0;
+            lo = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mn)) ^ fl));
+            hi = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mx)) ^ fl));
+            return true;
+        }
+#endif
+        return false;
+    }
+
     const T* data_;
+    int64_t count_;
     glm::i64vec3 stride_;
     glm::i64vec3 next_;
     glm::vec3 maxPos_;

@@ -11,6 +11,8 @@
 // the leap machinery reads the same entries, so both agree exactly.
 #pragma once
 
+#include "renderer/simd.h"
+
 #include <glm/vec4.hpp>
 
 #include <cstdint>
@@ -82,6 +84,30 @@ public:
         return a + q.f * (b - a);
     }
     float alpha(float v) const { return alpha(place(v)); }
+
+    // Four-lane place() and alpha() (simd.h): lane l equals the scalar result bit for bit.
+    struct Place4 {
+        simd::Vi e;
+        simd::Vf f;
+    };
+    Place4 place4(simd::Vf v) const {
+        using namespace simd;
+        Vf x = (v - lo_) * scale_;
+        x = select(x > 0.0f, x, splat(0.0f));
+        x = select(x < maxPos_, x, splat(maxPos_));
+        Vi e = truncToInt(x);
+        e = select(e < lastSegment_, e, splat(lastSegment_));
+        return {e, x - toFloat(e)};
+    }
+    simd::Vf alpha4(const Place4& q) const {
+        simd::Vf a, b;
+        for (int l = 0; l < simd::kLanes; ++l) {
+            a[l] = rgba_[q.e[l]].a;
+            b[l] = rgba_[q.e[l] + 1].a;
+        }
+        return a + q.f * (b - a);
+    }
+    glm::vec4 rgba(const Place4& q, int lane) const { return rgba(Place{q.e[lane], q.f[lane]}); }
     glm::vec4 lookup(float v) const { return rgba(place(v)); }
 
     // True when lookup(v) has opacity exactly 0 for every float v that trilinear interpolation

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <string>
 
 namespace leapscope {
 namespace {
@@ -61,6 +64,114 @@ TEST(Sampler, FastCentralDifferenceAgreesWithSixFullSamples) {
         EXPECT_NEAR(g.x, s.sample(p + ex) - s.sample(p - ex), 1e-4) << p.x << " " << p.y << " " << p.z;
         EXPECT_NEAR(g.y, s.sample(p + ey) - s.sample(p - ey), 1e-4);
         EXPECT_NEAR(g.z, s.sample(p + ez) - s.sample(p - ez), 1e-4);
+    }
+}
+
+// A volume of random voxels over the type's whole range, every axis 1 .. 9 voxels long.
+Volume randomTypedVolume(VoxelType type, glm::i64vec3 dims, test::Rng& rng) {
+    Volume v(type, dims, glm::dvec3(1.0));
+    double lo = 0, hi = 255;
+    if (type == VoxelType::U16) hi = 65535;
+    if (type == VoxelType::I16) lo = -32768, hi = 32767;
+    if (type == VoxelType::F32) lo = -1e6, hi = 1e6;
+    for (int64_t k = 0; k < dims.z; ++k)
+        for (int64_t j = 0; j < dims.y; ++j)
+            for (int64_t i = 0; i < dims.x; ++i) {
+                const double x = rng.uniform(lo, hi);
+                v.setValue(i, j, k, type == VoxelType::F32 ? x : std::floor(x));
+            }
+    return v;
+}
+
+template <typename T>
+void expectPacketsMatchScalar(const Volume& vol, test::Rng& rng) {
+    // The packet kernels promise the scalar result bit for bit, lane by lane (simd.h), for any
+    // position: inside, on the border, outside (clamped) and NaN.
+    const VolumeView<T> s(vol);
+    const glm::dvec3 n(vol.dims());
+    auto coordinate = [&](int a) -> float {
+        switch (rng.integer(0, 9)) {
+            case 0: return float(rng.integer(-1, int(n[a])));              // on a voxel plane
+            case 1: return std::nanf("");
+            case 2: return float(rng.uniform(-3, n[a] + 2));               // well outside
+            default: return float(rng.uniform(-0.5, n[a] - 0.5));
+        }
+    };
+    for (int t = 0; t < 4000; ++t) {
+        simd::V3 p;
+        for (int l = 0; l < simd::kLanes; ++l) p.x[l] = coordinate(0), p.y[l] = coordinate(1), p.z[l] = coordinate(2);
+        // Half the packets keep every lane inside, so the all-interior gradient path runs too.
+        if (t % 2) {
+            for (int l = 0; l < simd::kLanes; ++l) {
+                p.x[l] = float(rng.uniform(1, std::max(1.0, n.x - 2))), p.y[l] = float(rng.uniform(1, std::max(1.0, n.y - 2)));
+                p.z[l] = float(rng.uniform(1, std::max(1.0, n.z - 2)));
+            }
+        }
+        const simd::Vf v = s.sample4(p);
+        const simd::V3 g = s.centralDifference4(p);
+        for (int l = 0; l < simd::kLanes; ++l) {
+            const glm::vec3 q(p.x[l], p.y[l], p.z[l]);
+            const float v1 = s.sample(q);
+            const glm::vec3 g1 = s.centralDifference(q);
+            // Compare bits (NaN == NaN is false, and -0 == +0 hides a sign).
+            auto bits = [](float x) { uint32_t b; std::memcpy(&b, &x, 4); return b; };
+            ASSERT_EQ(bits(v[l]), bits(v1)) << "sample at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(g.x[l]), bits(g1.x)) << "gradient at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(g.y[l]), bits(g1.y));
+            ASSERT_EQ(bits(g.z[l]), bits(g1.z));
+        }
+    }
+}
+
+TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
+    test::Rng rng(11);
+    for (int c = 0; c < 40; ++c) {
+        const glm::i64vec3 dims(rng.integer(1, 9), rng.integer(1, 9), rng.integer(1, 9));
+        const VoxelType type = std::array<VoxelType, 4>{VoxelType::U8, VoxelType::U16, VoxelType::I16,
+                                                        VoxelType::F32}[c % 4];
+        const Volume v = randomTypedVolume(type, dims, rng);
+        SCOPED_TRACE(std::string(voxelTypeName(type)) + " " + std::to_string(dims.x) + "x" +
+                     std::to_string(dims.y) + "x" + std::to_string(dims.z));
+        dispatchVoxelType(type, [&](auto* tag) {
+            expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, rng);
+        });
+    }
+}
+
+TEST(Sampler, BoxRangeIsTheExactMinAndMaxOfItsVoxels) {
+    // boxRange reads 16-bit rows eight voxels at a time (masking the tail, declining near the
+    // array's end); every type and box shape must give the brute-force answer.
+    test::Rng rng(12);
+    for (int c = 0; c < 200; ++c) {
+        const glm::i64vec3 dims(rng.integer(1, 20), rng.integer(1, 6), rng.integer(1, 6));
+        const VoxelType type = std::array<VoxelType, 4>{VoxelType::U8, VoxelType::U16, VoxelType::I16,
+                                                        VoxelType::F32}[c % 4];
+        const Volume v = randomTypedVolume(type, dims, rng);
+        const glm::ivec3 cells(std::max<int64_t>(1, dims.x - 1), std::max<int64_t>(1, dims.y - 1),
+                               std::max<int64_t>(1, dims.z - 1));
+        for (int t = 0; t < 50; ++t) {
+            CellBox b;
+            for (int a = 0; a < 3; ++a) {
+                const int p = rng.integer(0, cells[a] - 1), q = rng.integer(0, cells[a] - 1);
+                b.lo[a] = std::min(p, q);
+                b.hi[a] = std::max(p, q);
+            }
+            if (t == 0) b = {{0, 0, 0}, cells - 1};                 // the whole volume
+            if (t == 1) b = {cells - 1, cells - 1};                 // the last cell
+            double lo = INFINITY, hi = -INFINITY;
+            for (int64_t k = b.lo.z; k <= std::min<int64_t>(b.hi.z + 1, dims.z - 1); ++k)
+                for (int64_t j = b.lo.y; j <= std::min<int64_t>(b.hi.y + 1, dims.y - 1); ++j)
+                    for (int64_t i = b.lo.x; i <= std::min<int64_t>(b.hi.x + 1, dims.x - 1); ++i) {
+                        lo = std::min(lo, v.value(i, j, k));
+                        hi = std::max(hi, v.value(i, j, k));
+                    }
+            float flo = 0, fhi = 0;
+            dispatchVoxelType(type, [&](auto* tag) {
+                VolumeView<std::remove_pointer_t<decltype(tag)>>(v).boxRange(b, flo, fhi);
+            });
+            ASSERT_EQ(flo, float(lo)) << voxelTypeName(type) << " case " << c << " box " << t;
+            ASSERT_EQ(fhi, float(hi)) << voxelTypeName(type) << " case " << c << " box " << t;
+        }
     }
 }
 
