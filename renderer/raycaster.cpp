@@ -47,7 +47,7 @@
 //     8 x 8 pixels, through the block's centre, first proves emptiness for all of them: its box
 //     at sample j is dilated to contain every detector's box at j (the same-index argument of
 //     (2) with the pixel distance to the block centre), so a detector starts its own tests
-//     where the block ray stopped. Block rays stop where their dilation reaches twice the
+//     where the block ray stopped. Block rays stop where their dilation reaches four times the
 //     detectors' limit; beyond that the detectors continue alone.
 //
 // (6) Image border (section 4.3): every border pixel is a detector, and in the zig-zag lattice
@@ -100,6 +100,9 @@ double msSince(Clock::time_point t0) {
 
 constexpr int32_t kMaxSampleIndex = 1 << 30;
 constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
+// Block rays test the hull of the boxes 8 samples apart first (detect()); detectors, which
+// mostly start next to a wall, do better without. Both measured on the default colon path.
+constexpr int kBlockLookAhead = 8;
 
 // Per-thread counters, summed after each phase (integer sums: thread-count independent).
 struct Counters {
@@ -136,11 +139,12 @@ bool clipToBox(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& lo,
     t0 = 0.0;
     t1 = std::numeric_limits<double>::infinity();
     for (int a = 0; a < 3; ++a) {
-        if (d[a] == 0.0) {  // parallel to the slab: inside it or never
+        const double inv = 1.0 / d[a];
+        if (!std::isfinite(inv)) {  // parallel to the slab (or nearly): inside it or never
             if (o[a] < lo[a] || o[a] > hi[a]) return false;
             continue;
         }
-        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+        double ta = (lo[a] - o[a]) * inv, tb = (hi[a] - o[a]) * inv;
         if (ta > tb) std::swap(ta, tb);
         t0 = std::max(t0, ta);
         t1 = std::min(t1, tb);
@@ -161,7 +165,7 @@ void latticeRange(bool hit, double t0, double t1, double dt, int32_t& j0, int32_
 // Everything fixed for one frame.
 struct Frame {
     CameraFrame cam;
-    glm::dvec3 origin, spacing, boxLo, boxHi;
+    glm::dvec3 origin, spacing, invSpacing, boxLo, boxHi;
     double dtD;
     float dt;
     float ert;
@@ -216,8 +220,8 @@ private:
     void setUp(double px, double py, Ray& r, glm::dvec3& ov, glm::dvec3& dv) const {
         glm::dvec3 o, d;
         cam.rayThrough(px, py, o, d);
-        ov = (o - origin) / spacing;
-        dv = d / spacing;
+        ov = (o - origin) * invSpacing;
+        dv = d * invSpacing;
         r.o = glm::vec3(ov);
         r.d = glm::vec3(dv);
         r.dirWorld = glm::vec3(d);
@@ -330,31 +334,53 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
 
 // A detector's (or block ray's) empty-space search, points (3) and (7) above. Tests samples
 // [j0, min(j1, jLimit)) with boxes dilated by bias + slope * t, where [j0, j1) is the ray inside
-// the grown box, and returns the first index it could not prove empty. Samples outside the
+// the grown box, and returns the first index whose own box is not empty. Samples outside the
 // grown box count as proved (an adjacent ray is then outside the volume), but only up to
 // jLimit, the depth to which the dilation and the grown box are valid: the count never
 // exceeds jLimit.
+//
+// A sample whose box lies inside the last box proved empty needs no test. With a look-ahead
+// (block rays), a sample that does need one first tests the hull of its box and the box
+// `ahead` samples on; when that hull is empty it becomes the known box, when not the ray tests
+// its own box and halves the look-ahead. Either way a sample is passed only if its own box is
+// inside a box proved empty, so the count is the same with or without look-ahead; only the
+// number of tests changes.
 template <typename T, Projection P>
 int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, const Ray& r,
                int32_t j0, int32_t j1, int32_t jLimit, glm::vec3 slope, glm::vec3 bias,
-               Counters& k) {
+               Counters& k, int32_t ahead) {
     const int32_t jStop = std::min(j1, jLimit);
-    CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
-    for (int32_t j = j0; j < jStop; ++j) {
+    auto boxAt = [&](int32_t j) {
         const glm::vec3 p = r.position(j, dt);
         glm::vec3 delta = bias;
         if constexpr (P == Projection::Perspective) {
             delta += (static_cast<float>(j) * dt) * slope;
         }
-        const CellBox b{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
-                         vol.cellOf(2, p.z - delta.z)},
-                        {vol.cellOf(0, p.x + delta.x), vol.cellOf(1, p.y + delta.y),
-                         vol.cellOf(2, p.z + delta.z)}};
-        if (known.contains(b)) continue;
+        return CellBox{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
+                        vol.cellOf(2, p.z - delta.z)},
+                       {vol.cellOf(0, p.x + delta.x), vol.cellOf(1, p.y + delta.y),
+                        vol.cellOf(2, p.z + delta.z)}};
+    };
+    auto empty = [&](const CellBox& b) {
         ++k.tests;
         float lo, hi;
         vol.boxRange(b, lo, hi);
-        if (!tf.rangeIsEmpty(lo, hi)) return j;
+        return tf.rangeIsEmpty(lo, hi);
+    };
+    CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
+    for (int32_t j = j0; j < jStop; ++j) {
+        const CellBox b = boxAt(j);
+        if (known.contains(b)) continue;
+        if (ahead > 0 && j + ahead < jStop) {
+            const CellBox a = boxAt(j + ahead);
+            const CellBox hull{glm::min(b.lo, a.lo), glm::max(b.hi, a.hi)};
+            if (empty(hull)) {
+                known = hull;
+                continue;
+            }
+            ahead /= 2;
+        }
+        if (!empty(b)) return j;
         known = b;
     }
     return std::min(std::max(j0, jStop), jLimit);
@@ -431,7 +457,8 @@ public:
                     if (r.jBegin >= r.jEnd) continue;  // misses: proves nothing, costs nothing
                     blockStart[i] = r.jBegin;
                     blockCount[i] = detect<T, P>(vol_, tf_, f_.dt, r, r.jBegin, r.jEnd,
-                                                 f_.jCapBlock + 1, f_.blockSlope, f_.blockBias, k);
+                                                 f_.jCapBlock + 1, f_.blockSlope, f_.blockBias, k,
+                                                 kBlockLookAhead);
                 }
             });
             Counters k;
@@ -452,7 +479,7 @@ public:
             const size_t b = size_t(y / kBlock) * bw + x / kBlock;
             const int32_t from = j0 >= blockStart[b] ? std::max(j0, blockCount[b]) : j0;
             const int32_t count = detect<T, P>(vol_, tf_, f_.dt, r, from, j1, f_.jCap + 1,
-                                               f_.dilationSlope, f_.dilationBias, k);
+                                               f_.dilationSlope, f_.dilationBias, k, 0);
             lb.storeDetector(x, y, count);
             detectorCount[size_t(y) * w + x] = count;
             ++k.detectors;
@@ -631,9 +658,9 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
     // Block rays (point (7)): the block ray's box must contain the box of every detector of
     // the block, whose sample j is within (distance in pixels) * t / f of the block ray's; so
     // its dilation is (farthest pixel centre + the detector's own 1 pixel) * t / f plus both
-    // rounding margins. Blocks may dilate twice as far as detectors before they stop.
+    // rounding margins. Blocks may dilate four times as far as detectors before they stop.
     const double blockPx = std::hypot(0.5 * (kBlock - 1), 0.5 * (kBlock - 1)) + 1.0;
-    const double blockMax = 2.0 * s.maxDilationVoxels;
+    const double blockMax = 4.0 * s.maxDilationVoxels;
     glm::dvec3 bBias = 2.0 * bias, bSlope(0.0);
     double tReachBlock = 0.0;
     if (persp) {
@@ -676,6 +703,7 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
     Frame f{CameraFrame(camera, width, height)};
     f.origin = volume.origin();
     f.spacing = volume.spacing();
+    f.invSpacing = 1.0 / f.spacing;
     f.boxLo = glm::dvec3(-0.5);
     f.boxHi = glm::dvec3(volume.dims()) - 0.5;
     f.dtD = settings.stepMm;

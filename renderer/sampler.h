@@ -152,7 +152,7 @@ public:
         return c;
     }
 
-    simd::Vf sample4(const simd::V3& p) const {
+    __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p) const {
         using namespace simd;
         Vf fx, fy, fz;
         const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
@@ -207,7 +207,7 @@ public:
             o[r] = lerp(b, cc, fx);
             pl[r] = lerp(cc, d, fx);
         }
-        auto lx = [&](int64_t off) {
+        auto lx = [&](int64_t off) __attribute__((always_inline)) {
             Vf a, b;
             xPair(c, off, a, b);
             return lerp(a, b, fx);
@@ -278,7 +278,8 @@ private:
     // Voxels q[l][off] and q[l][off + next_x] of each lane as floats. For 16-bit voxels on an
     // axis of at least 2 voxels the two are adjacent in memory and come in one 32-bit load
     // (little-endian: the first voxel is the low half); the conversion is exact either way.
-    void xPair(const T* const q[simd::kLanes], int64_t off, simd::Vf& a, simd::Vf& b) const {
+    __attribute__((always_inline)) void xPair(const T* const q[simd::kLanes], int64_t off,
+                                              simd::Vf& a, simd::Vf& b) const {
         using namespace simd;
         constexpr bool k16 = (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>) &&
                              __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
@@ -313,25 +314,55 @@ private:
 #endif
 
     // boxRange for 16-bit voxels (the CT types) with SSE2: each row of the box is read 8 voxels
-    // at a time and reduced with pminsw / pmaxsw (unsigned values are flipped by 0x8000 into
-    // signed order and back). The last chunk of a row is masked: lanes past the row end take
-    // the neutral value. That chunk may read up to 7 voxels past the row, which is harmless
-    // inside the array; when it would run past the array's end the function declines (returns
-    // false) and the scalar loops answer. The result is the exact min and max either way.
+    // at a time (rows of up to 4 voxels two to a register) and reduced with pminsw / pmaxsw
+    // (unsigned values are flipped by 0x8000 into signed order and back). The last chunk of a
+    // row is masked: lanes past the row end take the neutral value. That chunk may read up to 7
+    // voxels past the row, which is harmless inside the array; when it would run past the
+    // array's end the function declines (returns false) and the scalar loops answer. The result
+    // is the exact min and max either way.
     bool boxRange16(const CellBox& b, int x1, int y1, int z1, float& lo, float& hi) const {
 #if defined(__SSE2__)
         if constexpr (kSimdRange) {
             const int64_t len = int64_t(x1) - b.lo.x + 1;  // voxels per row, >= 1
             const int64_t full = (len - 1) / 8, tail = len - 8 * full;  // tail in 1..8
-            const int64_t lastRead = x1 + (8 - tail) + stride_[1] * y1 + stride_[2] * z1;
-            if (lastRead >= count_) return false;
+            const int64_t lastRow = x1 + stride_[1] * y1 + stride_[2] * z1;
             alignas(16) static const int16_t kOnes[16] = {-1, -1, -1, -1, -1, -1, -1, -1,
                                                           0,  0,  0,  0,  0,  0,  0,  0};
-            const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - tail));
             const __m128i flip = _mm_set1_epi16(std::is_same_v<T, uint16_t> ? int16_t(-32768) : 0);
             const __m128i top = _mm_set1_epi16(32767), bottom = _mm_set1_epi16(-32768);
-            const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
             __m128i mn = top, mx = bottom;
+            if (len <= 4 && lastRow + (4 - len) < count_) {
+                // Short rows (the detectors' usual 2 to 4 voxels): two rows per register, each
+                // read as 4 voxels.
+                const __m128i k4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - len));
+                const __m128i keep = _mm_unpacklo_epi64(k4, k4);
+                const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
+                auto two = [&](const T* a, const T* c) __attribute__((always_inline)) {
+                    const __m128i lo64 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
+                    const __m128i hi64 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(c));
+                    const __m128i v = _mm_and_si128(_mm_xor_si128(_mm_unpacklo_epi64(lo64, hi64), flip), keep);
+                    mn = _mm_min_epi16(mn, _mm_or_si128(v, fillMin));
+                    mx = _mm_max_epi16(mx, _mm_or_si128(v, fillMax));
+                };
+                const T* pending = nullptr;
+                for (int z = b.lo.z; z <= z1; ++z) {
+                    for (int y = b.lo.y; y <= y1; ++y) {
+                        const T* row = data_ + b.lo.x + stride_[1] * y + stride_[2] * z;
+                        if (pending) {
+                            two(pending, row);
+                            pending = nullptr;
+                        } else {
+                            pending = row;
+                        }
+                    }
+                }
+                if (pending) two(pending, pending);
+                reduce16(mn, mx, lo, hi);
+                return true;
+            }
+            if (lastRow + (8 - tail) >= count_) return false;
+            const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - tail));
+            const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
             for (int z = b.lo.z; z <= z1; ++z) {
                 for (int y = b.lo.y; y <= y1; ++y) {
                     const T* row = data_ + b.lo.x + stride_[1] * y + stride_[2] * z;
@@ -348,21 +379,27 @@ private:
                     mx = _mm_max_epi16(mx, _mm_or_si128(v, fillMax));
                 }
             }
-            // Horizontal reduction over the 8 lanes.
-            mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0x4E));
-            mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0x4E));
-            mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0xB1));
-            mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0xB1));
-            mn = _mm_min_epi16(mn, _mm_shufflelo_epi16(mn, 0xB1));
-            mx = _mm_max_epi16(mx, _mm_shufflelo_epi16(mx, 0xB1));
-            const int16_t fl = std::is_same_v<T, uint16_t> ? int16_t(-32768) : 0;
-            lo = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mn)) ^ fl));
-            hi = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mx)) ^ fl));
+            reduce16(mn, mx, lo, hi);
             return true;
         }
 #endif
         return false;
     }
+
+#if defined(__SSE2__)
+    // Horizontal min and max over the 8 lanes, undoing the unsigned flip.
+    static void reduce16(__m128i mn, __m128i mx, float& lo, float& hi) {
+        mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0x4E));
+        mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0x4E));
+        mn = _mm_min_epi16(mn, _mm_shuffle_epi32(mn, 0xB1));
+        mx = _mm_max_epi16(mx, _mm_shuffle_epi32(mx, 0xB1));
+        mn = _mm_min_epi16(mn, _mm_shufflelo_epi16(mn, 0xB1));
+        mx = _mm_max_epi16(mx, _mm_shufflelo_epi16(mx, 0xB1));
+        const int16_t fl = std::is_same_v<T, uint16_t> ? int16_t(-32768) : 0;
+        lo = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mn)) ^ fl));
+        hi = static_cast<float>(static_cast<T>(int16_t(_mm_cvtsi128_si32(mx)) ^ fl));
+    }
+#endif
 
     const T* data_;
     int64_t count_;

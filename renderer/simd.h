@@ -39,7 +39,9 @@ inline bool any(Vi m) {
 }
 inline int count(Vi m) {
 #if defined(__SSE2__)
-    return __builtin_popcount(static_cast<unsigned>(_mm_movemask_ps(reinterpret_cast<__m128>(m))));
+    // A table, since __builtin_popcount is a library call without -mpopcnt.
+    static constexpr int8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+    return kBits[_mm_movemask_ps(reinterpret_cast<__m128>(m))];
 #else
     return -(m[0] + m[1] + m[2] + m[3]);
 #endif
