@@ -292,7 +292,8 @@ private:
                     w[l] = t;
                 }
                 if constexpr (std::is_signed_v<T>) {
-                    a = toFloat((w << 16) >> 16);
+                    // Shift left as unsigned (no signed overflow), then arithmetic right.
+                    a = toFloat(reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) << 16) >> 16);
                     b = toFloat(w >> 16);
                 } else {
                     a = toFloat(w & 0xFFFF);
