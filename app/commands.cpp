@@ -528,9 +528,12 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
                                   "Write the default autopilot path through the built-in colon");
     mp->add_option("--out", pathOut, "Recorded path (JSON) to write")->required();
 
+    // No command means the window: `leapscope` and `leapscope --size 800x600` both fly.
     std::vector<const char*> argv{"leapscope"};
+    const bool optionFirst = !args.empty() && args[0].size() > 1 && args[0][0] == '-' &&
+                             args[0] != "-h" && args[0] != "--help" && args[0] != "--help-all";
+    if (args.empty() || optionFirst) argv.push_back("fly");
     for (const std::string& a : args) argv.push_back(a.c_str());
-    if (args.empty()) argv.push_back("fly");  // no arguments: the window
     try {
         app.parse(static_cast<int>(argv.size()), argv.data());
     } catch (const CLI::CallForHelp&) {

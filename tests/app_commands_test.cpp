@@ -1,5 +1,6 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
 #include "app/commands.h"
+#include "app/fly/fly_options.h"
 #include "app/bench.h"
 #include "app/scene.h"
 #include "navigation/default_path.h"
@@ -68,6 +69,28 @@ TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("--leap"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir_ / "x.png"));
+}
+
+TEST_F(Commands, OptionsWithoutACommandGoToTheWindow) {
+    static FlyOptions seen;
+    static int calls = 0;
+    const FlyRunner saved = flyRunner;
+    flyRunner = [](const FlyOptions& o, std::ostream&, std::ostream&) {
+        seen = o;
+        ++calls;
+        return kExitOk;
+    };
+    const Result r = run({"--size", "64x48", "--no-adaptive"});
+    const Result bad = run({"--size", "64by48"});
+    flyRunner = saved;
+    EXPECT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_EQ(calls, 1);
+    EXPECT_EQ(seen.width, 64);
+    EXPECT_EQ(seen.height, 48);
+    EXPECT_FALSE(seen.adaptive);
+    EXPECT_EQ(bad.code, kExitBadInput);
+    EXPECT_NE(bad.err.find("--size"), std::string::npos) << bad.err;
+    EXPECT_NE(run({"--help"}).out.find("make-colon"), std::string::npos);  // still the overview
 }
 
 TEST_F(Commands, RenderWritesTheImageAndStatistics) {
