@@ -67,7 +67,10 @@ TEST(Sampler, FastCentralDifferenceAgreesWithSixFullSamples) {
     }
 }
 
-// A volume of random voxels over the type's whole range, every axis 1 .. 9 voxels long.
+constexpr std::array<VoxelType, 4> kAllTypes{VoxelType::U8, VoxelType::U16, VoxelType::I16,
+                                             VoxelType::F32};
+
+// A volume of random voxels over the type's whole range.
 Volume randomTypedVolume(VoxelType type, glm::i64vec3 dims, test::Rng& rng) {
     Volume v(type, dims, glm::dvec3(1.0));
     double lo = 0, hi = 255;
@@ -127,8 +130,7 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
     test::Rng rng(11);
     for (int c = 0; c < 40; ++c) {
         const glm::i64vec3 dims(rng.integer(1, 9), rng.integer(1, 9), rng.integer(1, 9));
-        const VoxelType type = std::array<VoxelType, 4>{VoxelType::U8, VoxelType::U16, VoxelType::I16,
-                                                        VoxelType::F32}[c % 4];
+        const VoxelType type = kAllTypes[c % kAllTypes.size()];
         const Volume v = randomTypedVolume(type, dims, rng);
         SCOPED_TRACE(std::string(voxelTypeName(type)) + " " + std::to_string(dims.x) + "x" +
                      std::to_string(dims.y) + "x" + std::to_string(dims.z));
@@ -144,8 +146,7 @@ TEST(Sampler, BoxRangeIsTheExactMinAndMaxOfItsVoxels) {
     test::Rng rng(12);
     for (int c = 0; c < 200; ++c) {
         const glm::i64vec3 dims(rng.integer(1, 20), rng.integer(1, 6), rng.integer(1, 6));
-        const VoxelType type = std::array<VoxelType, 4>{VoxelType::U8, VoxelType::U16, VoxelType::I16,
-                                                        VoxelType::F32}[c % 4];
+        const VoxelType type = kAllTypes[c % kAllTypes.size()];
         const Volume v = randomTypedVolume(type, dims, rng);
         const glm::ivec3 cells(std::max<int64_t>(1, dims.x - 1), std::max<int64_t>(1, dims.y - 1),
                                std::max<int64_t>(1, dims.z - 1));
