@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 namespace leapscope {
 namespace {
@@ -59,6 +61,35 @@ TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
 // Open VKL-style conservativeness: whenever the range test calls a cell empty, every trilinear
 // sample inside the cell has opacity exactly 0. Random cells, random transfer functions,
 // random positions, including the cell's faces and corners.
+TEST(ClassifiedTable, FourLanePlaceAndAlphaEqualTheScalarOnesBitForBit) {
+    // The cast classifies four samples at once (place4, alpha4); each lane must give exactly the
+    // scalar place() and alpha(), for values inside, outside and at the ends of the table, and
+    // for NaN and infinities.
+    const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
+                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}}, {3000, {1, 1, 1, 1}}});
+    const ClassifiedTable t(tf, 0.35);
+    test::Rng rng(21);
+    const float special[] = {-1000.0f, 3000.0f, -500.0f, std::nanf(""),
+                             std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                             -1e30f, 1e30f};
+    auto bits = [](float x) { uint32_t b; std::memcpy(&b, &x, 4); return b; };
+    for (int trial = 0; trial < 20000; ++trial) {
+        simd::Vf v;
+        for (int l = 0; l < simd::kLanes; ++l) {
+            v[l] = rng.chance(0.1) ? special[rng.integer(0, 7)] : float(rng.uniform(-1500, 3500));
+        }
+        const ClassifiedTable::Place4 q = t.place4(v);
+        const simd::Vf a = t.alpha4(q);
+        for (int l = 0; l < simd::kLanes; ++l) {
+            const ClassifiedTable::Place p = t.place(v[l]);
+            ASSERT_EQ(q.e[l], p.e) << v[l];
+            ASSERT_EQ(bits(q.f[l]), bits(p.f)) << v[l];
+            ASSERT_EQ(bits(a[l]), bits(t.alpha(p))) << v[l];
+            ASSERT_EQ(t.rgba(q, l), t.rgba(p)) << v[l];
+        }
+    }
+}
+
 TEST(ClassifiedTable, EmptyRangeTestIsConservativeForTrilinearSamples) {
     test::Rng rng(7);
     int emptyCells = 0;
