@@ -11,6 +11,7 @@ endif()
 
 option(LEAPSCOPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LEAPSCOPE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LEAPSCOPE_NATIVE "Compile for the building machine's CPU (-march=native; 8-lane ray packets with AVX2)" ON)
 
 # Warnings and floating-point rules for every target of ours, as one INTERFACE target.
 # -ffp-contract=off: a leaped ray and a plain ray must compute every sample position with the
@@ -19,6 +20,16 @@ option(LEAPSCOPE_BUILD_TESTS "Build the GoogleTest suite" ON)
 add_library(leapscope_options INTERFACE)
 target_compile_options(leapscope_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter -ffp-contract=off)
+# -march=native: the ray-packet width follows the instruction set (renderer/simd.h), and AVX2
+# doubles it. Images do not depend on it (every lane does the scalar arithmetic); the binary
+# then runs only on CPUs like the one that built it, so turn it off for builds to ship.
+if(LEAPSCOPE_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native LEAPSCOPE_HAS_MARCH_NATIVE)
+  if(LEAPSCOPE_HAS_MARCH_NATIVE)
+    target_compile_options(leapscope_options INTERFACE -march=native)
+  endif()
+endif()
 if(LEAPSCOPE_SANITIZE)
   target_compile_options(leapscope_options INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -99,7 +99,12 @@ double msSince(Clock::time_point t0) {
 }
 
 constexpr int32_t kMaxSampleIndex = 1 << 30;
-constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
+constexpr int kBlock = 8;
+// Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2, 4 x 2, 4 x 4):
+// close rays agree most on depth and voxels.
+constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
+constexpr int kPacketH = simd::kLanes / kPacketW;
+static_assert(kPacketW * kPacketH == simd::kLanes);  // block rays: one per 8 x 8 pixels
 // Block rays test the hull of the boxes 8 samples apart first (detect()); detectors, which
 // mostly start next to a wall, do better without. Both measured on the default colon path.
 constexpr int kBlockLookAhead = 8;
@@ -249,12 +254,7 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
     const V3 g{cd.x * f.gradScale.x, cd.y * f.gradScale.y, cd.z * f.gradScale.z};
     const Vf len2 = (g.x * g.x + g.y * g.y) + g.z * g.z;  // glm::dot's order
     const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
-    Vf root;
-#if defined(__SSE2__)
-    root = reinterpret_cast<Vf>(_mm_sqrt_ps(reinterpret_cast<__m128>(len2)));
-#else
-    for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(len2[l]);
-#endif
+    const Vf root = simd::sqrt(len2);
     const Vf gd = (g.x * dir.x + g.y * dir.y) + g.z * dir.z;
     const Vf q = reinterpret_cast<Vf>(reinterpret_cast<Vi>(gd) & splat(0x7fffffff)) / root;  // |gd| / root
     const Vf ndotl = select(ok, select(q < 1.0f, q, splat(1.0f)), splat(1.0f));  // std::min(1, q)
@@ -268,7 +268,7 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
     return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
 }
 
-// Front-to-back compositing, the kernel every mode renders with, for four rays side by side
+// Front-to-back compositing, the kernel every mode renders with, for kLanes rays side by side
 // (simd.h). Lane l composites samples [start[l], rays[l]->jEnd) of its ray; lanes from `lanes`
 // on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
 // a ray stops once its opacity reaches the early-termination threshold. Each lane computes
@@ -405,7 +405,7 @@ public:
 
     void plain(RenderStats& st) {
         const auto t0 = Clock::now();
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k) {
+        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool&) {
             r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             return r.jBegin;
@@ -426,7 +426,7 @@ public:
         });
         st.oraclePrepassMs = msSince(t0);
         const auto t1 = Clock::now();
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k) {
+        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool&) {
             r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             const int32_t j = first[static_cast<size_t>(y) * w + x];
@@ -499,7 +499,7 @@ public:
         const auto t2 = Clock::now();
         const int32_t limitCount = std::min<int32_t>(
             f_.jCap >= kMaxSampleIndex ? kMaxSampleIndex : f_.jCap + 1, LeapBuffer::kSaturated);
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k) {
+        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool& check) {
             r = f_.makeRay(x, y);
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             if (LeapBuffer::isDetector(x, y, w, h)) {
@@ -511,12 +511,8 @@ public:
             int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
             if (count >= limitCount && s < r.jEnd - 1) ++k.limited;
             s = std::min(std::max(s, r.jBegin), r.jEnd);
-            while (s > r.jBegin && s < r.jEnd && !cellIsEmpty(vol_, tf_, r.position(s, f_.dt))) {
-                --s;
-                ++k.backtrack;
-            }
-            if (s > r.jBegin && s < r.jEnd) ++k.tests;  // the backtracking check itself
             k.leaped += s - r.jBegin;
+            check = s > r.jBegin && s < r.jEnd;  // a leap: runPackets checks its first sample
             return s;
         });
         st.castMs = msSince(t2);
@@ -534,9 +530,11 @@ private:
         addCounters(st, local);
     }
 
-    // The cast: rays in packets of up to 2 x 2 pixels (closer together than a row of four, so
-    // their depths and voxels agree more: measured 3% faster). start(x, y, ray, counters) sets
-    // up pixel (x, y)'s ray and returns its first sample; march() composites the packet.
+    // The cast: rays in packets of kPacketW x kPacketH pixels (closer together than a row, so
+    // their depths and voxels agree more: 2 x 2 measured 3% faster than 1 x 4).
+    // start(x, y, ray, counters, check) sets up pixel (x, y)'s ray and returns its first
+    // sample, setting check when that sample must be proved empty first (a leap ray's
+    // backtracking, point (4)); march() composites the packet.
     template <typename F>
     void runPackets(RenderStats& st, F&& start) {
         tbb::enumerable_thread_specific<Counters> local;
@@ -550,24 +548,58 @@ private:
             glm::vec4 out[simd::kLanes];
             for (int l = 0; l < simd::kLanes; ++l) lanes[l] = &rays[l];
             int px[simd::kLanes], py[simd::kLanes];
-            for (int y = b.rows().begin(); y < b.rows().end(); y += 2) {
-                for (int x = b.cols().begin(); x < b.cols().end(); x += 2) {
-                    int n = 0;  // the pixels of this 2 x 2 packet that lie in the tile
-                    for (int dy = 0; dy < 2; ++dy) {
-                        for (int dx = 0; dx < 2; ++dx) {
+            for (int y = b.rows().begin(); y < b.rows().end(); y += kPacketH) {
+                for (int x = b.cols().begin(); x < b.cols().end(); x += kPacketW) {
+                    int n = 0;  // the pixels of this packet that lie in the tile
+                    for (int dy = 0; dy < kPacketH; ++dy) {
+                        for (int dx = 0; dx < kPacketW; ++dx) {
                             if (x + dx >= b.cols().end() || y + dy >= b.rows().end()) continue;
                             px[n] = x + dx;
                             py[n] = y + dy;
                             ++n;
                         }
                     }
-                    for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k);
+                    bool check[simd::kLanes] = {};
+                    for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
+                    backtrack(rays, check, n, j0, k);
                     march<T, Shade>(vol_, tf_, f_, lanes, j0, n, out, k);
                     for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
                 }
             }
         });
         addCounters(st, local);
+    }
+
+    // The backtracking of section 4.4 as a run-time check of point (4): a checked lane whose
+    // first sample is not in an empty cell backs up until it is or reaches the ray's first
+    // sample. The first samples of the packet are tested together (cellRange4); a failing
+    // lane, which the proof says never occurs, backs up with the scalar test.
+    void backtrack(const Ray rays[], const bool check[], int n, int32_t j0[], Counters& k) const {
+        using namespace simd;
+        V3 p{splat(0.0f), splat(0.0f), splat(0.0f)};  // unchecked lanes test cell (0, 0, 0)
+        bool anyCheck = false;
+        for (int l = 0; l < n; ++l) {
+            if (!check[l]) continue;
+            const glm::vec3 q = rays[l].position(j0[l], f_.dt);
+            p.x[l] = q.x, p.y[l] = q.y, p.z[l] = q.z;
+            anyCheck = true;
+        }
+        if (!anyCheck) return;
+        Vf lo, hi;
+        vol_.cellRange4(p, lo, hi);
+        const Vi empty = tf_.rangeIsEmpty4(lo, hi);
+        for (int l = 0; l < n; ++l) {
+            if (!check[l]) continue;
+            ++k.tests;
+            if (empty[l]) continue;
+            const Ray& r = rays[l];
+            int32_t& s = j0[l];
+            do {
+                --s;
+                ++k.backtrack;
+                --k.leaped;
+            } while (s > r.jBegin && (++k.tests, !cellIsEmpty(vol_, tf_, r.position(s, f_.dt))));
+        }
     }
 
     void addCounters(RenderStats& st, const tbb::enumerable_thread_specific<Counters>& local) {

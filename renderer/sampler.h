@@ -138,7 +138,7 @@ public:
         return {gx, gy, gz};
     }
 
-    // ---- Four-lane versions (simd.h): lane l equals the scalar function at
+    // ---- kLanes-wide versions (simd.h): lane l equals the scalar function at
     // (x[l], y[l], z[l]) bit for bit. Every lane must hold a real position (any float: cellOf
     // clamps it), since every lane reads voxels.
 
@@ -219,6 +219,34 @@ public:
         const Vf q0m = lx(-sz), q0p = lx(-sz + sy), q2m = lx(2 * sz), q2p = lx(2 * sz + sy);
         const Vf gz = yz(r10, r11, q2m, q2p) - yz(q0m, q0p, r00, r01);
         return {gx, gy, gz};
+    }
+
+    // cellRange(cellAt(p)) for kLanes positions: lane l's lo and hi equal the scalar ones (as
+    // values; with float voxels a zero may come out with the other sign, which no range test
+    // can tell apart).
+    void cellRange4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
+        using namespace simd;
+        Vf fx, fy, fz;
+        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
+        const T* c[kLanes];
+        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const int64_t oy = next_[1], oz = next_[2];
+        Vf v[8];
+        xPair(c, 0, v[0], v[1]);
+        xPair(c, oy, v[2], v[3]);
+        xPair(c, oz, v[4], v[5]);
+        xPair(c, oy + oz, v[6], v[7]);
+        lo = hi = v[0];
+        for (int i = 1; i < 8; ++i) {
+            lo = select(v[i] < lo, v[i], lo);
+            hi = select(v[i] > hi, v[i], hi);
+        }
+        if constexpr (std::is_floating_point_v<T>) {  // RangeAccumulator's NaN rule
+            Vi nan = v[0] != v[0];
+            for (int i = 1; i < 8; ++i) nan |= v[i] != v[i];
+            lo = select(nan, splat(-std::numeric_limits<float>::infinity()), lo);
+            hi = select(nan, splat(std::numeric_limits<float>::infinity()), hi);
+        }
     }
 
     // The cell a sample at p interpolates from.
@@ -302,10 +330,13 @@ private:
                 return;
             }
         }
+        float ta[kLanes], tb[kLanes];
         for (int l = 0; l < kLanes; ++l) {
-            a[l] = static_cast<float>(q[l][off]);
-            b[l] = static_cast<float>(q[l][off + next_[0]]);
+            ta[l] = static_cast<float>(q[l][off]);
+            tb[l] = static_cast<float>(q[l][off + next_[0]]);
         }
+        std::memcpy(&a, ta, sizeof a);
+        std::memcpy(&b, tb, sizeof b);
     }
 
 #if defined(__SSE2__)

@@ -1,49 +1,73 @@
-// Four-lane float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
+// Float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
 //
-// The packet kernels (sampler.h sample4 / centralDifference4, raycaster.cpp march4) run four
+// The packet kernels (sampler.h sample4 / centralDifference4 / cellRange4, raycaster.cpp march) run kLanes
 // rays side by side, one per lane. Every lane computes exactly the operations, in exactly the
 // order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
 // project builds with -ffp-contract=off (no fused multiply-add), and there is no reduction
 // across lanes. So a lane's result is bit-identical to the scalar result and does not depend on
 // which rays share its packet; tests/renderer_sampler_test.cpp checks it.
 //
-// The extensions compile to SSE2 on x86-64 (its baseline, no run-time dispatch needed) and to
-// NEON on ARM.
+// The extensions compile to AVX2 or SSE2 on x86-64 and to NEON on ARM. The width is fixed at
+// build time (no run-time dispatch): a build for the host (-march=native, the default) is
+// meant to run on the machine that built it.
 #pragma once
 
 #include <cstdint>
 
 #if defined(__SSE2__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace leapscope::simd {
 
+// The lane count follows the instruction set the build targets (CMake option LEAPSCOPE_NATIVE):
+// 8 lanes with AVX2, else 4 (SSE2, x86-64's baseline, or NEON). A lane's result does not
+// depend on the width, so images are the same on every machine. (16 lanes of AVX-512 measured
+// slower than 8: larger packets idle more lanes at the walls.)
+#if defined(__AVX2__)
+constexpr int kLanes = 8;
+#else
 constexpr int kLanes = 4;
-typedef float Vf __attribute__((vector_size(16)));
-typedef int32_t Vi __attribute__((vector_size(16)));   // also the lane masks: -1 true, 0 false
-typedef uint32_t Vu __attribute__((vector_size(16)));
+#endif
+typedef float Vf __attribute__((vector_size(4 * kLanes)));
+typedef int32_t Vi __attribute__((vector_size(4 * kLanes)));  // also the lane masks: -1 true, 0 false
+typedef uint32_t Vu __attribute__((vector_size(4 * kLanes)));
 
-inline Vf splat(float x) { return Vf{x, x, x, x}; }
-inline Vi splat(int32_t x) { return Vi{x, x, x, x}; }
+inline Vf splat(float x) {
+    Vf v;
+    for (int l = 0; l < kLanes; ++l) v[l] = x;
+    return v;
+}
+inline Vi splat(int32_t x) {
+    Vi v;
+    for (int l = 0; l < kLanes; ++l) v[l] = x;
+    return v;
+}
 inline Vf toFloat(Vi v) { return __builtin_convertvector(v, Vf); }
 inline Vi truncToInt(Vf v) { return __builtin_convertvector(v, Vi); }  // as static_cast<int>
 
-// Lane masks.
-inline bool any(Vi m) {
-#if defined(__SSE2__)
-    return _mm_movemask_ps(reinterpret_cast<__m128>(m)) != 0;
+// Lane masks: one bit per lane.
+inline unsigned bits(Vi m) {
+#if defined(__AVX2__)
+    return _mm256_movemask_ps(reinterpret_cast<__m256>(m));
+#elif defined(__SSE2__)
+    return _mm_movemask_ps(reinterpret_cast<__m128>(m));
 #else
-    return (m[0] | m[1] | m[2] | m[3]) != 0;
+    unsigned b = 0;
+    for (int l = 0; l < kLanes; ++l) b |= (m[l] != 0 ? 1u : 0u) << l;
+    return b;
 #endif
 }
+inline bool any(Vi m) { return bits(m) != 0; }
 inline int count(Vi m) {
-#if defined(__SSE2__)
+#if defined(__POPCNT__)
+    return __builtin_popcount(bits(m));
+#else
     // A table, since __builtin_popcount is a library call without -mpopcnt.
     static constexpr int8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
-    return kBits[_mm_movemask_ps(reinterpret_cast<__m128>(m))];
-#else
-    return -(m[0] + m[1] + m[2] + m[3]);
+    int n = 0;
+    for (unsigned b = bits(m); b != 0; b >>= 4) n += kBits[b & 15];
+    return n;
 #endif
 }
 // m ? a : b per lane (bitwise, so it never touches the float values it does not pick).
@@ -53,7 +77,19 @@ inline Vf select(Vi m, Vf a, Vf b) {
 }
 inline Vi select(Vi m, Vi a, Vi b) { return (m & a) | (~m & b); }
 
-// Four-lane vector of three components (structure of arrays).
+// Correctly rounded square root per lane (IEEE, as std::sqrt).
+inline Vf sqrt(Vf x) {
+#if defined(__AVX2__)
+    return reinterpret_cast<Vf>(_mm256_sqrt_ps(reinterpret_cast<__m256>(x)));
+#elif defined(__SSE2__)
+    return reinterpret_cast<Vf>(_mm_sqrt_ps(reinterpret_cast<__m128>(x)));
+#else
+    for (int l = 0; l < kLanes; ++l) x[l] = __builtin_sqrtf(x[l]);
+    return x;
+#endif
+}
+
+// Vector of three components (structure of arrays).
 struct V3 {
     Vf x, y, z;
 };

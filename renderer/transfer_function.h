@@ -85,19 +85,27 @@ public:
     }
     float alpha(float v) const { return alpha(place(v)); }
 
-    // Four-lane place() and alpha() (simd.h): lane l equals the scalar result bit for bit.
+    // kLanes-wide position(), segment(), place() and alpha() (simd.h): lane l equals the
+    // scalar result bit for bit.
     struct Place4 {
         simd::Vi e;
         simd::Vf f;
     };
-    Place4 place4(simd::Vf v) const {
+    simd::Vf position4(simd::Vf v) const {
         using namespace simd;
         Vf x = (v - lo_) * scale_;
         x = select(x > 0.0f, x, splat(0.0f));
-        x = select(x < maxPos_, x, splat(maxPos_));
-        Vi e = truncToInt(x);
-        e = select(e < lastSegment_, e, splat(lastSegment_));
-        return {e, x - toFloat(e)};
+        return select(x < maxPos_, x, splat(maxPos_));
+    }
+    simd::Vi segment4(simd::Vf x) const {
+        using namespace simd;
+        const Vi e = truncToInt(x);
+        return select(e < lastSegment_, e, splat(lastSegment_));
+    }
+    Place4 place4(simd::Vf v) const {
+        const simd::Vf x = position4(v);
+        const simd::Vi e = segment4(x);
+        return {e, x - simd::toFloat(e)};
     }
     simd::Vf alpha4(const Place4& q) const {
         simd::Vf a, b;
@@ -123,6 +131,18 @@ public:
         const int e0 = segment(position(lo - margin));
         const int e1 = segment(position(hi + margin)) + 1;
         return nextOpaque_[e0] > e1;
+    }
+
+    // rangeIsEmpty() for kLanes ranges at once: lane l is true (-1) iff rangeIsEmpty(lo[l], hi[l]).
+    simd::Vi rangeIsEmpty4(simd::Vf lo, simd::Vf hi) const {
+        using namespace simd;
+        const Vf mag = select(-lo > hi, -lo, hi);
+        const Vf margin = kTrilinearRelError * mag + kTrilinearAbsError;
+        const Vi e0 = segment4(position4(lo - margin));
+        const Vi e1 = segment4(position4(hi + margin)) + 1;
+        Vi next;
+        for (int l = 0; l < kLanes; ++l) next[l] = nextOpaque_[e0[l]];
+        return next > e1;
     }
 
     // Bound on |fl(trilinear) - trilinear| relative to the largest corner magnitude: three

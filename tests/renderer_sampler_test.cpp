@@ -112,6 +112,8 @@ void expectPacketsMatchScalar(const Volume& vol, test::Rng& rng) {
         }
         const simd::Vf v = s.sample4(p);
         const simd::V3 g = s.centralDifference4(p);
+        simd::Vf lo, hi;
+        s.cellRange4(p, lo, hi);
         for (int l = 0; l < simd::kLanes; ++l) {
             const glm::vec3 q(p.x[l], p.y[l], p.z[l]);
             const float v1 = s.sample(q);
@@ -122,6 +124,10 @@ void expectPacketsMatchScalar(const Volume& vol, test::Rng& rng) {
             ASSERT_EQ(bits(g.x[l]), bits(g1.x)) << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
             ASSERT_EQ(bits(g.z[l]), bits(g1.z));
+            float lo1, hi1;  // equal as values: a min of +0 and -0 may keep either sign
+            s.cellRange(s.cellAt(q), lo1, hi1);
+            ASSERT_EQ(lo[l], lo1) << "cell range at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(hi[l], hi1);
         }
     }
 }
@@ -131,7 +137,8 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
     for (int c = 0; c < 40; ++c) {
         const glm::i64vec3 dims(rng.integer(1, 9), rng.integer(1, 9), rng.integer(1, 9));
         const VoxelType type = kAllTypes[c % kAllTypes.size()];
-        const Volume v = randomTypedVolume(type, dims, rng);
+        Volume v = randomTypedVolume(type, dims, rng);
+        if (type == VoxelType::F32 && c % 2) v.setValue(0, 0, 0, std::nan(""));  // the NaN rule
         SCOPED_TRACE(std::string(voxelTypeName(type)) + " " + std::to_string(dims.x) + "x" +
                      std::to_string(dims.y) + "x" + std::to_string(dims.z));
         dispatchVoxelType(type, [&](auto* tag) {

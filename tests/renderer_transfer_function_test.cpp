@@ -90,6 +90,36 @@ TEST(ClassifiedTable, FourLanePlaceAndAlphaEqualTheScalarOnesBitForBit) {
     }
 }
 
+TEST(ClassifiedTable, FourLaneRangeTestEqualsTheScalarOne) {
+    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmpty4); each
+    // lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
+    // and for the infinite ranges of NaN cells.
+    const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
+                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}}, {100, {1, 1, 1, 0}}});
+    const ClassifiedTable t(tf, 0.35);
+    test::Rng rng(22);
+    const float inf = std::numeric_limits<float>::infinity();
+    int empty = 0, total = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+        simd::Vf lo, hi;
+        for (int l = 0; l < simd::kLanes; ++l) {
+            float a = float(rng.uniform(-1500, 500)), b = a + float(rng.uniform(0, rng.chance(0.5) ? 20 : 800));
+            if (rng.chance(0.05)) a = -inf, b = inf;
+            if (rng.chance(0.05)) a = b = float(rng.integer(-3, 3) * 100 - 200);  // table points
+            lo[l] = a, hi[l] = b;
+        }
+        const simd::Vi e = t.rangeIsEmpty4(lo, hi);
+        for (int l = 0; l < simd::kLanes; ++l) {
+            ASSERT_EQ(e[l] != 0, t.rangeIsEmpty(lo[l], hi[l])) << lo[l] << " " << hi[l];
+            ASSERT_TRUE(e[l] == 0 || e[l] == -1);
+            empty += e[l] != 0;
+            ++total;
+        }
+    }
+    EXPECT_GT(empty, total / 10);  // both answers occur often
+    EXPECT_LT(empty, total * 9 / 10);
+}
+
 TEST(ClassifiedTable, EmptyRangeTestIsConservativeForTrilinearSamples) {
     test::Rng rng(7);
     int emptyCells = 0;
