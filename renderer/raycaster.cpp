@@ -99,12 +99,12 @@ double msSince(Clock::time_point t0) {
 }
 
 constexpr int32_t kMaxSampleIndex = 1 << 30;
-constexpr int kBlock = 8;
-// Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2, 4 x 2, 4 x 4):
+constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
+// Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2 or 4 x 2):
 // close rays agree most on depth and voxels.
 constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
 constexpr int kPacketH = simd::kLanes / kPacketW;
-static_assert(kPacketW * kPacketH == simd::kLanes);  // block rays: one per 8 x 8 pixels
+static_assert(kPacketW * kPacketH == simd::kLanes);
 // Block rays test the hull of the boxes 8 samples apart first (detect()); detectors, which
 // mostly start next to a wall, do better without. Both measured on the default colon path.
 constexpr int kBlockLookAhead = 8;
