@@ -522,11 +522,17 @@ public:
 
 private:
     // Runs f(x, y, counters) over all pixels in parallel tiles and adds the counts to st.
+    // (The thread's counters are looked up once per tile: local() is a hash lookup.)
     template <typename F>
     void run(RenderStats& st, F&& f) {
         tbb::enumerable_thread_specific<Counters> local;
-        forEachTile(img_.width, img_.height, s_.tileSize,
-                    [&](int x, int y) { f(x, y, local.local()); });
+        tbb::parallel_for(tbb::blocked_range2d<int>(0, img_.height, s_.tileSize, 0, img_.width, s_.tileSize),
+                          [&](const tbb::blocked_range2d<int>& b) {
+                              Counters& k = local.local();
+                              for (int y = b.rows().begin(); y < b.rows().end(); ++y) {
+                                  for (int x = b.cols().begin(); x < b.cols().end(); ++x) f(x, y, k);
+                              }
+                          });
         addCounters(st, local);
     }
 
