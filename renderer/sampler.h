@@ -60,9 +60,13 @@ struct RangeAccumulator {
 template <typename T>
 class VolumeView {
 public:
-    explicit VolumeView(const Volume& v) : data_(v.data<T>()), count_(v.voxelCount()) {
+    // gather: let the packet kernels load voxels with AVX2 gathers of 32-bit voxel indices,
+    // which they do for 16-bit volumes of fewer than 2^31 voxels (tests turn it off to reach
+    // the per-lane pointer path that larger volumes take).
+    explicit VolumeView(const Volume& v, bool gather = true) : data_(v.data<T>()), count_(v.voxelCount()) {
         const glm::i64vec3 n = v.dims();
         stride_ = {1, n.x, n.x * n.y};
+        gather_ = kGather && gather && count_ < (int64_t(1) << 31);
         for (int a = 0; a < 3; ++a) {
             maxPos_[a] = static_cast<float>(n[a] - 1);
             maxCell_[a] = n[a] > 1 ? static_cast<int>(n[a] - 2) : 0;
@@ -152,12 +156,28 @@ public:
         return c;
     }
 
+    // The first voxel of each lane's cell: pointers, or voxel indices when gathering.
+    struct Cells {
+        const T* ptr[simd::kLanes];
+        simd::Vi index;
+    };
+    __attribute__((always_inline)) Cells cellsOf(simd::Vi cx, simd::Vi cy, simd::Vi cz) const {
+        Cells c;
+        if (gather_) {
+            c.index = cx + static_cast<int32_t>(stride_[1]) * cy + static_cast<int32_t>(stride_[2]) * cz;
+        } else {
+            for (int l = 0; l < simd::kLanes; ++l) {
+                c.ptr[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+            }
+        }
+        return c;
+    }
+
     __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p) const {
         using namespace simd;
         Vf fx, fy, fz;
         const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
-        const T* c[kLanes];
-        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const Cells c = cellsOf(cx, cy, cz);
         const int64_t oy = next_[1], oz = next_[2];
         Vf c000, c100, c010, c110, c001, c101, c011, c111;
         xPair(c, 0, c000, c100);
@@ -187,8 +207,7 @@ public:
         }
         Vf fx, fy, fz;
         const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
-        const T* c[kLanes];
-        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const Cells c = cellsOf(cx, cy, cz);
         const int64_t sy = stride_[1], sz = stride_[2];
         auto lerp = [](Vf a, Vf b, Vf t) { return a + t * (b - a); };
         auto yz = [&](Vf x00, Vf x10, Vf x01, Vf x11) {
@@ -228,8 +247,7 @@ public:
         using namespace simd;
         Vf fx, fy, fz;
         const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
-        const T* c[kLanes];
-        for (int l = 0; l < kLanes; ++l) c[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+        const Cells c = cellsOf(cx, cy, cz);
         const int64_t oy = next_[1], oz = next_[2];
         Vf v[8];
         xPair(c, 0, v[0], v[1]);
@@ -306,18 +324,24 @@ private:
     // Voxels q[l][off] and q[l][off + next_x] of each lane as floats. For 16-bit voxels on an
     // axis of at least 2 voxels the two are adjacent in memory and come in one 32-bit load
     // (little-endian: the first voxel is the low half); the conversion is exact either way.
-    __attribute__((always_inline)) void xPair(const T* const q[simd::kLanes], int64_t off,
-                                              simd::Vf& a, simd::Vf& b) const {
+    __attribute__((always_inline)) void xPair(const Cells& q, int64_t off, simd::Vf& a,
+                                              simd::Vf& b) const {
         using namespace simd;
-        constexpr bool k16 = (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>) &&
-                             __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
         if constexpr (k16) {
             if (next_[0] == 1) {
                 Vi w;
-                for (int l = 0; l < kLanes; ++l) {
-                    int32_t t;
-                    std::memcpy(&t, q[l] + off, sizeof t);
-                    w[l] = t;
+#if defined(__AVX2__)
+                if (gather_) {
+                    w = reinterpret_cast<Vi>(_mm256_i32gather_epi32(
+                        reinterpret_cast<const int*>(data_ + off), reinterpret_cast<__m256i>(q.index), sizeof(T)));
+                } else
+#endif
+                {
+                    for (int l = 0; l < kLanes; ++l) {
+                        int32_t t;
+                        std::memcpy(&t, q.ptr[l] + off, sizeof t);
+                        w[l] = t;
+                    }
                 }
                 if constexpr (std::is_signed_v<T>) {
                     // Shift left as unsigned (no signed overflow), then arithmetic right.
@@ -332,12 +356,21 @@ private:
         }
         float ta[kLanes], tb[kLanes];
         for (int l = 0; l < kLanes; ++l) {
-            ta[l] = static_cast<float>(q[l][off]);
-            tb[l] = static_cast<float>(q[l][off + next_[0]]);
+            const T* v = gather_ ? data_ + q.index[l] : q.ptr[l];
+            ta[l] = static_cast<float>(v[off]);
+            tb[l] = static_cast<float>(v[off + next_[0]]);
         }
         std::memcpy(&a, ta, sizeof a);
         std::memcpy(&b, tb, sizeof b);
     }
+
+    static constexpr bool k16 = (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>) &&
+                                __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
+#if defined(__AVX2__)
+    static constexpr bool kGather = k16;
+#else
+    static constexpr bool kGather = false;
+#endif
 
 #if defined(__SSE2__)
     static constexpr bool kSimdRange = std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>;
@@ -435,6 +468,7 @@ private:
 
     const T* data_;
     int64_t count_;
+    bool gather_ = false;
     glm::i64vec3 stride_;
     glm::i64vec3 next_;
     glm::vec3 maxPos_;

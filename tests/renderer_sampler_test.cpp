@@ -87,10 +87,11 @@ Volume randomTypedVolume(VoxelType type, glm::i64vec3 dims, test::Rng& rng) {
 }
 
 template <typename T>
-void expectPacketsMatchScalar(const Volume& vol, test::Rng& rng) {
+void expectPacketsMatchScalar(const Volume& vol, bool gather, test::Rng& rng) {
     // The packet kernels promise the scalar result bit for bit, lane by lane (simd.h), for any
-    // position: inside, on the border, outside (clamped) and NaN.
-    const VolumeView<T> s(vol);
+    // position: inside, on the border, outside (clamped) and NaN; with voxel loads by gathers
+    // (AVX2 builds, 16-bit voxels) and by per-lane pointers (what volumes past 2^31 voxels use).
+    const VolumeView<T> s(vol, gather);
     const glm::dvec3 n(vol.dims());
     auto coordinate = [&](int a) -> float {
         switch (rng.integer(0, 9)) {
@@ -142,7 +143,9 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
         SCOPED_TRACE(std::string(voxelTypeName(type)) + " " + std::to_string(dims.x) + "x" +
                      std::to_string(dims.y) + "x" + std::to_string(dims.z));
         dispatchVoxelType(type, [&](auto* tag) {
-            expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, rng);
+            for (bool gather : {true, false}) {
+                expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, gather, rng);
+            }
         });
     }
 }
