@@ -67,6 +67,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -386,6 +387,103 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
     return std::min(std::max(j0, jStop), jLimit);
 }
 
+// detect() with no look-ahead for a stream of rays, kLanes at a time (the detectors of phase
+// 1). Each lane does what detect() does for one ray: the same boxes from the same float
+// operations, the same skips of boxes inside the last box proved empty, the same tests; so each
+// count is detect()'s, which debug builds check. A lane that finishes takes the next ray.
+// next(ray, j0, j1, id) supplies rays (false when there are no more); done(id, count) takes
+// the results. The boxes of all lanes that need a test are tested together by gathers when
+// they span at most 2 cells per axis (the usual case: rays are far denser than voxels near the
+// eye), others one by one with boxRange().
+template <typename T, Projection P, typename Next, typename Done>
+void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, int32_t jLimit,
+                 glm::vec3 slope, glm::vec3 bias, Counters& k, Next&& next, Done&& done) {
+    using namespace simd;
+    V3 o{splat(0.0f), splat(0.0f), splat(0.0f)}, d = o;
+    Vi j = splat(0), jStop = splat(0), active = splat(0);
+    Vi knownLo[3] = {splat(1), splat(1), splat(1)}, knownHi[3] = {splat(0), splat(0), splat(0)};
+    int id[kLanes] = {};
+    bool more = true;
+    // Loads the next ray that has samples to test into lane l (rays without finish at once).
+    auto load = [&](int l) {
+        Ray r;
+        int32_t j0, j1;
+        while (more && next(r, j0, j1, id[l])) {
+            const int32_t stop = std::min(j1, jLimit);
+            if (j0 >= stop) {
+                done(id[l], std::min(std::max(j0, stop), jLimit));
+                continue;
+            }
+            o.x[l] = r.o.x, o.y[l] = r.o.y, o.z[l] = r.o.z;
+            d.x[l] = r.d.x, d.y[l] = r.d.y, d.z[l] = r.d.z;
+            j[l] = j0;
+            jStop[l] = stop;
+            for (int a = 0; a < 3; ++a) knownLo[a][l] = 1, knownHi[a][l] = 0;  // none proved yet
+            active[l] = -1;
+            return;
+        }
+        more = false;
+        active[l] = 0;
+    };
+    for (int l = 0; l < kLanes; ++l) load(l);
+    const bool gathers = vol.gathersBoxes();
+    while (any(active)) {
+        const Vf t = toFloat(j) * dt;  // Ray::position()
+        const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
+        V3 delta{splat(bias.x), splat(bias.y), splat(bias.z)};
+        if constexpr (P == Projection::Perspective) {
+            delta = {bias.x + t * slope.x, bias.y + t * slope.y, bias.z + t * slope.z};
+        }
+        Vf frac;
+        const Vi lo[3] = {vol.cellOf4(0, p.x - delta.x, frac), vol.cellOf4(1, p.y - delta.y, frac),
+                          vol.cellOf4(2, p.z - delta.z, frac)};
+        const Vi hi[3] = {vol.cellOf4(0, p.x + delta.x, frac), vol.cellOf4(1, p.y + delta.y, frac),
+                          vol.cellOf4(2, p.z + delta.z, frac)};
+        const Vi inside = (knownLo[0] <= lo[0]) & (knownLo[1] <= lo[1]) & (knownLo[2] <= lo[2]) &
+                          (knownHi[0] >= hi[0]) & (knownHi[1] >= hi[1]) & (knownHi[2] >= hi[2]);
+        const Vi need = active & ~inside;
+        Vi finished = splat(0);
+        if (any(need)) {
+            const Vi small = gathers ? ((hi[0] - lo[0]) <= 1) & ((hi[1] - lo[1]) <= 1) & ((hi[2] - lo[2]) <= 1)
+                                     : splat(0);
+            Vf mn = splat(0.0f), mx = splat(0.0f);
+            if (any(need & small)) vol.smallBoxRange4(lo, hi, mn, mx);
+            for (int l = 0; l < kLanes; ++l) {
+                if (!need[l] || small[l]) continue;
+                float a, b;
+                vol.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
+                mn[l] = a;
+                mx[l] = b;
+            }
+            k.tests += count(need);
+            const Vi empty = tf.rangeIsEmpty4(mn, mx);
+            const Vi proved = need & empty;
+            for (int a = 0; a < 3; ++a) {
+                knownLo[a] = select(proved, lo[a], knownLo[a]);
+                knownHi[a] = select(proved, hi[a], knownHi[a]);
+            }
+            const Vi found = need & ~empty;  // the count is this sample
+            if (any(found)) {
+                for (int l = 0; l < kLanes; ++l) {
+                    if (found[l]) done(id[l], j[l]);
+                }
+                finished = found;
+            }
+        }
+        j += 1;
+        const Vi ran = active & ~finished & (j >= jStop);  // tested up to the end: detect()'s
+        for (int l = 0; l < kLanes; ++l) {                // min(max(j0, jStop), jLimit) = jStop
+            if (ran[l]) done(id[l], jStop[l]);
+        }
+        finished |= ran;
+        if (any(finished)) {
+            for (int l = 0; l < kLanes; ++l) {
+                if (finished[l]) load(l);
+            }
+        }
+    }
+}
+
 template <typename F>
 void forEachTile(int width, int height, int tile, F&& f) {
     tbb::parallel_for(tbb::blocked_range2d<int>(0, height, tile, 0, width, tile),
@@ -470,20 +568,48 @@ public:
         // empty. (They composite their own pixel in phase 3, with everybody else, so that
         // "detect" times only what leaping adds.)
         std::vector<int32_t> detectorCount(size_t(w) * h, 0);
-        run(st, [&](int x, int y, Counters& k) {
-            if (!LeapBuffer::isDetector(x, y, w, h)) return;
-            int32_t j0, j1;
-            const Ray r = f_.detectorRay(x, y, j0, j1);
-            // The block proved [its start, its count) empty for this detector's boxes; that
-            // covers the detector's range only if the block started no later.
-            const size_t b = size_t(y / kBlock) * bw + x / kBlock;
-            const int32_t from = j0 >= blockStart[b] ? std::max(j0, blockCount[b]) : j0;
-            const int32_t count = detect<T, P>(vol_, tf_, f_.dt, r, from, j1, f_.jCap + 1,
-                                               f_.dilationSlope, f_.dilationBias, k, 0);
-            lb.storeDetector(x, y, count);
-            detectorCount[size_t(y) * w + x] = count;
-            ++k.detectors;
+        tbb::enumerable_thread_specific<Counters> local;
+        tbb::parallel_for(tbb::blocked_range2d<int>(0, h, s_.tileSize, 0, w, s_.tileSize),
+                          [&](const tbb::blocked_range2d<int>& tile) {
+            Counters& k = local.local();
+            int x = tile.cols().begin(), y = tile.rows().begin();
+            // The tile's detector pixels in row order, each with its ray and test range.
+            auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
+                for (; y < tile.rows().end(); ++y, x = tile.cols().begin()) {
+                    for (; x < tile.cols().end(); ++x) {
+                        if (!LeapBuffer::isDetector(x, y, w, h)) continue;
+                        r = f_.detectorRay(x, y, j0, j1);
+                        // The block proved [its start, its count) empty for this detector's
+                        // boxes; that covers the detector's range only if the block started
+                        // no later.
+                        const size_t b = size_t(y / kBlock) * bw + x / kBlock;
+                        if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
+                        id = y * w + x;
+                        ++x;
+                        return true;
+                    }
+                }
+                return false;
+            };
+            auto done = [&](int id, int32_t count) {
+                const int px = id % w, py = id / w;
+#ifndef NDEBUG
+                int32_t j0, j1;
+                const Ray r = f_.detectorRay(px, py, j0, j1);
+                const size_t b = size_t(py / kBlock) * bw + px / kBlock;
+                if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
+                Counters scratch;
+                assert(count == detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1, f_.dilationSlope,
+                                             f_.dilationBias, scratch, 0));
+#endif
+                lb.storeDetector(px, py, count);
+                detectorCount[size_t(id)] = count;
+                ++k.detectors;
+            };
+            detectLanes<T, P>(vol_, tf_, f_.dt, f_.jCap + 1, f_.dilationSlope, f_.dilationBias, k,
+                              next, done);
         });
+        addCounters(st, local);
         st.detectMs = msSince(t0);
 
         // Phase 2: fill the leap buffer (section 3.2).
@@ -521,21 +647,6 @@ public:
     }
 
 private:
-    // Runs f(x, y, counters) over all pixels in parallel tiles and adds the counts to st.
-    // (The thread's counters are looked up once per tile: local() is a hash lookup.)
-    template <typename F>
-    void run(RenderStats& st, F&& f) {
-        tbb::enumerable_thread_specific<Counters> local;
-        tbb::parallel_for(tbb::blocked_range2d<int>(0, img_.height, s_.tileSize, 0, img_.width, s_.tileSize),
-                          [&](const tbb::blocked_range2d<int>& b) {
-                              Counters& k = local.local();
-                              for (int y = b.rows().begin(); y < b.rows().end(); ++y) {
-                                  for (int x = b.cols().begin(); x < b.cols().end(); ++x) f(x, y, k);
-                              }
-                          });
-        addCounters(st, local);
-    }
-
     // The cast: rays in packets of kPacketW x kPacketH pixels (closer together than a row, so
     // their depths and voxels agree more: 2 x 2 measured 3% faster than 1 x 4).
     // start(x, y, ray, counters, check) sets up pixel (x, y)'s ray and returns its first

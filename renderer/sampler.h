@@ -310,6 +310,59 @@ public:
         r.result(lo, hi);
     }
 
+    // boxRange() for kLanes boxes at once, by gathers: lane l's lo and hi equal boxRange(b_l)
+    // where b_l = {lo[.][l], hi[.][l]}, for boxes of at most 2 cells on each axis. Needs
+    // gathersBoxes(). Lanes with larger boxes get meaningless values (from voxels inside the
+    // volume); the caller tests those with boxRange(). Like boxRange's 3 x 3 x 3 pattern, an
+    // axis with 2 voxels reads one twice.
+    bool gathersBoxes() const { return gather_ && next_[0] == 1 && next_[1] > 0 && next_[2] > 0; }
+    void smallBoxRange4(const simd::Vi lo[3], const simd::Vi hi[3], simd::Vf& mn, simd::Vf& mx) const {
+        using namespace simd;
+#if defined(__AVX2__)
+        if constexpr (kGather) {
+            Vi v1[3], vm[3];  // last and middle voxel of each axis (the first is lo)
+            for (int a = 0; a < 3; ++a) {
+                v1[a] = hi[a] + 1;
+                vm[a] = (lo[a] + v1[a] + 1) >> 1;
+            }
+            const int32_t sy = static_cast<int32_t>(stride_[1]), sz = static_cast<int32_t>(stride_[2]);
+            const Vi ys[3] = {lo[1] * sy, vm[1] * sy, v1[1] * sy};
+            const Vi zs[3] = {lo[2] * sz, vm[2] * sz, v1[2] * sz};
+            Vi mnI = splat(std::numeric_limits<int32_t>::max());
+            Vi mxI = splat(std::numeric_limits<int32_t>::min());
+            auto gather = [&](Vi index) __attribute__((always_inline)) {
+                return reinterpret_cast<Vi>(_mm256_i32gather_epi32(
+                    reinterpret_cast<const int*>(data_), reinterpret_cast<__m256i>(index), sizeof(T)));
+            };
+            for (int z = 0; z < 3; ++z) {
+                for (int y = 0; y < 3; ++y) {
+                    const Vi row = ys[y] + zs[z];
+                    // Voxels x0, x0 + 1 and x1 - 1, x1: every voxel of a row of 2 or 3.
+                    const Vi pairs[2] = {gather(row + lo[0]), gather(row + v1[0] - 1)};
+                    for (const Vi& w : pairs) {
+                        Vi first, second;
+                        if constexpr (std::is_signed_v<T>) {
+                            first = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) << 16) >> 16;
+                            second = w >> 16;
+                        } else {
+                            first = w & 0xFFFF;
+                            second = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16);
+                        }
+                        mnI = select(first < mnI, first, mnI);
+                        mxI = select(first > mxI, first, mxI);
+                        mnI = select(second < mnI, second, mnI);
+                        mxI = select(second > mxI, second, mxI);
+                    }
+                }
+            }
+            mn = toFloat(mnI);
+            mx = toFloat(mxI);
+            return;
+        }
+#endif
+        mn = mx = splat(0.0f);  // not reached: gathersBoxes() is false without gathers
+    }
+
     // Range over the 8 corners of one cell (the oracle's and the backtracking's test).
     void cellRange(const glm::ivec3& cell, float& lo, float& hi) const {
         const T* c = data_ + (cell.x + stride_[1] * cell.y + stride_[2] * cell.z);

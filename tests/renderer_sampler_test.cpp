@@ -186,6 +186,49 @@ TEST(Sampler, BoxRangeIsTheExactMinAndMaxOfItsVoxels) {
     }
 }
 
+template <typename T>
+void expectSmallBoxesMatchBoxRange(const Volume& v, test::Rng& rng) {
+    const VolumeView<T> s(v);
+    if (!s.gathersBoxes()) return;  // non-AVX2 builds, other voxel types, 1-voxel axes
+    const glm::i64vec3 dims = v.dims();
+    for (int t = 0; t < 200; ++t) {
+        simd::Vi lo[3], hi[3];
+        for (int l = 0; l < simd::kLanes; ++l) {
+            for (int a = 0; a < 3; ++a) {
+                const int last = int(dims[a]) - 2;  // the last cell
+                lo[a][l] = rng.integer(0, last);
+                hi[a][l] = std::min(last, lo[a][l] + rng.integer(0, 1));  // 1 or 2 cells
+            }
+        }
+        simd::Vf mn, mx;
+        s.smallBoxRange4(lo, hi, mn, mx);
+        for (int l = 0; l < simd::kLanes; ++l) {
+            float a, b;
+            s.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
+            ASSERT_EQ(mn[l], a) << "lane " << l;
+            ASSERT_EQ(mx[l], b) << "lane " << l;
+        }
+    }
+}
+
+TEST(Sampler, GatheredSmallBoxRangesEqualBoxRange) {
+    // The detectors test boxes of up to 2 cells per axis eight lanes at a time by gathers
+    // (smallBoxRange4, AVX2 builds, 16-bit voxels); each lane must equal boxRange, which the
+    // test above checks against brute force.
+    if (!VolumeView<int16_t>(Volume(VoxelType::I16, {2, 2, 2})).gathersBoxes()) {
+        GTEST_SKIP() << "this build has no AVX2 gathers (LEAPSCOPE_NATIVE off or an older CPU)";
+    }
+    test::Rng rng(13);
+    for (int c = 0; c < 60; ++c) {
+        const glm::i64vec3 dims(rng.integer(2, 12), rng.integer(2, 6), rng.integer(2, 6));
+        const VoxelType type = c % 2 ? VoxelType::I16 : VoxelType::U16;
+        const Volume v = randomTypedVolume(type, dims, rng);
+        dispatchVoxelType(type, [&](auto* tag) {
+            expectSmallBoxesMatchBoxRange<std::remove_pointer_t<decltype(tag)>>(v, rng);
+        });
+    }
+}
+
 TEST(Sampler, CellOfIsMonotonic) {
     // The leap guarantee needs: a <= b implies cellOf(a) <= cellOf(b), clamps included.
     const Volume v(VoxelType::U8, {7, 1, 2});
