@@ -98,18 +98,29 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     }
     for (LeapMode m : modes) r.modes.push_back(BenchModeResult{m, {}, {}, 0.0, 0, 0});
     Image plain, img;
+    const int repeat = std::max(1, options.repeat);
+    r.repeat = repeat;
     for (size_t f = 0; f < cameras.size(); ++f) {
+        std::vector<std::vector<double>> total(modes.size()), leap(modes.size());
+        for (int rep = 0; rep < repeat; ++rep) {
+            for (size_t m = 0; m < modes.size(); ++m) {
+                RenderSettings s = scene.settings;
+                s.leap = modes[m];
+                Image& target = modes[m] == LeapMode::None ? plain : img;
+                const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width, scene.height, s, target);
+                BenchModeResult& out = r.modes[m];
+                total[m].push_back(st.totalMs);
+                leap[m].push_back(st.detectMs + st.fillMs);
+                if (rep == 0) {  // the counts are the same in every repeat
+                    out.samplesPerRay += st.samplesPerRay() / cameras.size();
+                    out.raysLimited += st.raysLimited;
+                }
+                if (modes[m] != LeapMode::None) out.diffPixelsTotal += compareImages(img, plain).differingPixels;
+            }
+        }
         for (size_t m = 0; m < modes.size(); ++m) {
-            RenderSettings s = scene.settings;
-            s.leap = modes[m];
-            Image& target = modes[m] == LeapMode::None ? plain : img;
-            const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width, scene.height, s, target);
-            BenchModeResult& out = r.modes[m];
-            out.frameMs.push_back(st.totalMs);
-            out.leapMs.push_back(st.detectMs + st.fillMs);
-            out.samplesPerRay += st.samplesPerRay() / cameras.size();
-            out.raysLimited += st.raysLimited;
-            if (modes[m] != LeapMode::None) out.diffPixelsTotal += compareImages(img, plain).differingPixels;
+            r.modes[m].frameMs.push_back(percentile(total[m], 0.5));
+            r.modes[m].leapMs.push_back(percentile(leap[m], 0.5));
         }
         progress << "\rbench: frame " << (f + 1) << " of " << cameras.size() << std::flush;
     }
@@ -120,7 +131,11 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
 void printBench(const BenchResult& r, std::ostream& out) {
     const BenchModeResult* none = r.find(LeapMode::None);
     out << r.frames << " frames at " << r.width << "x" << r.height << ", " << r.threads
-        << " threads, " << r.machine << "\n" << "views: " << r.path << "\n\n";
+        << " threads, " << r.machine << "\n" << "views: " << r.path << "\n";
+    if (r.repeat > 1) {
+        out << "each view rendered " << r.repeat << " times per mode, interleaved; median time kept\n";
+    }
+    out << "\n";
     char line[256];
     std::snprintf(line, sizeof line, "%-7s %9s %9s %9s %7s %8s %12s %10s\n", "mode", "mean ms",
                   "median", "p95", "fps", "speedup", "samples/ray", "diff px");
@@ -150,6 +165,7 @@ std::string benchJson(const BenchResult& r) {
     j["machine"] = r.machine;
     j["threads"] = r.threads;
     j["frames"] = r.frames;
+    j["repeat"] = r.repeat;
     j["width"] = r.width;
     j["height"] = r.height;
     j["path"] = r.path;

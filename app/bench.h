@@ -1,5 +1,7 @@
 // The playback benchmark: renders a sequence of views in every leap mode, interleaved frame by
-// frame so machine noise hits the modes alike, and reports times, speedups, samples per ray, the
+// frame so machine noise hits the modes alike, each view `repeat` times per mode with the median
+// time kept (a shared virtual machine's neighbours otherwise swing single frames by 20%), and
+// reports times, speedups, samples per ray, the
 // share of the oracle's saving the leap buffer achieves, and the pixels that differ from plain
 // ray casting in every frame (which must be 0).
 #pragma once
@@ -15,15 +17,16 @@ namespace leapscope {
 
 struct BenchOptions {
     int frames = 24;
+    int repeat = 3;  // renders of each view per mode; the median time is kept
     std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer, LeapMode::Oracle};
 };
 
 struct BenchModeResult {
     LeapMode mode = LeapMode::None;
-    std::vector<double> frameMs;   // timed part of each frame
-    std::vector<double> leapMs;    // Buffer: block + detector rays and filling, per frame
+    std::vector<double> frameMs;   // timed part of each frame (median over the repeats)
+    std::vector<double> leapMs;    // Buffer: block + detector rays and filling, per frame (median)
     double samplesPerRay = 0.0;    // mean over frames
-    int64_t diffPixelsTotal = 0;   // against none, over all frames
+    int64_t diffPixelsTotal = 0;   // against none, over all frames and repeats
     int64_t raysLimited = 0;
     double mean() const;
     double median() const;
@@ -33,7 +36,7 @@ struct BenchModeResult {
 struct BenchResult {
     std::string machine;
     int threads = 0;
-    int frames = 0, width = 0, height = 0;
+    int frames = 0, width = 0, height = 0, repeat = 1;
     std::string path;  // what the frames follow
     std::vector<BenchModeResult> modes;
     const BenchModeResult* find(LeapMode m) const;

@@ -237,8 +237,8 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
     return kExitOk;
 }
 
-int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, const std::string& modes,
-             const std::string& jsonPath, std::ostream& out, std::ostream& err) {
+int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, int repeat,
+             const std::string& modes, const std::string& jsonPath, std::ostream& out, std::ostream& err) {
     Scene s = so.load(err);
     // Views: the given path; with no scene, the built-in colon's shipped path; else the scene.
     std::vector<Camera> cameras;
@@ -254,6 +254,7 @@ int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, co
     }
     BenchOptions opt;
     opt.frames = frames;
+    opt.repeat = repeat;
     opt.modes.clear();
     std::istringstream list(modes);
     for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));
@@ -489,6 +490,10 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         "bench", "Time every leap mode over views along the colon (interleaved), check exactness");
     bo.add(bench);
     bench->add_option("--frames", frames, "Number of views (default 24)")->check(CLI::Range(1, 100000));
+    int benchRepeat = 3;
+    bench->add_option("--repeat", benchRepeat,
+                      "Renders of each view per mode; the median time is kept (default 3)")
+        ->check(CLI::Range(1, 100));
     bench->add_option("--modes", benchModes, "Comma-separated leap modes (default none,buffer,oracle)")
         ->check([](const std::string& v) {
             std::istringstream list(v);
@@ -563,7 +568,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         if (fly->parsed()) return cmdFly(fo, out, err);
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
-        if (bench->parsed()) return cmdBench(bo, benchPath, frames, benchModes, benchJsonPath, out, err);
+        if (bench->parsed()) return cmdBench(bo, benchPath, frames, benchRepeat, benchModes, benchJsonPath, out, err);
         if (cl->parsed()) return cmdCenterline(co, centerlineOut, out, err);
         if (trade->parsed()) {
             return cmdTradeoff(to, tradeFrames, tradeSteps, tradeSizes, csvPath, plotPath, out, err);

@@ -599,8 +599,9 @@ public:
                 const size_t b = size_t(py / kBlock) * bw + px / kBlock;
                 if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
                 Counters scratch;
-                assert(count == detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1, f_.dilationSlope,
-                                             f_.dilationBias, scratch, 0));
+                const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1,
+                                                    f_.dilationSlope, f_.dilationBias, scratch, 0);
+                assert(count == scalar);
 #endif
                 lb.storeDetector(px, py, count);
                 detectorCount[size_t(id)] = count;

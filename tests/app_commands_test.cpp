@@ -183,16 +183,19 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
 
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     const fs::path json = dir_ / "bench.json";
-    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--json", json.string()});
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat", "2",
+                          "--json", json.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("bit-identical"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("rendered 2 times per mode"), std::string::npos) << r.out;
     std::ifstream in(json);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     for (const char* key : {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
-                            "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\""}) {
+                            "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     }
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code, kExitBadInput);
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--repeat", "0"}).code, kExitBadInput);
 }
 
 TEST_F(Commands, BenchPlaysARecordedPath) {
