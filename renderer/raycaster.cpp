@@ -404,7 +404,7 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
     Vi knownLo[3] = {splat(1), splat(1), splat(1)}, knownHi[3] = {splat(0), splat(0), splat(0)};
     int id[kLanes] = {};
     bool more = true;
-    // Loads the next ray that has samples to test into lane l (rays without finish at once).
+    // Loads the next ray that has samples to test into lane l (a ray with none is done at once).
     auto load = [&](int l) {
         Ray r;
         int32_t j0, j1;
@@ -471,8 +471,9 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
             }
         }
         j += 1;
-        const Vi ran = active & ~finished & (j >= jStop);  // tested up to the end: detect()'s
-        for (int l = 0; l < kLanes; ++l) {                // min(max(j0, jStop), jLimit) = jStop
+        // Lanes that tested up to jStop: detect() returns min(max(j0, jStop), jLimit) = jStop.
+        const Vi ran = active & ~finished & (j >= jStop);
+        for (int l = 0; l < kLanes; ++l) {
             if (ran[l]) done(id[l], jStop[l]);
         }
         finished |= ran;
@@ -572,18 +573,22 @@ public:
         tbb::parallel_for(tbb::blocked_range2d<int>(0, h, s_.tileSize, 0, w, s_.tileSize),
                           [&](const tbb::blocked_range2d<int>& tile) {
             Counters& k = local.local();
+            // Detector (x, y)'s ray and the range left to test. The block proved [its start,
+            // its count) empty for this detector's boxes; that covers the detector's range only
+            // if the block started no later.
+            auto setUp = [&](int x, int y, int32_t& j0, int32_t& j1) {
+                const Ray r = f_.detectorRay(x, y, j0, j1);
+                const size_t b = size_t(y / kBlock) * bw + x / kBlock;
+                if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
+                return r;
+            };
             int x = tile.cols().begin(), y = tile.rows().begin();
-            // The tile's detector pixels in row order, each with its ray and test range.
+            // The tile's detector pixels in row order.
             auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
                 for (; y < tile.rows().end(); ++y, x = tile.cols().begin()) {
                     for (; x < tile.cols().end(); ++x) {
                         if (!LeapBuffer::isDetector(x, y, w, h)) continue;
-                        r = f_.detectorRay(x, y, j0, j1);
-                        // The block proved [its start, its count) empty for this detector's
-                        // boxes; that covers the detector's range only if the block started
-                        // no later.
-                        const size_t b = size_t(y / kBlock) * bw + x / kBlock;
-                        if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
+                        r = setUp(x, y, j0, j1);
                         id = y * w + x;
                         ++x;
                         return true;
@@ -595,9 +600,7 @@ public:
                 const int px = id % w, py = id / w;
 #ifndef NDEBUG
                 int32_t j0, j1;
-                const Ray r = f_.detectorRay(px, py, j0, j1);
-                const size_t b = size_t(py / kBlock) * bw + px / kBlock;
-                if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
+                const Ray r = setUp(px, py, j0, j1);
                 Counters scratch;
                 const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1,
                                                     f_.dilationSlope, f_.dilationBias, scratch, 0);

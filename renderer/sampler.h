@@ -385,8 +385,9 @@ private:
                 Vi w;
 #if defined(__AVX2__)
                 if (gather_) {
+                    const Vi index = q.index + static_cast<int32_t>(off);  // in the array: >= 0
                     w = reinterpret_cast<Vi>(_mm256_i32gather_epi32(
-                        reinterpret_cast<const int*>(data_ + off), reinterpret_cast<__m256i>(q.index), sizeof(T)));
+                        reinterpret_cast<const int*>(data_), reinterpret_cast<__m256i>(index), sizeof(T)));
                 } else
 #endif
                 {
