@@ -1,11 +1,12 @@
 // Float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
 //
-// The packet kernels (sampler.h sample4 / centralDifference4 / cellRange4, raycaster.cpp march) run kLanes
+// The packet kernels (sampler.h sample4 / centralDifference4 / cellRange4 / smallBoxRange4,
+// transfer_function.h place4 / rangeIsEmpty4, raycaster.cpp march / detectLanes) run kLanes
 // rays side by side, one per lane. Every lane computes exactly the operations, in exactly the
 // order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
 // project builds with -ffp-contract=off (no fused multiply-add), and there is no reduction
 // across lanes. So a lane's result is bit-identical to the scalar result and does not depend on
-// which rays share its packet; tests/renderer_sampler_test.cpp checks it.
+// which rays share its packet; the sampler and transfer-function tests check it.
 //
 // The extensions compile to AVX2 or SSE2 on x86-64 and to NEON on ARM. The width is fixed at
 // build time (no run-time dispatch): a build for the host (-march=native, the default) is
