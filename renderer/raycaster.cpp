@@ -470,7 +470,7 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
                 finished = found;
             }
         }
-        j += 1;
+        j -= active;  // active lanes are -1: they step, idle lanes stay put
         // Lanes that tested up to jStop: detect() returns min(max(j0, jStop), jLimit) = jStop.
         const Vi ran = active & ~finished & (j >= jStop);
         for (int l = 0; l < kLanes; ++l) {
