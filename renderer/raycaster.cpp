@@ -340,7 +340,8 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
 // jLimit, the depth to which the dilation and the grown box are valid: the count never
 // exceeds jLimit.
 //
-// A sample whose box lies inside the last box proved empty needs no test. With a look-ahead
+// A sample whose box lies inside the last box proved empty needs no test (those are found
+// kLanes samples at a time, each box computed as boxAt() computes it). With a look-ahead
 // (block rays), a sample that does need one first tests the hull of its box and the box
 // `ahead` samples on; when that hull is empty it becomes the known box, when not the ray tests
 // its own box and halves the look-ahead. Either way a sample is passed only if its own box is
@@ -368,8 +369,36 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
         vol.boxRange(b, lo, hi);
         return tf.rangeIsEmpty(lo, hi);
     };
+    // How many samples from j on have their box inside `known` (at most kLanes, never past
+    // jStop): the boxes of kLanes samples at once, each computed exactly as boxAt() does.
+    auto insideFrom = [&](int32_t j, const CellBox& known) {
+        using namespace simd;
+        Vi jv;
+        for (int l = 0; l < kLanes; ++l) jv[l] = j + l;
+        const Vf t = toFloat(jv) * dt;  // Ray::position()
+        const V3 p{r.o.x + t * r.d.x, r.o.y + t * r.d.y, r.o.z + t * r.d.z};
+        V3 delta{splat(bias.x), splat(bias.y), splat(bias.z)};
+        if constexpr (P == Projection::Perspective) {
+            delta = {bias.x + t * slope.x, bias.y + t * slope.y, bias.z + t * slope.z};
+        }
+        Vf frac;
+        const Vi inside = (jv < jStop) &
+                          (vol.cellOf4(0, p.x - delta.x, frac) >= known.lo.x) &
+                          (vol.cellOf4(1, p.y - delta.y, frac) >= known.lo.y) &
+                          (vol.cellOf4(2, p.z - delta.z, frac) >= known.lo.z) &
+                          (vol.cellOf4(0, p.x + delta.x, frac) <= known.hi.x) &
+                          (vol.cellOf4(1, p.y + delta.y, frac) <= known.hi.y) &
+                          (vol.cellOf4(2, p.z + delta.z, frac) <= known.hi.z);
+        return __builtin_ctz(~bits(inside));  // the leading lanes inside
+    };
     CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
     for (int32_t j = j0; j < jStop; ++j) {
+        if (known.lo.x <= known.hi.x) {  // skip what the known box covers, kLanes at a time
+            int32_t n;
+            while ((n = insideFrom(j, known)) == simd::kLanes) j += n;
+            j += n;
+            if (j >= jStop) break;
+        }
         const CellBox b = boxAt(j);
         if (known.contains(b)) continue;
         if (ahead > 0 && j + ahead < jStop) {
