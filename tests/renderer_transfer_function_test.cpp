@@ -61,8 +61,8 @@ TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
 // Open VKL-style conservativeness: whenever the range test calls a cell empty, every trilinear
 // sample inside the cell has opacity exactly 0. Random cells, random transfer functions,
 // random positions, including the cell's faces and corners.
-TEST(ClassifiedTable, FourLanePlaceAndAlphaEqualTheScalarOnesBitForBit) {
-    // The cast classifies four samples at once (place4, alpha4); each lane must give exactly the
+TEST(ClassifiedTable, PacketPlaceAndAlphaEqualTheScalarOnesBitForBit) {
+    // The cast classifies a packet of samples at once (place4, alpha4); each lane must give the
     // scalar place() and alpha(), for values inside, outside and at the ends of the table, and
     // for NaN and infinities.
     const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
@@ -90,7 +90,7 @@ TEST(ClassifiedTable, FourLanePlaceAndAlphaEqualTheScalarOnesBitForBit) {
     }
 }
 
-TEST(ClassifiedTable, FourLaneRangeTestEqualsTheScalarOne) {
+TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
     // The cast's backtracking check tests a packet's first samples at once (rangeIsEmpty4); each
     // lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
     // and for the infinite ranges of NaN cells.
