@@ -241,7 +241,7 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
     return tf.rangeIsEmpty(lo, hi);
 }
 
-// Headlight shading of four samples with colours `col` at p (two-sided Blinn-Phong; with the
+// Headlight shading of kLanes samples with colours `col` at p (two-sided Blinn-Phong; with the
 // light at the eye the half vector is the view vector). Each lane's arithmetic is scalar float
 // arithmetic in a fixed order (simd.h), so a sample's colour is a function of its position,
 // direction and classified colour alone.
@@ -270,7 +270,7 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
 }
 
 // Front-to-back compositing, the kernel every mode renders with, for kLanes rays side by side
-// (simd.h). Lane l composites samples [start[l], rays[l]->jEnd) of its ray; lanes from `lanes`
+// (simd.h). Lane l composites samples [start[l], rays[l].jEnd) of its ray; lanes from `lanes`
 // on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
 // a ray stops once its opacity reaches the early-termination threshold. Each lane computes
 // what a scalar loop over its own ray would, in the same order, so a pixel depends only on its
@@ -279,13 +279,13 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
 // borrowing that lane's position so every lane reads voxels where a visible sample does.
 template <typename T, bool Shade>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-            const Ray* const rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
+            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
             glm::vec4 out[simd::kLanes], Counters& k) {
     using namespace simd;
     V3 o, d, dir;
     Vi j, jEnd;
     for (int l = 0; l < kLanes; ++l) {
-        const Ray& r = *rays[l < lanes ? l : 0];
+        const Ray& r = rays[l < lanes ? l : 0];
         o.x[l] = r.o.x, o.y[l] = r.o.y, o.z[l] = r.o.z;
         d.x[l] = r.d.x, d.y[l] = r.d.y, d.z[l] = r.d.z;
         dir.x[l] = r.dirWorld.x, dir.y[l] = r.dirWorld.y, dir.z[l] = r.dirWorld.z;
@@ -333,6 +333,28 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
     k.gradient += 6 * shaded;
 }
 
+// The boxes a detector tests (detect()'s boxAt()) for kLanes samples at once: lane l holds
+// sample j[l] of the ray with index-space origin o[l] and direction d[l], and its box is
+// computed with boxAt()'s float operations in boxAt()'s order, so lane by lane it is the same.
+template <typename T, Projection P>
+void boxes4(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d, simd::Vi j, float dt,
+            glm::vec3 slope, glm::vec3 bias, simd::Vi lo[3], simd::Vi hi[3]) {
+    using namespace simd;
+    const Vf t = toFloat(j) * dt;  // Ray::position()
+    const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
+    V3 delta{splat(bias.x), splat(bias.y), splat(bias.z)};
+    if constexpr (P == Projection::Perspective) {
+        delta = {bias.x + t * slope.x, bias.y + t * slope.y, bias.z + t * slope.z};
+    }
+    Vf frac;
+    lo[0] = vol.cellOf4(0, p.x - delta.x, frac);
+    lo[1] = vol.cellOf4(1, p.y - delta.y, frac);
+    lo[2] = vol.cellOf4(2, p.z - delta.z, frac);
+    hi[0] = vol.cellOf4(0, p.x + delta.x, frac);
+    hi[1] = vol.cellOf4(1, p.y + delta.y, frac);
+    hi[2] = vol.cellOf4(2, p.z + delta.z, frac);
+}
+
 // A detector's (or block ray's) empty-space search, points (3) and (7) above. Tests samples
 // [j0, min(j1, jLimit)) with boxes dilated by bias + slope * t, where [j0, j1) is the ray inside
 // the grown box, and returns the first index whose own box is not empty. Samples outside the
@@ -371,24 +393,17 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
     };
     // How many samples from j on have their box inside `known` (at most kLanes, never past
     // jStop): the boxes of kLanes samples at once, each computed exactly as boxAt() does.
+    const simd::V3 o{simd::splat(r.o.x), simd::splat(r.o.y), simd::splat(r.o.z)};
+    const simd::V3 d{simd::splat(r.d.x), simd::splat(r.d.y), simd::splat(r.d.z)};
     auto insideFrom = [&](int32_t j, const CellBox& known) {
         using namespace simd;
         Vi jv;
         for (int l = 0; l < kLanes; ++l) jv[l] = j + l;
-        const Vf t = toFloat(jv) * dt;  // Ray::position()
-        const V3 p{r.o.x + t * r.d.x, r.o.y + t * r.d.y, r.o.z + t * r.d.z};
-        V3 delta{splat(bias.x), splat(bias.y), splat(bias.z)};
-        if constexpr (P == Projection::Perspective) {
-            delta = {bias.x + t * slope.x, bias.y + t * slope.y, bias.z + t * slope.z};
-        }
-        Vf frac;
-        const Vi inside = (jv < jStop) &
-                          (vol.cellOf4(0, p.x - delta.x, frac) >= known.lo.x) &
-                          (vol.cellOf4(1, p.y - delta.y, frac) >= known.lo.y) &
-                          (vol.cellOf4(2, p.z - delta.z, frac) >= known.lo.z) &
-                          (vol.cellOf4(0, p.x + delta.x, frac) <= known.hi.x) &
-                          (vol.cellOf4(1, p.y + delta.y, frac) <= known.hi.y) &
-                          (vol.cellOf4(2, p.z + delta.z, frac) <= known.hi.z);
+        Vi lo[3], hi[3];
+        boxes4<T, P>(vol, o, d, jv, dt, slope, bias, lo, hi);
+        const Vi inside = (jv < jStop) & (lo[0] >= known.lo.x) & (lo[1] >= known.lo.y) &
+                          (lo[2] >= known.lo.z) & (hi[0] <= known.hi.x) & (hi[1] <= known.hi.y) &
+                          (hi[2] <= known.hi.z);
         return __builtin_ctz(~bits(inside));  // the leading lanes inside
     };
     CellBox known{{1, 1, 1}, {0, 0, 0}};  // the last box proved empty (none yet)
@@ -457,17 +472,8 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
     for (int l = 0; l < kLanes; ++l) load(l);
     const bool gathers = vol.gathersBoxes();
     while (any(active)) {
-        const Vf t = toFloat(j) * dt;  // Ray::position()
-        const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
-        V3 delta{splat(bias.x), splat(bias.y), splat(bias.z)};
-        if constexpr (P == Projection::Perspective) {
-            delta = {bias.x + t * slope.x, bias.y + t * slope.y, bias.z + t * slope.z};
-        }
-        Vf frac;
-        const Vi lo[3] = {vol.cellOf4(0, p.x - delta.x, frac), vol.cellOf4(1, p.y - delta.y, frac),
-                          vol.cellOf4(2, p.z - delta.z, frac)};
-        const Vi hi[3] = {vol.cellOf4(0, p.x + delta.x, frac), vol.cellOf4(1, p.y + delta.y, frac),
-                          vol.cellOf4(2, p.z + delta.z, frac)};
+        Vi lo[3], hi[3];
+        boxes4<T, P>(vol, o, d, j, dt, slope, bias, lo, hi);
         const Vi inside = (knownLo[0] <= lo[0]) & (knownLo[1] <= lo[1]) & (knownLo[2] <= lo[2]) &
                           (knownHi[0] >= hi[0]) & (knownHi[1] >= hi[1]) & (knownHi[2] >= hi[2]);
         const Vi need = active & ~inside;
@@ -693,10 +699,8 @@ private:
                           [&](const tbb::blocked_range2d<int>& b) {
             Counters& k = local.local();
             Ray rays[simd::kLanes];
-            const Ray* lanes[simd::kLanes];
             int32_t j0[simd::kLanes];
             glm::vec4 out[simd::kLanes];
-            for (int l = 0; l < simd::kLanes; ++l) lanes[l] = &rays[l];
             int px[simd::kLanes], py[simd::kLanes];
             for (int y = b.rows().begin(); y < b.rows().end(); y += kPacketH) {
                 for (int x = b.cols().begin(); x < b.cols().end(); x += kPacketW) {
@@ -712,7 +716,7 @@ private:
                     bool check[simd::kLanes] = {};
                     for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
                     backtrack(rays, check, n, j0, k);
-                    march<T, Shade>(vol_, tf_, f_, lanes, j0, n, out, k);
+                    march<T, Shade>(vol_, tf_, f_, rays, j0, n, out, k);
                     for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
                 }
             }

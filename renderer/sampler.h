@@ -173,17 +173,26 @@ public:
         return c;
     }
 
+    // The 8 corner voxels of each lane's cell at p, in cellRange()'s order (x fastest), and the
+    // fractional position in the cell.
+    __attribute__((always_inline)) void corners4(const simd::V3& p, simd::Vf v[8], simd::V3& frac) const {
+        using namespace simd;
+        const Cells c = cellsOf(cellOf4(0, p.x, frac.x), cellOf4(1, p.y, frac.y), cellOf4(2, p.z, frac.z));
+        const int64_t oy = next_[1], oz = next_[2];
+        xPair(c, 0, v[0], v[1]);
+        xPair(c, oy, v[2], v[3]);
+        xPair(c, oz, v[4], v[5]);
+        xPair(c, oy + oz, v[6], v[7]);
+    }
+
     __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p) const {
         using namespace simd;
-        Vf fx, fy, fz;
-        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
-        const Cells c = cellsOf(cx, cy, cz);
-        const int64_t oy = next_[1], oz = next_[2];
-        Vf c000, c100, c010, c110, c001, c101, c011, c111;
-        xPair(c, 0, c000, c100);
-        xPair(c, oy, c010, c110);
-        xPair(c, oz, c001, c101);
-        xPair(c, oy + oz, c011, c111);
+        Vf v[8];
+        V3 frac;
+        corners4(p, v, frac);
+        const Vf fx = frac.x, fy = frac.y, fz = frac.z;
+        const Vf c000 = v[0], c100 = v[1], c010 = v[2], c110 = v[3];
+        const Vf c001 = v[4], c101 = v[5], c011 = v[6], c111 = v[7];
         const Vf x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
         const Vf x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
         const Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
@@ -245,15 +254,9 @@ public:
     // can tell apart).
     void cellRange4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
         using namespace simd;
-        Vf fx, fy, fz;
-        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
-        const Cells c = cellsOf(cx, cy, cz);
-        const int64_t oy = next_[1], oz = next_[2];
         Vf v[8];
-        xPair(c, 0, v[0], v[1]);
-        xPair(c, oy, v[2], v[3]);
-        xPair(c, oz, v[4], v[5]);
-        xPair(c, oy + oz, v[6], v[7]);
+        V3 frac;
+        corners4(p, v, frac);
         lo = hi = v[0];
         for (int i = 1; i < 8; ++i) {
             lo = select(v[i] < lo, v[i], lo);
@@ -330,24 +333,14 @@ public:
             const Vi zs[3] = {lo[2] * sz, vm[2] * sz, v1[2] * sz};
             Vi mnI = splat(std::numeric_limits<int32_t>::max());
             Vi mxI = splat(std::numeric_limits<int32_t>::min());
-            auto gather = [&](Vi index) __attribute__((always_inline)) {
-                return reinterpret_cast<Vi>(_mm256_i32gather_epi32(
-                    reinterpret_cast<const int*>(data_), reinterpret_cast<__m256i>(index), sizeof(T)));
-            };
             for (int z = 0; z < 3; ++z) {
                 for (int y = 0; y < 3; ++y) {
                     const Vi row = ys[y] + zs[z];
                     // Voxels x0, x0 + 1 and x1 - 1, x1: every voxel of a row of 2 or 3.
-                    const Vi pairs[2] = {gather(row + lo[0]), gather(row + v1[0] - 1)};
+                    const Vi pairs[2] = {gatherPairs(row + lo[0]), gatherPairs(row + v1[0] - 1)};
                     for (const Vi& w : pairs) {
                         Vi first, second;
-                        if constexpr (std::is_signed_v<T>) {
-                            first = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) << 16) >> 16;
-                            second = w >> 16;
-                        } else {
-                            first = w & 0xFFFF;
-                            second = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16);
-                        }
+                        split16(w, first, second);
                         mnI = select(first < mnI, first, mnI);
                         mxI = select(first > mxI, first, mxI);
                         mnI = select(second < mnI, second, mnI);
@@ -383,28 +376,19 @@ private:
         if constexpr (k16) {
             if (next_[0] == 1) {
                 Vi w;
-#if defined(__AVX2__)
                 if (gather_) {
-                    const Vi index = q.index + static_cast<int32_t>(off);  // in the array: >= 0
-                    w = reinterpret_cast<Vi>(_mm256_i32gather_epi32(
-                        reinterpret_cast<const int*>(data_), reinterpret_cast<__m256i>(index), sizeof(T)));
-                } else
-#endif
-                {
+                    w = gatherPairs(q.index + static_cast<int32_t>(off));  // in the array: >= 0
+                } else {
                     for (int l = 0; l < kLanes; ++l) {
                         int32_t t;
                         std::memcpy(&t, q.ptr[l] + off, sizeof t);
                         w[l] = t;
                     }
                 }
-                if constexpr (std::is_signed_v<T>) {
-                    // Shift left as unsigned (no signed overflow), then arithmetic right.
-                    a = toFloat(reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) << 16) >> 16);
-                    b = toFloat(w >> 16);
-                } else {
-                    a = toFloat(w & 0xFFFF);
-                    b = toFloat(reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16));
-                }
+                Vi first, second;
+                split16(w, first, second);
+                a = toFloat(first);
+                b = toFloat(second);
                 return;
             }
         }
@@ -425,12 +409,35 @@ private:
 #else
     static constexpr bool kGather = false;
 #endif
-
 #if defined(__SSE2__)
-    static constexpr bool kSimdRange = std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>;
+    static constexpr bool kSimdRange = k16;
 #else
     static constexpr bool kSimdRange = false;
 #endif
+
+    // Two 16-bit voxels per 32-bit lane (the first in the low half) as two int lanes.
+    static void split16(simd::Vi w, simd::Vi& first, simd::Vi& second) {
+        using namespace simd;
+        if constexpr (std::is_signed_v<T>) {
+            // Shift left as unsigned (no signed overflow), then arithmetic right.
+            first = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) << 16) >> 16;
+            second = w >> 16;
+        } else {
+            first = w & 0xFFFF;
+            second = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16);
+        }
+    }
+
+    // Voxels index[l] and index[l] + 1 of every lane in one 32-bit gather (kGather only).
+    simd::Vi gatherPairs(simd::Vi index) const {
+#if defined(__AVX2__)
+        return reinterpret_cast<simd::Vi>(_mm256_i32gather_epi32(
+            reinterpret_cast<const int*>(data_), reinterpret_cast<__m256i>(index), sizeof(T)));
+#else
+        (void)index;
+        return simd::splat(0);  // not reached: gather_ is false without AVX2
+#endif
+    }
 
     // boxRange for 16-bit voxels (the CT types) with SSE2: each row of the box is read 8 voxels
     // at a time (rows of up to 4 voxels two to a register) and reduced with pminsw / pmaxsw

@@ -8,7 +8,8 @@
 // across lanes. So a lane's result is bit-identical to the scalar result and does not depend on
 // which rays share its packet; the sampler and transfer-function tests check it.
 //
-// The extensions compile to AVX2 or SSE2 on x86-64 and to NEON on ARM. The width is fixed at
+// The extensions compile to AVX2 or SSE2 on x86-64 (elsewhere to what the target offers, with
+// plain loops for the mask helpers; only x86-64 is built and tested here). The width is fixed at
 // build time (no run-time dispatch): a build for the host (-march=native, the default) is
 // meant to run on the machine that built it.
 #pragma once
@@ -22,9 +23,9 @@
 namespace leapscope::simd {
 
 // The lane count follows the instruction set the build targets (CMake option LEAPSCOPE_NATIVE):
-// 8 lanes with AVX2, else 4 (SSE2, x86-64's baseline, or NEON). A lane's result does not
+// 8 lanes with AVX2, else 4 (SSE2, x86-64's baseline). A lane's result does not
 // depend on the width, so images are the same on every machine. (16 lanes of AVX-512 measured
-// slower than 8: larger packets idle more lanes at the walls.)
+// slower than 8, presumably because larger packets idle more lanes at the walls.)
 #if defined(__AVX2__)
 constexpr int kLanes = 8;
 #else
