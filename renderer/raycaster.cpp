@@ -139,13 +139,14 @@ struct Ray {
     }
 };
 
-// Ray parameter interval inside the box [lo, hi] (index space), clipped to t >= 0.
-bool clipToBox(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& lo,
+// Ray parameter interval inside the box [lo, hi] (index space), clipped to t >= 0, for the ray
+// o + t d given as o and invD = 1 / d (per axis, as computed by the caller once per ray).
+bool clipToBox(const glm::dvec3& o, const glm::dvec3& invD, const glm::dvec3& lo,
                const glm::dvec3& hi, double& t0, double& t1) {
     t0 = 0.0;
     t1 = std::numeric_limits<double>::infinity();
     for (int a = 0; a < 3; ++a) {
-        const double inv = 1.0 / d[a];
+        const double inv = invD[a];
         if (!std::isfinite(inv)) {  // parallel to the slab (or nearly): inside it or never
             if (o[a] < lo[a] || o[a] > hi[a]) return false;
             continue;
@@ -196,7 +197,7 @@ struct Frame {
         glm::dvec3 ov, dv;
         setUp(px, py, r, ov, dv);
         double t0, t1;
-        const bool hit = clipToBox(ov, dv, lo, hi, t0, t1);
+        const bool hit = clipToBox(ov, 1.0 / dv, lo, hi, t0, t1);
         latticeRange(hit, t0, t1, dtD, r.jBegin, r.jEnd);
         return r;
     }
@@ -210,9 +211,10 @@ struct Frame {
         glm::dvec3 ov, dv;
         setUp(x + 0.5, y + 0.5, r, ov, dv);
         double t0, t1;
-        const bool inside = clipToBox(ov, dv, boxLo, boxHi, t0, t1);  // before t0, t1 are read
+        const glm::dvec3 invD = 1.0 / dv;
+        const bool inside = clipToBox(ov, invD, boxLo, boxHi, t0, t1);  // before t0, t1 are read
         latticeRange(inside, t0, t1, dtD, r.jBegin, r.jEnd);
-        const bool grown = clipToBox(ov, dv, growLo, growHi, t0, t1);
+        const bool grown = clipToBox(ov, invD, growLo, growHi, t0, t1);
         latticeRange(grown, t0, t1, dtD, j0, j1);
         if (!grown || j0 >= j1) j0 = j1 = kMaxSampleIndex;
         if (r.jBegin < r.jEnd) {
@@ -561,6 +563,18 @@ void forEachTile(int width, int height, int tile, F&& f) {
                       });
 }
 
+// The leap buffer's per-frame arrays, kept per thread from frame to frame: a fresh megabyte per
+// frame costs page faults (about 1% of a frame). Every element a frame reads it first writes.
+struct BufferScratch {
+    LeapBuffer lb;
+    std::vector<int32_t> blockStart, blockCount;
+    std::vector<int32_t> detectorCount;  // per pixel, written and read for detectors only
+};
+BufferScratch& bufferScratch() {
+    thread_local BufferScratch s;
+    return s;
+}
+
 template <typename T, Projection P, bool Shade>
 class FrameRenderer {
 public:
@@ -603,13 +617,18 @@ public:
 
     void buffer(RenderStats& st) {
         const int w = img_.width, h = img_.height;
-        LeapBuffer lb;
+        BufferScratch& scratch = bufferScratch();
+        LeapBuffer& lb = scratch.lb;
         lb.resize(w, h);
+        scratch.detectorCount.resize(size_t(w) * h);
         const auto t0 = Clock::now();
         // Phase 0: block rays (point (7)), one per kBlock x kBlock pixels: how far empty space
         // reaches for every detector of the block at once.
         const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
-        std::vector<int32_t> blockStart(size_t(bw) * bh, kMaxSampleIndex), blockCount(size_t(bw) * bh, 0);
+        std::vector<int32_t>& blockStart = scratch.blockStart;
+        std::vector<int32_t>& blockCount = scratch.blockCount;
+        blockStart.assign(size_t(bw) * bh, kMaxSampleIndex);
+        blockCount.assign(size_t(bw) * bh, 0);
         if (f_.blocks) {
             tbb::enumerable_thread_specific<Counters> local;
             tbb::parallel_for(tbb::blocked_range<int>(0, bw * bh), [&](const tbb::blocked_range<int>& b) {
@@ -634,7 +653,7 @@ public:
         // Phase 1: detector rays (section 3.1) search for the first sample they cannot prove
         // empty. (They composite their own pixel in phase 3, with everybody else, so that
         // "detect" times only what leaping adds.)
-        std::vector<int32_t> detectorCount(size_t(w) * h, 0);
+        std::vector<int32_t>& detectorCount = scratch.detectorCount;
         tbb::enumerable_thread_specific<Counters> local;
         tbb::parallel_for(tbb::blocked_range2d<int>(0, h, s_.tileSize, 0, w, s_.tileSize),
                           [&](const tbb::blocked_range2d<int>& tile) {

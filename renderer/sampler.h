@@ -146,7 +146,7 @@ public:
     // (x[l], y[l], z[l]) bit for bit. Every lane must hold a real position (any float: cellOf
     // clamps it), since every lane reads voxels.
 
-    simd::Vi cellOf4(int a, simd::Vf x, simd::Vf& frac) const {
+    __attribute__((always_inline)) simd::Vi cellOf4(int a, simd::Vf x, simd::Vf& frac) const {
         using namespace simd;
         x = select(x > 0.0f, x, splat(0.0f));  // NaN goes to 0 too
         x = select(x < maxPos_[a], x, splat(maxPos_[a]));
