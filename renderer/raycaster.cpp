@@ -271,6 +271,28 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
     return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
 }
 
+// The backtracking of section 4.4 as a run-time check of point (4). march() tests the cell of
+// each leap ray's first sample with the corners it interpolates anyway; the lanes whose cell is
+// not empty (`failed`; the proof says there are none) back up here with the scalar cell test
+// until their first sample is in an empty cell or is the ray's first. Returns whether any did.
+template <typename T>
+bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
+               const Ray rays[], simd::Vi failed, simd::Vi& j, Counters& k) {
+    if (!simd::any(failed)) return false;
+    for (int l = 0; l < simd::kLanes; ++l) {
+        if (!failed[l]) continue;
+        const Ray& r = rays[l];
+        int32_t s = j[l];
+        do {
+            --s;
+            ++k.backtrack;
+            --k.leaped;
+        } while (s > r.jBegin && (++k.tests, !cellIsEmpty(vol, tf, r.position(s, f.dt))));
+        j[l] = s;
+    }
+    return true;
+}
+
 // Front-to-back compositing, the kernel every mode renders with, for kLanes rays side by side
 // (simd.h). Lane l composites samples [start[l], rays[l].jEnd) of its ray; lanes from `lanes`
 // on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
@@ -280,8 +302,8 @@ simd::V3 shade4(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, con
 // taken. The packet steps while any lane is active.
 template <typename T, bool Shade>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
-            glm::vec4 out[simd::kLanes], Counters& k) {
+            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
+            const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k) {
     using namespace simd;
     V3 o, d, dir;
     Vi j, jEnd;
@@ -294,6 +316,9 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         j[l] = l < lanes ? start[l] : r.jEnd;
     }
     Vi active = j < jEnd;
+    Vi checking = splat(0);
+    for (int l = 0; l < lanes; ++l) checking[l] = check[l] ? -1 : 0;
+    checking &= active;
     V3 C{splat(0.0f), splat(0.0f), splat(0.0f)};
     Vf A = splat(0.0f);
     int64_t n = 0, shaded = 0;
@@ -320,7 +345,19 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         if (any(go)) {
             const Vf t = toFloat(j) * f.dt;  // Ray::position()
             const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
-            const Vf v = vol.sample4(p);
+            Vf v;
+            if (any(checking)) {  // the first step: its cells are the backtracking's test
+                Vf lo, hi;
+                v = vol.sample4(p, lo, hi);
+                k.tests += count(checking);
+                if (backtrack(vol, tf, f, rays, checking & ~tf.rangeIsEmpty4(lo, hi), j, k)) {
+                    checking = splat(0);
+                    continue;  // nothing composited yet: take the first step again
+                }
+                checking = splat(0);
+            } else {
+                v = vol.sample4(p);
+            }
             n += count(go);
             const ClassifiedTable::Place4 q = tf.place4(v);
             const Vf a = tf.alpha4(q);
@@ -740,7 +777,8 @@ private:
     // their depths and voxels agree more: 2 x 2 measured 3% faster than 1 x 4).
     // start(x, y, ray, counters, check) sets up pixel (x, y)'s ray and returns its first
     // sample, setting check when that sample must be proved empty first (a leap ray's
-    // backtracking, point (4)); march() composites the packet.
+    // backtracking, point (4), which march() does on its first step); march() composites the
+    // packet.
     template <typename F>
     void runPackets(RenderStats& st, F&& start) {
         tbb::enumerable_thread_specific<Counters> local;
@@ -765,45 +803,12 @@ private:
                     }
                     bool check[simd::kLanes] = {};
                     for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
-                    backtrack(rays, check, n, j0, k);
-                    march<T, Shade>(vol_, tf_, f_, rays, j0, n, out, k);
+                    march<T, Shade>(vol_, tf_, f_, rays, j0, check, n, out, k);
                     for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
                 }
             }
         });
         addCounters(st, local);
-    }
-
-    // The backtracking of section 4.4 as a run-time check of point (4): a checked lane whose
-    // first sample is not in an empty cell backs up until it is or reaches the ray's first
-    // sample. The first samples of the packet are tested together (cellRange4); a failing
-    // lane, which the proof says never occurs, backs up with the scalar test.
-    void backtrack(const Ray rays[], const bool check[], int n, int32_t j0[], Counters& k) const {
-        using namespace simd;
-        V3 p{splat(0.0f), splat(0.0f), splat(0.0f)};  // unchecked lanes test cell (0, 0, 0)
-        bool anyCheck = false;
-        for (int l = 0; l < n; ++l) {
-            if (!check[l]) continue;
-            const glm::vec3 q = rays[l].position(j0[l], f_.dt);
-            p.x[l] = q.x, p.y[l] = q.y, p.z[l] = q.z;
-            anyCheck = true;
-        }
-        if (!anyCheck) return;
-        Vf lo, hi;
-        vol_.cellRange4(p, lo, hi);
-        const Vi empty = tf_.rangeIsEmpty4(lo, hi);
-        for (int l = 0; l < n; ++l) {
-            if (!check[l]) continue;
-            ++k.tests;
-            if (empty[l]) continue;
-            const Ray& r = rays[l];
-            int32_t& s = j0[l];
-            do {
-                --s;
-                ++k.backtrack;
-                --k.leaped;
-            } while (s > r.jBegin && (++k.tests, !cellIsEmpty(vol_, tf_, r.position(s, f_.dt))));
-        }
     }
 
     void addCounters(RenderStats& st, const tbb::enumerable_thread_specific<Counters>& local) {

@@ -186,17 +186,18 @@ public:
     }
 
     __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p) const {
-        using namespace simd;
-        Vf v[8];
-        V3 frac;
+        simd::Vf v[8];
+        simd::V3 frac;
         corners4(p, v, frac);
-        const Vf fx = frac.x, fy = frac.y, fz = frac.z;
-        const Vf c000 = v[0], c100 = v[1], c010 = v[2], c110 = v[3];
-        const Vf c001 = v[4], c101 = v[5], c011 = v[6], c111 = v[7];
-        const Vf x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
-        const Vf x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
-        const Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
-        return y0 + fz * (y1 - y0);
+        return trilinear4(v, frac);
+    }
+    // sample4(), and the range of the 8 corner values it interpolated (cellRange4(p)).
+    __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
+        simd::Vf v[8];
+        simd::V3 frac;
+        corners4(p, v, frac);
+        range8(v, lo, hi);
+        return trilinear4(v, frac);
     }
 
     simd::V3 centralDifference4(const simd::V3& p) const {
@@ -253,21 +254,10 @@ public:
     // values; with float voxels a zero may come out with the other sign, which no range test
     // can tell apart).
     void cellRange4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
-        using namespace simd;
-        Vf v[8];
-        V3 frac;
+        simd::Vf v[8];
+        simd::V3 frac;
         corners4(p, v, frac);
-        lo = hi = v[0];
-        for (int i = 1; i < 8; ++i) {
-            lo = select(v[i] < lo, v[i], lo);
-            hi = select(v[i] > hi, v[i], hi);
-        }
-        if constexpr (std::is_floating_point_v<T>) {  // RangeAccumulator's NaN rule
-            Vi nan = v[0] != v[0];
-            for (int i = 1; i < 8; ++i) nan |= v[i] != v[i];
-            lo = select(nan, splat(-std::numeric_limits<float>::infinity()), lo);
-            hi = select(nan, splat(std::numeric_limits<float>::infinity()), hi);
-        }
+        range8(v, lo, hi);
     }
 
     // The cell a sample at p interpolates from.
@@ -367,6 +357,31 @@ public:
     }
 
 private:
+    __attribute__((always_inline)) static simd::Vf trilinear4(const simd::Vf v[8], const simd::V3& frac) {
+        const simd::Vf fx = frac.x, fy = frac.y, fz = frac.z;
+        const simd::Vf c000 = v[0], c100 = v[1], c010 = v[2], c110 = v[3];
+        const simd::Vf c001 = v[4], c101 = v[5], c011 = v[6], c111 = v[7];
+        const simd::Vf x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
+        const simd::Vf x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
+        const simd::Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+        return y0 + fz * (y1 - y0);
+    }
+    // Range of 8 corner values, with RangeAccumulator's NaN rule for float voxels.
+    __attribute__((always_inline)) static void range8(const simd::Vf v[8], simd::Vf& lo, simd::Vf& hi) {
+        using namespace simd;
+        lo = hi = v[0];
+        for (int i = 1; i < 8; ++i) {
+            lo = select(v[i] < lo, v[i], lo);
+            hi = select(v[i] > hi, v[i], hi);
+        }
+        if constexpr (std::is_floating_point_v<T>) {
+            Vi nan = v[0] != v[0];
+            for (int i = 1; i < 8; ++i) nan |= v[i] != v[i];
+            lo = select(nan, splat(-std::numeric_limits<float>::infinity()), lo);
+            hi = select(nan, splat(std::numeric_limits<float>::infinity()), hi);
+        }
+    }
+
     // Voxels q[l][off] and q[l][off + next_x] of each lane as floats. For 16-bit voxels on an
     // axis of at least 2 voxels the two are adjacent in memory and come in one 32-bit load
     // (little-endian: the first voxel is the low half); the conversion is exact either way.
