@@ -331,10 +331,8 @@ public:
                     for (const Vi& w : pairs) {
                         Vi first, second;
                         split16(w, first, second);
-                        mnI = select(first < mnI, first, mnI);
-                        mxI = select(first > mxI, first, mxI);
-                        mnI = select(second < mnI, second, mnI);
-                        mxI = select(second > mxI, second, mxI);
+                        mnI = simd::min(mnI, simd::min(first, second));
+                        mxI = simd::max(mxI, simd::max(first, second));
                     }
                 }
             }

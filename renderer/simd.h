@@ -72,12 +72,13 @@ inline int count(Vi m) {
     return n;
 #endif
 }
-// m ? a : b per lane (bitwise, so it never touches the float values it does not pick).
-inline Vf select(Vi m, Vf a, Vf b) {
-    const Vi r = (m & reinterpret_cast<Vi>(a)) | (~m & reinterpret_cast<Vi>(b));
-    return reinterpret_cast<Vf>(r);
-}
-inline Vi select(Vi m, Vi a, Vi b) { return (m & a) | (~m & b); }
+// m ? a : b per lane, m a mask (-1 or 0 per lane). A vector conditional, so the compiler sees
+// what it is: a blend, or a single min / max where m compares a with b.
+inline Vf select(Vi m, Vf a, Vf b) { return m ? a : b; }
+inline Vi select(Vi m, Vi a, Vi b) { return m ? a : b; }
+// Per-lane minimum and maximum of integers (one instruction each: pminsd / pmaxsd).
+inline Vi min(Vi a, Vi b) { return a < b ? a : b; }
+inline Vi max(Vi a, Vi b) { return a > b ? a : b; }
 
 // Correctly rounded square root per lane (IEEE, as std::sqrt).
 inline Vf sqrt(Vf x) {
