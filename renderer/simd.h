@@ -14,7 +14,9 @@
 // meant to run on the machine that built it.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #if defined(__SSE2__)
 #include <immintrin.h>
@@ -89,6 +91,26 @@ inline Vf sqrt(Vf x) {
 #else
     for (int l = 0; l < kLanes; ++l) x[l] = __builtin_sqrtf(x[l]);
     return x;
+#endif
+}
+
+// base[index[l]] per lane: a table lookup (one gather with AVX2). `stride` is in elements, so
+// gather(&table[0].a, e, 4) reads the .a of 16-byte entries.
+template <typename E>
+inline auto gather(const E* base, Vi index, int stride = 1) {
+    static_assert(sizeof(E) == 4, "32-bit elements");
+    using R = std::conditional_t<std::is_floating_point_v<E>, Vf, Vi>;
+#if defined(__AVX2__)
+    const __m256i i = reinterpret_cast<__m256i>(index * stride);
+    if constexpr (std::is_floating_point_v<E>) {
+        return reinterpret_cast<R>(_mm256_i32gather_ps(base, i, 4));
+    } else {
+        return reinterpret_cast<R>(_mm256_i32gather_epi32(reinterpret_cast<const int*>(base), i, 4));
+    }
+#else
+    R r;
+    for (int l = 0; l < kLanes; ++l) r[l] = base[static_cast<ptrdiff_t>(index[l]) * stride];
+    return r;
 #endif
 }
 

@@ -108,11 +108,8 @@ public:
         return {e, x - simd::toFloat(e)};
     }
     simd::Vf alpha4(const Place4& q) const {
-        simd::Vf a, b;
-        for (int l = 0; l < simd::kLanes; ++l) {
-            a[l] = rgba_[q.e[l]].a;
-            b[l] = rgba_[q.e[l] + 1].a;
-        }
+        static_assert(sizeof(glm::vec4) == 4 * sizeof(float), "table entries are 4 floats apart");
+        const simd::Vf a = simd::gather(&rgba_[0].a, q.e, 4), b = simd::gather(&rgba_[1].a, q.e, 4);
         return a + q.f * (b - a);
     }
     glm::vec4 rgba(const Place4& q, int lane) const { return rgba(Place{q.e[lane], q.f[lane]}); }
@@ -140,9 +137,7 @@ public:
         const Vf margin = kTrilinearRelError * mag + kTrilinearAbsError;
         const Vi e0 = segment4(position4(lo - margin));
         const Vi e1 = segment4(position4(hi + margin)) + 1;
-        Vi next;
-        for (int l = 0; l < kLanes; ++l) next[l] = nextOpaque_[e0[l]];
-        return next > e1;
+        return gather(nextOpaque_.data(), e0) > e1;
     }
 
     // Bound on |fl(trilinear) - trilinear| relative to the largest corner magnitude: three
