@@ -378,9 +378,11 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                     composite(vis, a, col);
                 }
             }
-            const Vi step = go & ~pend & active;  // pending lanes stay on their sample
-            j -= step;                            // masks are -1
-            active &= ~step | (j < jEnd);
+            // Every lane but the pending ones steps, finished lanes too (their samples are
+            // never used): so the next sample's position depends on no loaded value, only on
+            // the branches above, and the processor can start its loads early.
+            j -= ~pend;  // masks are -1
+            active &= j < jEnd;
         }
         if constexpr (Shade) {
             if (any(pend) && (bits(pend) == bits(active) || waited++ >= kShadeWait)) {
