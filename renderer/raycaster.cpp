@@ -59,6 +59,7 @@
 #include "renderer/leap_buffer.h"
 #include "renderer/sampler.h"
 #include "renderer/simd.h"
+#include "renderer/testing.h"
 
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
@@ -764,6 +765,7 @@ public:
             const int32_t count = lb.at(x, y);
             int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
             if (count >= limitCount && s < r.jEnd - 1) ++k.limited;
+            if (count > 0) s += testing::leapStartBias;  // 0 except in tests (testing.h)
             s = std::min(std::max(s, r.jBegin), r.jEnd);
             k.leaped += s - r.jBegin;
             check = s > r.jBegin && s < r.jEnd;  // a leap: runPackets checks its first sample

@@ -1,6 +1,7 @@
 // Property tests of the central promise: with the leap buffer on (and with the oracle) the image
 // equals the plain image bit for bit, over many adversarial random scenes. No tolerance.
 #include "renderer/raycaster.h"
+#include "renderer/testing.h"
 #include "renderer/verify.h"
 #include "tests/test_util.h"
 
@@ -343,6 +344,50 @@ TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
     EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
     std::printf("realistic: %d scenes leaped, %d limited, %d dropped\n", int(out.leapedRays),
                 int(out.limited), int(out.dropped));
+}
+
+TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
+    // The proof says leap rays never start in a non-empty cell, so backtracking (section 4.4)
+    // never runs on real scenes (the tests above expect 0 steps). Here leap rays start three
+    // samples late on purpose (testing::leapStartBias), into a slab 20 voxels thick and opaque:
+    // backtracking must move each back to the last sample before the slab, which makes the
+    // image equal to plain ray casting again. Every ray meets the slab's face (narrow view onto
+    // its middle), so no late start can jump past the whole object.
+    Volume v(VoxelType::U8, {40, 24, 24});
+    for (int64_t k = 0; k < 24; ++k)
+        for (int64_t j = 0; j < 24; ++j)
+            for (int64_t i = 14; i < 34; ++i) v.setValue(i, j, k, 200.0);
+    const TransferFunction tf({{100.0, glm::vec4(0.0f)}, {150.0, glm::vec4(0.9f, 0.6f, 0.5f, 1.0f)}});
+    Camera cam;
+    cam.eye = {-30.0, 11.7, 12.2};
+    cam.lookAt = {20.0, 11.9, 11.6};
+    cam.fovYDeg = 20.0;
+    RenderSettings set;
+    set.stepMm = 0.5;
+    struct Restore {
+        ~Restore() { testing::leapStartBias = 0; }
+    } restore;
+    for (const bool shading : {false, true}) {
+        set.shading = shading;
+        Image none, late, onTime;
+        set.leap = LeapMode::None;
+        render(v, tf, cam, 24, 24, set, none);
+        set.leap = LeapMode::Buffer;
+        const RenderStats exact = render(v, tf, cam, 24, 24, set, onTime);
+        testing::leapStartBias = 3;
+        const RenderStats b = render(v, tf, cam, 24, 24, set, late);
+        testing::leapStartBias = 0;
+        EXPECT_EQ(exact.backtrackSteps, 0);
+        // A leap ray backs up at most the 3 samples it started late, fewer where its detectors'
+        // dilated boxes met the slab a sample or two before the ray itself does; most move.
+        EXPECT_GT(b.backtrackSteps, b.leapRays) << "shading " << shading;
+        EXPECT_LE(b.backtrackSteps, 3 * b.leapRays);
+        EXPECT_GT(b.leapRays, 0);
+        EXPECT_TRUE(compareImages(onTime, none).pass());
+        const VerifyResult r = compareImages(late, none);
+        EXPECT_TRUE(r.pass()) << r.differingPixels << " pixels differ, first at (" << r.firstX
+                              << ", " << r.firstY << "), shading " << shading;
+    }
 }
 
 }  // namespace
