@@ -106,7 +106,7 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
 // close rays agree most on depth and voxels.
 constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
 constexpr int kPacketH = simd::kLanes / kPacketW;
-static_assert(kPacketW * kPacketH == simd::kLanes);
+static_assert(kPacketW * kPacketH == simd::kLanes && simd::kLanes % 4 == 0);  // makeRays4
 // Block rays test the hull of the boxes 8 samples apart first (detect()); detectors, which
 // mostly start next to a wall, do better without. Both measured on the default colon path.
 constexpr int kBlockLookAhead = 8;
@@ -204,6 +204,12 @@ struct Frame {
     }
     Ray makeRay(int x, int y) const { return rayThrough(x + 0.5, y + 0.5, boxLo, boxHi); }
 
+    // makeRay() for four pixels at once: the same double operations in the same order (the
+    // camera's rayThrough(), clipToBox(), latticeRange()), four lanes wide, so each ray is
+    // bit-identical to makeRay()'s (debug builds check every one). Ray set-up was a tenth of a
+    // frame, mostly its seven double divisions and square root per ray.
+    void makeRays4(const int x[4], const int y[4], Ray out[4]) const;
+
     // A detector pixel's ray, and its test range [j0, j1): the ray inside the grown box, at
     // least its own samples. A ray that misses the grown box gets [kMax, kMax): all its
     // samples are outside, so detect() proves them all (up to its depth limit).
@@ -217,12 +223,20 @@ struct Frame {
         latticeRange(inside, t0, t1, dtD, r.jBegin, r.jEnd);
         const bool grown = clipToBox(ov, invD, growLo, growHi, t0, t1);
         latticeRange(grown, t0, t1, dtD, j0, j1);
-        if (!grown || j0 >= j1) j0 = j1 = kMaxSampleIndex;
+        finishDetectorRange(r, j0, j1);
+        return r;
+    }
+    // detectorRay() for four pixels at once (as makeRays4() is makeRay()).
+    void detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const;
+
+    // [j0, j1) is the ray's lattice range in the grown box ([0, 0) when it misses): an empty
+    // range becomes [kMax, kMax), and the range grows to hold the ray's own samples.
+    static void finishDetectorRange(const Ray& r, int32_t& j0, int32_t& j1) {
+        if (j0 >= j1) j0 = j1 = kMaxSampleIndex;
         if (r.jBegin < r.jEnd) {
             j0 = std::min(j0, r.jBegin);
             j1 = j1 == kMaxSampleIndex ? r.jEnd : std::max(j1, r.jEnd);
         }
-        return r;
     }
 
 private:
@@ -236,6 +250,131 @@ private:
         r.dirWorld = glm::vec3(d);
     }
 };
+
+// Four doubles or 64-bit masks side by side (GCC vector extensions: AVX, or two SSE2 halves).
+typedef double Vd __attribute__((vector_size(32)));
+typedef int64_t Vm __attribute__((vector_size(32)));
+
+Vd splatD(double v) { return Vd{v, v, v, v}; }
+Vd selectD(Vm m, Vd a, Vd b) { return m ? a : b; }
+Vd sqrtD(Vd v) {
+#if defined(__AVX__)
+    return reinterpret_cast<Vd>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
+#else
+    for (int l = 0; l < 4; ++l) v[l] = std::sqrt(v[l]);
+    return v;
+#endif
+}
+Vd ceilD(Vd v) {
+    for (int l = 0; l < 4; ++l) v[l] = std::ceil(v[l]);  // vroundpd with -march: exact either way
+    return v;
+}
+Vd floorD(Vd v) {
+    for (int l = 0; l < 4; ++l) v[l] = std::floor(v[l]);
+    return v;
+}
+
+// Frame::setUp() for four pixels (x + 0.5, y + 0.5): index-space origins ov and directions dv,
+// and the world directions d.
+struct Rays4 {
+    Vd ov[3], dv[3], d[3];
+};
+Rays4 setUp4(const Frame& f, const int x[4], const int y[4]) {
+    // CameraFrame::rayThrough().
+    const CameraFrame& cam = f.cam;
+    Vd px, py;
+    for (int l = 0; l < 4; ++l) px[l] = x[l] + 0.5, py[l] = y[l] + 0.5;
+    const Vd u = px - 0.5 * cam.width(), v = 0.5 * cam.height() - py;
+    const glm::dvec3 F = cam.forward(), R = cam.right(), U = cam.up(), E = cam.eye();
+    Vd o[3];
+    Rays4 r;
+    if (cam.projection() == Projection::Perspective) {
+        const glm::dvec3 Ff = F * cam.focalPixels();
+        Vd w[3];
+        for (int a = 0; a < 3; ++a) w[a] = (Ff[a] + R[a] * u) + U[a] * v;
+        const Vd len2 = (w[0] * w[0] + w[1] * w[1]) + w[2] * w[2];  // glm::dot
+        const Vd inv = 1.0 / sqrtD(len2);                            // glm::inversesqrt
+        for (int a = 0; a < 3; ++a) o[a] = splatD(E[a]), r.d[a] = w[a] * inv;
+    } else {
+        const double pitch = cam.pixelMm();
+        for (int a = 0; a < 3; ++a) o[a] = E[a] + (R[a] * u + U[a] * v) * pitch, r.d[a] = splatD(F[a]);
+    }
+    for (int a = 0; a < 3; ++a) {
+        r.ov[a] = (o[a] - f.origin[a]) * f.invSpacing[a];
+        r.dv[a] = r.d[a] * f.invSpacing[a];
+    }
+    return r;
+}
+
+// clipToBox(ov, 1 / dv, lo, hi) and latticeRange() for four rays: [j0, j1) per lane, 0 and 0
+// where a ray misses the box.
+void range4(const Rays4& r, double dt, const glm::dvec3& boxLo, const glm::dvec3& boxHi,
+            int32_t j0[4], int32_t j1[4]) {
+    Vd t0 = splatD(0.0), t1 = splatD(std::numeric_limits<double>::infinity());
+    Vm miss = Vm{0, 0, 0, 0};
+    for (int a = 0; a < 3; ++a) {
+        const Vd inv = 1.0 / r.dv[a];
+        const Vm finite = (inv - inv) == 0.0;  // std::isfinite
+        miss |= ~finite & ((r.ov[a] < boxLo[a]) | (r.ov[a] > boxHi[a]));
+        const Vd ta = (boxLo[a] - r.ov[a]) * inv, tb = (boxHi[a] - r.ov[a]) * inv;
+        const Vm swap = ta > tb;
+        const Vd lo = selectD(swap, tb, ta), hi = selectD(swap, ta, tb);
+        t0 = selectD(finite & (t0 < lo), lo, t0);  // std::max(t0, ta)
+        t1 = selectD(finite & (hi < t1), hi, t1);  // std::min(t1, tb)
+    }
+    const Vm hit = ~miss & (t0 <= t1);
+    const double kMax = kMaxSampleIndex;
+    const Vd a = ceilD(t0 / dt), b = floorD(t1 / dt) + 1.0;
+    const Vd c0 = selectD(a < 0.0, splatD(0.0), selectD(kMax < a, splatD(kMax), a));  // std::clamp
+    const Vd c1 = selectD(b < c0, c0, selectD(kMax < b, splatD(kMax), b));
+    for (int l = 0; l < 4; ++l) {
+        j0[l] = hit[l] ? static_cast<int32_t>(c0[l]) : 0;
+        j1[l] = hit[l] ? static_cast<int32_t>(c1[l]) : 0;
+    }
+}
+
+Ray laneRay(const Rays4& r, int l) {
+    Ray q;
+    q.o = glm::vec3(float(r.ov[0][l]), float(r.ov[1][l]), float(r.ov[2][l]));
+    q.d = glm::vec3(float(r.dv[0][l]), float(r.dv[1][l]), float(r.dv[2][l]));
+    q.dirWorld = glm::vec3(float(r.d[0][l]), float(r.d[1][l]), float(r.d[2][l]));
+    return q;
+}
+
+#ifndef NDEBUG
+bool sameRay(const Ray& a, const Ray& b) {
+    return a.o == b.o && a.d == b.d && a.dirWorld == b.dirWorld && a.jBegin == b.jBegin && a.jEnd == b.jEnd;
+}
+#endif
+
+void Frame::makeRays4(const int x[4], const int y[4], Ray out[4]) const {
+    const Rays4 r = setUp4(*this, x, y);
+    int32_t j0[4], j1[4];
+    range4(r, dtD, boxLo, boxHi, j0, j1);
+    for (int l = 0; l < 4; ++l) {
+        out[l] = laneRay(r, l);
+        out[l].jBegin = j0[l];
+        out[l].jEnd = j1[l];
+        assert(sameRay(out[l], makeRay(x[l], y[l])));
+    }
+}
+
+void Frame::detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const {
+    const Rays4 r = setUp4(*this, x, y);
+    int32_t b0[4], b1[4];
+    range4(r, dtD, boxLo, boxHi, b0, b1);
+    range4(r, dtD, growLo, growHi, j0, j1);
+    for (int l = 0; l < 4; ++l) {
+        out[l] = laneRay(r, l);
+        out[l].jBegin = b0[l];
+        out[l].jEnd = b1[l];
+        finishDetectorRange(out[l], j0[l], j1[l]);
+#ifndef NDEBUG
+        int32_t c0, c1;
+        assert(sameRay(out[l], detectorRay(x[l], y[l], c0, c1)) && c0 == j0[l] && c1 == j1[l]);
+#endif
+    }
+}
 
 template <typename T>
 bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm::vec3& p) {
@@ -624,8 +763,7 @@ public:
 
     void plain(RenderStats& st) {
         const auto t0 = Clock::now();
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool&) {
-            r = f_.makeRay(x, y);
+        runPackets(st, [&](int, int, const Ray& r, Counters& k, bool&) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             return r.jBegin;
         });
@@ -645,8 +783,7 @@ public:
         });
         st.oraclePrepassMs = msSince(t0);
         const auto t1 = Clock::now();
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool&) {
-            r = f_.makeRay(x, y);
+        runPackets(st, [&](int x, int y, const Ray& r, Counters& k, bool&) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             const int32_t j = first[static_cast<size_t>(y) * w + x];
             k.leaped += j - r.jBegin;
@@ -701,31 +838,42 @@ public:
             // Detector (x, y)'s ray and the range left to test. The block proved [its start,
             // its count) empty for this detector's boxes; that covers the detector's range only
             // if the block started no later.
-            auto setUp = [&](int x, int y, int32_t& j0, int32_t& j1) {
-                const Ray r = f_.detectorRay(x, y, j0, j1);
+            auto afterBlock = [&](int x, int y, int32_t& j0) {
                 const size_t b = size_t(y / kBlock) * bw + x / kBlock;
                 if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
-                return r;
             };
+            // The tile's detector pixels in row order, set up four at a time.
             int x = tile.cols().begin(), y = tile.rows().begin();
-            // The tile's detector pixels in row order.
+            Ray qRay[4];
+            int qx[4], qy[4], qn = 0, qi = 0;
+            int32_t q0[4], q1[4];
             auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
-                for (; y < tile.rows().end(); ++y, x = tile.cols().begin()) {
-                    for (; x < tile.cols().end(); ++x) {
-                        if (!LeapBuffer::isDetector(x, y, w, h)) continue;
-                        r = setUp(x, y, j0, j1);
-                        id = y * w + x;
-                        ++x;
-                        return true;
+                if (qi == qn) {
+                    qn = qi = 0;
+                    for (; y < tile.rows().end(); ++y, x = tile.cols().begin()) {
+                        for (; x < tile.cols().end() && qn < 4; ++x) {
+                            if (LeapBuffer::isDetector(x, y, w, h)) qx[qn] = x, qy[qn] = y, ++qn;
+                        }
+                        if (qn == 4) break;
                     }
+                    if (qn == 0) return false;
+                    for (int l = qn; l < 4; ++l) qx[l] = qx[0], qy[l] = qy[0];  // unused lanes
+                    f_.detectorRays4(qx, qy, qRay, q0, q1);
                 }
-                return false;
+                r = qRay[qi];
+                j0 = q0[qi];
+                j1 = q1[qi];
+                afterBlock(qx[qi], qy[qi], j0);
+                id = qy[qi] * w + qx[qi];
+                ++qi;
+                return true;
             };
             auto done = [&](int id, int32_t count) {
                 const int px = id % w, py = id / w;
 #ifndef NDEBUG
                 int32_t j0, j1;
-                const Ray r = setUp(px, py, j0, j1);
+                const Ray r = f_.detectorRay(px, py, j0, j1);
+                afterBlock(px, py, j0);
                 Counters scratch;
                 const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1,
                                                     f_.dilationSlope, f_.dilationBias, scratch, 0);
@@ -754,8 +902,7 @@ public:
         const auto t2 = Clock::now();
         const int32_t limitCount = std::min<int32_t>(
             f_.jCap >= kMaxSampleIndex ? kMaxSampleIndex : f_.jCap + 1, LeapBuffer::kSaturated);
-        runPackets(st, [&](int x, int y, Ray& r, Counters& k, bool& check) {
-            r = f_.makeRay(x, y);
+        runPackets(st, [&](int x, int y, const Ray& r, Counters& k, bool& check) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             if (LeapBuffer::isDetector(x, y, w, h)) {
                 const int32_t start = std::max(r.jBegin, std::min(detectorCount[size_t(y) * w + x], r.jEnd));
@@ -779,8 +926,8 @@ public:
 private:
     // The cast: rays in packets of kPacketW x kPacketH pixels (closer together than a row, so
     // their depths and voxels agree more: 2 x 2 measured 3% faster than 1 x 4).
-    // start(x, y, ray, counters, check) sets up pixel (x, y)'s ray and returns its first
-    // sample, setting check when that sample must be proved empty first (a leap ray's
+    // start(x, y, ray, counters, check) takes pixel (x, y)'s ray (makeRays4) and returns its
+    // first sample, setting check when that sample must be proved empty first (a leap ray's
     // backtracking, point (4), which march() does on its first step); march() composites the
     // packet.
     template <typename F>
@@ -805,6 +952,8 @@ private:
                             ++n;
                         }
                     }
+                    for (int l = n; l < simd::kLanes; ++l) px[l] = px[0], py[l] = py[0];  // unused
+                    for (int l = 0; l < simd::kLanes; l += 4) f_.makeRays4(px + l, py + l, rays + l);
                     bool check[simd::kLanes] = {};
                     for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
                     march<T, Shade>(vol_, tf_, f_, rays, j0, check, n, out, k);
