@@ -503,11 +503,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
             const Vf a = tf.alpha4(q);
             const Vi vis = go & (a > 0.0f);  // transparent samples change nothing
             if (any(vis)) {
-                V3 col{};
-                for (int l = 0; l < kLanes; ++l) {
-                    const glm::vec4 c = vis[l] ? tf.rgba(q, l) : glm::vec4(0.0f);
-                    col.x[l] = c.r, col.y[l] = c.g, col.z[l] = c.b;
-                }
+                const V3 col = tf.rgb4(q);  // used in the visible lanes only
                 if constexpr (Shade) {
                     pend |= vis;
                     pp = {select(vis, p.x, pp.x), select(vis, p.y, pp.y), select(vis, p.z, pp.z)};

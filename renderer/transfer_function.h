@@ -112,7 +112,14 @@ public:
         const simd::Vf a = simd::gather(&rgba_[0].a, q.e, 4), b = simd::gather(&rgba_[1].a, q.e, 4);
         return a + q.f * (b - a);
     }
-    glm::vec4 rgba(const Place4& q, int lane) const { return rgba(Place{q.e[lane], q.f[lane]}); }
+    // The colours of rgba() for kLanes places at once: lane l equals rgba(place) of its value.
+    simd::V3 rgb4(const Place4& q) const {
+        using simd::gather;
+        const simd::Vf r0 = gather(&rgba_[0].r, q.e, 4), r1 = gather(&rgba_[1].r, q.e, 4);
+        const simd::Vf g0 = gather(&rgba_[0].g, q.e, 4), g1 = gather(&rgba_[1].g, q.e, 4);
+        const simd::Vf b0 = gather(&rgba_[0].b, q.e, 4), b1 = gather(&rgba_[1].b, q.e, 4);
+        return {r0 + q.f * (r1 - r0), g0 + q.f * (g1 - g0), b0 + q.f * (b1 - b0)};
+    }
     glm::vec4 lookup(float v) const { return rgba(place(v)); }
 
     // True when lookup(v) has opacity exactly 0 for every float v that trilinear interpolation

@@ -61,10 +61,10 @@ TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
 // Open VKL-style conservativeness: whenever the range test calls a cell empty, every trilinear
 // sample inside the cell has opacity exactly 0. Random cells, random transfer functions,
 // random positions, including the cell's faces and corners.
-TEST(ClassifiedTable, PacketPlaceAndAlphaEqualTheScalarOnesBitForBit) {
-    // The cast classifies a packet of samples at once (place4, alpha4); each lane must give the
-    // scalar place() and alpha(), for values inside, outside and at the ends of the table, and
-    // for NaN and infinities.
+TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
+    // The cast classifies a packet of samples at once (place4, alpha4, rgb4, by gathers with
+    // AVX2); each lane must give the scalar place(), alpha() and rgba(), for values inside,
+    // outside and at the ends of the table, and for NaN and infinities.
     const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
                                {-200, {0.85f, 0.55f, 0.45f, 0.9f}}, {3000, {1, 1, 1, 1}}});
     const ClassifiedTable t(tf, 0.35);
@@ -80,12 +80,16 @@ TEST(ClassifiedTable, PacketPlaceAndAlphaEqualTheScalarOnesBitForBit) {
         }
         const ClassifiedTable::Place4 q = t.place4(v);
         const simd::Vf a = t.alpha4(q);
+        const simd::V3 c = t.rgb4(q);
         for (int l = 0; l < simd::kLanes; ++l) {
             const ClassifiedTable::Place p = t.place(v[l]);
             ASSERT_EQ(q.e[l], p.e) << v[l];
             ASSERT_EQ(bits(q.f[l]), bits(p.f)) << v[l];
             ASSERT_EQ(bits(a[l]), bits(t.alpha(p))) << v[l];
-            ASSERT_EQ(t.rgba(q, l), t.rgba(p)) << v[l];
+            const glm::vec4 s = t.rgba(p);
+            ASSERT_EQ(bits(c.x[l]), bits(s.r)) << v[l];
+            ASSERT_EQ(bits(c.y[l]), bits(s.g)) << v[l];
+            ASSERT_EQ(bits(c.z[l]), bits(s.b)) << v[l];
         }
     }
 }
