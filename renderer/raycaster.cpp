@@ -72,6 +72,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
@@ -207,7 +208,7 @@ struct Frame {
     // makeRay() for four pixels at once: the same double operations in the same order (the
     // camera's rayThrough(), clipToBox(), latticeRange()), four lanes wide, so each ray is
     // bit-identical to makeRay()'s (debug builds check every one). Ray set-up was a tenth of a
-    // frame, mostly its seven double divisions and square root per ray.
+    // frame, mostly its six double divisions and square root per ray.
     void makeRays4(const int x[4], const int y[4], Ray out[4]) const;
 
     // A detector pixel's ray, and its test range [j0, j1): the ray inside the grown box, at
@@ -745,10 +746,35 @@ struct BufferScratch {
     std::vector<int32_t> blockStart, blockCount;
     std::vector<int32_t> detectorCount;  // per pixel, written and read for detectors only
 };
-BufferScratch& bufferScratch() {
-    thread_local BufferScratch s;
-    return s;
-}
+// The calling thread's scratch for one frame; a fresh one if that thread is already inside a
+// frame (a render() called from a task of another render()'s parallel loop).
+class ScratchLease {
+public:
+    ScratchLease() {
+        if (busy()) {
+            own_ = std::make_unique<BufferScratch>();
+        } else {
+            busy() = true;
+        }
+    }
+    ~ScratchLease() {
+        if (!own_) busy() = false;
+    }
+    ScratchLease(const ScratchLease&) = delete;
+    ScratchLease& operator=(const ScratchLease&) = delete;
+    BufferScratch& get() { return own_ ? *own_ : kept(); }
+
+private:
+    static bool& busy() {
+        thread_local bool b = false;
+        return b;
+    }
+    static BufferScratch& kept() {
+        thread_local BufferScratch s;
+        return s;
+    }
+    std::unique_ptr<BufferScratch> own_;
+};
 
 template <typename T, Projection P, bool Shade>
 class FrameRenderer {
@@ -790,7 +816,8 @@ public:
 
     void buffer(RenderStats& st) {
         const int w = img_.width, h = img_.height;
-        BufferScratch& scratch = bufferScratch();
+        ScratchLease lease;
+        BufferScratch& scratch = lease.get();
         LeapBuffer& lb = scratch.lb;
         lb.resize(w, h);
         scratch.detectorCount.resize(size_t(w) * h);
