@@ -191,7 +191,9 @@ public:
         corners4(p, v, frac);
         return trilinear4(v, frac);
     }
-    // sample4(), and the range of the 8 corner values it interpolated (cellRange4(p)).
+    // sample4(), and the range of the 8 corner values it interpolated: lane l's lo and hi equal
+    // cellRange(cellAt(p)) (as values; with float voxels a zero may come out with the other sign,
+    // which no range test can tell apart). The backtracking check's test.
     __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
         simd::Vf v[8];
         simd::V3 frac;
@@ -248,16 +250,6 @@ public:
         const Vf q0m = lx(-sz), q0p = lx(-sz + sy), q2m = lx(2 * sz), q2p = lx(2 * sz + sy);
         const Vf gz = yz(r10, r11, q2m, q2p) - yz(q0m, q0p, r00, r01);
         return {gx, gy, gz};
-    }
-
-    // cellRange(cellAt(p)) for kLanes positions: lane l's lo and hi equal the scalar ones (as
-    // values; with float voxels a zero may come out with the other sign, which no range test
-    // can tell apart).
-    void cellRange4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
-        simd::Vf v[8];
-        simd::V3 frac;
-        corners4(p, v, frac);
-        range8(v, lo, hi);
     }
 
     // The cell a sample at p interpolates from.

@@ -114,7 +114,7 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, test::Rng& rng) {
         const simd::Vf v = s.sample4(p);
         const simd::V3 g = s.centralDifference4(p);
         simd::Vf lo, hi;
-        s.cellRange4(p, lo, hi);
+        const simd::Vf vr = s.sample4(p, lo, hi);  // the backtracking check's sample
         for (int l = 0; l < simd::kLanes; ++l) {
             const glm::vec3 q(p.x[l], p.y[l], p.z[l]);
             const float v1 = s.sample(q);
@@ -122,6 +122,7 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, test::Rng& rng) {
             // Compare bits (NaN == NaN is false, and -0 == +0 hides a sign).
             auto bits = [](float x) { uint32_t b; std::memcpy(&b, &x, 4); return b; };
             ASSERT_EQ(bits(v[l]), bits(v1)) << "sample at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(vr[l]), bits(v1));
             ASSERT_EQ(bits(g.x[l]), bits(g1.x)) << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
             ASSERT_EQ(bits(g.z[l]), bits(g1.z));
