@@ -108,9 +108,10 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
 constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
 constexpr int kPacketH = simd::kLanes / kPacketW;
 static_assert(kPacketW * kPacketH == simd::kLanes && simd::kLanes % 4 == 0);  // makeRays4
-// Block rays test the hull of the boxes 8 samples apart first (detect()); detectors, which
-// mostly start next to a wall, do better without. Both measured on the default colon path.
-constexpr int kBlockLookAhead = 8;
+// Block rays test the hull of the boxes 12 samples apart first (detect()); detectors, which
+// mostly start next to a wall, do better without. Both measured on the default colon path
+// (12 against 8 on an AVX-512 EPYC: about 3% less search time; 4, 6 and 16 were no better).
+constexpr int kBlockLookAhead = 12;
 
 // Per-thread counters, summed after each phase (integer sums: thread-count independent).
 struct Counters {
@@ -822,42 +823,42 @@ public:
         lb.resize(w, h);
         scratch.detectorCount.resize(size_t(w) * h);
         const auto t0 = Clock::now();
-        // Phase 0: block rays (point (7)), one per kBlock x kBlock pixels: how far empty space
-        // reaches for every detector of the block at once.
+        // Phase 1: the empty-space search, tile by tile, each tile a whole number of kBlock x
+        // kBlock blocks. First the tile's block rays (point (7)): how far empty space reaches
+        // for every detector of a block at once. Then its detector rays (section 3.1) search on
+        // from there for the first sample they cannot prove empty; they read the voxels the
+        // block rays just read, while those are still in cache. (Detector rays composite their
+        // own pixel in phase 3, with everybody else, so that "detect" times only what leaping
+        // adds.)
         const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
         std::vector<int32_t>& blockStart = scratch.blockStart;
         std::vector<int32_t>& blockCount = scratch.blockCount;
         blockStart.assign(size_t(bw) * bh, kMaxSampleIndex);
         blockCount.assign(size_t(bw) * bh, 0);
-        if (f_.blocks) {
-            tbb::enumerable_thread_specific<Counters> local;
-            tbb::parallel_for(tbb::blocked_range<int>(0, bw * bh), [&](const tbb::blocked_range<int>& b) {
-                Counters& k = local.local();
-                for (int i = b.begin(); i < b.end(); ++i) {
-                    const int x0 = (i % bw) * kBlock, y0 = (i / bw) * kBlock;
+        if (f_.blocks) st.blockRays = int64_t(bw) * bh;
+        std::vector<int32_t>& detectorCount = scratch.detectorCount;
+        const int tileBlocks = std::max(1, s_.tileSize / kBlock);
+        tbb::enumerable_thread_specific<Counters> local;
+        tbb::parallel_for(tbb::blocked_range2d<int>(0, bh, tileBlocks, 0, bw, tileBlocks),
+                          [&](const tbb::blocked_range2d<int>& tb) {
+            Counters& k = local.local();
+            for (int by = tb.rows().begin(); f_.blocks && by < tb.rows().end(); ++by) {
+                for (int bx = tb.cols().begin(); bx < tb.cols().end(); ++bx) {
+                    const int x0 = bx * kBlock, y0 = by * kBlock;
                     const double cx = 0.5 * (x0 + std::min(x0 + kBlock, w));
                     const double cy = 0.5 * (y0 + std::min(y0 + kBlock, h));
                     const Ray r = f_.rayThrough(cx, cy, f_.blockGrowLo, f_.blockGrowHi);
                     if (r.jBegin >= r.jEnd) continue;  // misses: proves nothing, costs nothing
+                    const size_t i = size_t(by) * bw + bx;
                     blockStart[i] = r.jBegin;
                     blockCount[i] = detect<T, P>(vol_, tf_, f_.dt, r, r.jBegin, r.jEnd,
                                                  f_.jCapBlock + 1, f_.blockSlope, f_.blockBias, k,
                                                  kBlockLookAhead);
                 }
-            });
-            Counters k;
-            for (const Counters& c : local) k.add(c);
-            st.emptyCellTests += k.tests;
-            st.blockRays = int64_t(bw) * bh;
-        }
-        // Phase 1: detector rays (section 3.1) search for the first sample they cannot prove
-        // empty. (They composite their own pixel in phase 3, with everybody else, so that
-        // "detect" times only what leaping adds.)
-        std::vector<int32_t>& detectorCount = scratch.detectorCount;
-        tbb::enumerable_thread_specific<Counters> local;
-        tbb::parallel_for(tbb::blocked_range2d<int>(0, h, s_.tileSize, 0, w, s_.tileSize),
-                          [&](const tbb::blocked_range2d<int>& tile) {
-            Counters& k = local.local();
+            }
+            // The tile's pixels.
+            const int xBegin = tb.cols().begin() * kBlock, xEnd = std::min(w, tb.cols().end() * kBlock);
+            const int yBegin = tb.rows().begin() * kBlock, yEnd = std::min(h, tb.rows().end() * kBlock);
             // Detector (x, y)'s ray and the range left to test. The block proved [its start,
             // its count) empty for this detector's boxes; that covers the detector's range only
             // if the block started no later.
@@ -866,15 +867,15 @@ public:
                 if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
             };
             // The tile's detector pixels in row order, set up four at a time.
-            int x = tile.cols().begin(), y = tile.rows().begin();
+            int x = xBegin, y = yBegin;
             Ray qRay[4];
             int qx[4], qy[4], qn = 0, qi = 0;
             int32_t q0[4], q1[4];
             auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
                 if (qi == qn) {
                     qn = qi = 0;
-                    for (; y < tile.rows().end(); ++y, x = tile.cols().begin()) {
-                        for (; x < tile.cols().end() && qn < 4; ++x) {
+                    for (; y < yEnd; ++y, x = xBegin) {
+                        for (; x < xEnd && qn < 4; ++x) {
                             if (LeapBuffer::isDetector(x, y, w, h)) qx[qn] = x, qy[qn] = y, ++qn;
                         }
                         if (qn == 4) break;
