@@ -228,7 +228,11 @@ struct Frame {
         finishDetectorRange(r, j0, j1);
         return r;
     }
-    // detectorRay() for four pixels at once (as makeRays4() is makeRay()).
+    // detectorRay() for four pixels at once (as makeRays4() is makeRay()), but without the
+    // rays' own sample ranges (jBegin, jEnd), which the search does not read: the grown box
+    // contains the volume's box and clipping is monotonic in the box, so the grown range
+    // already holds the ray's own samples (finishDetectorRange() never widens it; debug builds
+    // check the ranges against detectorRay()'s).
     void detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const;
 
     // [j0, j1) is the ray's lattice range in the grown box ([0, 0) when it misses): an empty
@@ -363,17 +367,14 @@ void Frame::makeRays4(const int x[4], const int y[4], Ray out[4]) const {
 
 void Frame::detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const {
     const Rays4 r = setUp4(*this, x, y);
-    int32_t b0[4], b1[4];
-    range4(r, dtD, boxLo, boxHi, b0, b1);
     range4(r, dtD, growLo, growHi, j0, j1);
     for (int l = 0; l < 4; ++l) {
         out[l] = laneRay(r, l);
-        out[l].jBegin = b0[l];
-        out[l].jEnd = b1[l];
-        finishDetectorRange(out[l], j0[l], j1[l]);
+        if (j0[l] >= j1[l]) j0[l] = j1[l] = kMaxSampleIndex;  // finishDetectorRange()'s first step
 #ifndef NDEBUG
         int32_t c0, c1;
-        assert(sameRay(out[l], detectorRay(x[l], y[l], c0, c1)) && c0 == j0[l] && c1 == j1[l]);
+        const Ray q = detectorRay(x[l], y[l], c0, c1);
+        assert(q.o == out[l].o && q.d == out[l].d && c0 == j0[l] && c1 == j1[l]);
 #endif
     }
 }

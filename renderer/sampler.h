@@ -57,16 +57,34 @@ struct RangeAccumulator {
     }
 };
 
+// Whether the packet kernels' sample and gradient loads (two 16-bit voxels per lane and row)
+// use AVX2 gathers by default, or eight scalar loads. Same values either way; the speed depends
+// on the processor. On this project's AMD EPYC (Zen 5) scalar loads made the cast about 5%
+// faster (in-process A/B on the default colon path); on an Intel Xeon an earlier measurement
+// found gathers faster. Box ranges and transfer-function lookups gather on both.
+inline bool pairGathersByDefault() {
+#if defined(__x86_64__) || defined(__i386__)
+    static const bool intel = __builtin_cpu_is("intel");
+    return intel;
+#else
+    return false;
+#endif
+}
+
 template <typename T>
 class VolumeView {
 public:
-    // gather: let the packet kernels load voxels with AVX2 gathers of 32-bit voxel indices,
-    // which they do for 16-bit volumes of fewer than 2^31 voxels (tests turn it off to reach
-    // the per-lane pointer path that larger volumes take).
-    explicit VolumeView(const Volume& v, bool gather = true) : data_(v.data<T>()), count_(v.voxelCount()) {
+    // gather: let the packet kernels index voxels by 32-bit indices and load them with AVX2
+    // gathers, which they do for 16-bit volumes of fewer than 2^31 voxels (tests turn it off to
+    // reach the per-lane pointer path that larger volumes take). pairGathers: whether samples
+    // and gradients gather too, or load each lane's voxel pair on its own (the default depends
+    // on the processor, see pairGathersByDefault()).
+    explicit VolumeView(const Volume& v, bool gather = true, bool pairGathers = pairGathersByDefault())
+        : data_(v.data<T>()), count_(v.voxelCount()) {
         const glm::i64vec3 n = v.dims();
         stride_ = {1, n.x, n.x * n.y};
         gather_ = kGather && gather && count_ < (int64_t(1) << 31);
+        pairGathers_ = gather_ && pairGathers;
         for (int a = 0; a < 3; ++a) {
             maxPos_[a] = static_cast<float>(n[a] - 1);
             maxCell_[a] = n[a] > 1 ? static_cast<int>(n[a] - 2) : 0;
@@ -313,6 +331,9 @@ public:
             const int32_t sy = static_cast<int32_t>(stride_[1]), sz = static_cast<int32_t>(stride_[2]);
             const Vi ys[3] = {lo[1] * sy, vm[1] * sy, v1[1] * sy};
             const Vi zs[3] = {lo[2] * sz, vm[2] * sz, v1[2] * sz};
+#if defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__BMI2__)
+            if (quadBoxRange(lo, v1, ys, zs, mn, mx)) return;
+#endif
             Vi mnI = splat(std::numeric_limits<int32_t>::max());
             Vi mxI = splat(std::numeric_limits<int32_t>::min());
             for (int z = 0; z < 3; ++z) {
@@ -381,12 +402,12 @@ private:
         if constexpr (k16) {
             if (next_[0] == 1) {
                 Vi w;
-                if (gather_) {
+                if (pairGathers_) {
                     w = gatherPairs(q.index + static_cast<int32_t>(off));  // in the array: >= 0
                 } else {
                     for (int l = 0; l < kLanes; ++l) {
                         int32_t t;
-                        std::memcpy(&t, q.ptr[l] + off, sizeof t);
+                        std::memcpy(&t, (gather_ ? data_ + q.index[l] : q.ptr[l]) + off, sizeof t);
                         w[l] = t;
                     }
                 }
@@ -432,6 +453,60 @@ private:
             second = reinterpret_cast<Vi>(reinterpret_cast<Vu>(w) >> 16);
         }
     }
+
+#if defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__BMI2__)
+    // smallBoxRange4() with AVX-512: each row of every lane's box (2 or 3 voxels from lo) in
+    // one 64-bit gather of four voxels instead of two 32-bit gathers of two, and 16-bit min and
+    // max with the words past the row's end masked out (in-process A/B on the default colon
+    // path: 7% less search time on a Zen 5 EPYC). Declines (returns false) when a lane's last
+    // row would read past the array's end.
+    bool quadBoxRange(const simd::Vi lo[3], const simd::Vi v1[3], const simd::Vi ys[3],
+                      const simd::Vi zs[3], simd::Vf& mn, simd::Vf& mx) const {
+        using namespace simd;
+        static_assert(kLanes == 8 && sizeof(T) == 2);
+        if (any(ys[2] + zs[2] + lo[0] > static_cast<int32_t>(count_ - 4))) return false;
+        // Words 0 and 1 of every lane's four, word 2 where the row has three voxels.
+        const __mmask8 three = _mm256_cmpeq_epi32_mask(reinterpret_cast<__m256i>(v1[0] - lo[0]),
+                                                       _mm256_set1_epi32(2));
+        const __mmask32 keep = 0x33333333u | _pdep_u32(three, 0x44444444u);
+        constexpr bool kSigned = std::is_signed_v<T>;
+        __m512i lo16 = _mm512_set1_epi16(kSigned ? int16_t(32767) : int16_t(-1));
+        __m512i hi16 = _mm512_set1_epi16(kSigned ? int16_t(-32768) : int16_t(0));
+        for (int z = 0; z < 3; ++z) {
+            for (int y = 0; y < 3; ++y) {
+                // (The masked form: GCC 12's plain one warns of its undefined source.)
+                const __m512i g = _mm512_mask_i32gather_epi64(
+                    _mm512_setzero_si512(), 0xFF, reinterpret_cast<__m256i>(ys[y] + zs[z] + lo[0]),
+                    static_cast<const void*>(data_), sizeof(T));
+                if constexpr (kSigned) {
+                    lo16 = _mm512_mask_min_epi16(lo16, keep, lo16, g);
+                    hi16 = _mm512_mask_max_epi16(hi16, keep, hi16, g);
+                } else {
+                    lo16 = _mm512_mask_min_epu16(lo16, keep, lo16, g);
+                    hi16 = _mm512_mask_max_epu16(hi16, keep, hi16, g);
+                }
+            }
+        }
+        // Fold each lane's four words into its word 0 (the shifts bring zeros into the upper
+        // words only), then keep word 0 as a 32-bit lane.
+        typedef uint64_t Vq __attribute__((vector_size(64)));
+        auto fold = [](__m512i v, auto op) {
+            v = op(v, reinterpret_cast<__m512i>(reinterpret_cast<Vq>(v) >> 32));
+            v = op(v, reinterpret_cast<__m512i>(reinterpret_cast<Vq>(v) >> 16));
+            Vi first, rest;
+            split16(__builtin_convertvector(reinterpret_cast<Vq>(v), Vi), first, rest);  // vpmovqd
+            return toFloat(first);
+        };
+        if constexpr (kSigned) {
+            mn = fold(lo16, [](__m512i a, __m512i b) { return _mm512_min_epi16(a, b); });
+            mx = fold(hi16, [](__m512i a, __m512i b) { return _mm512_max_epi16(a, b); });
+        } else {
+            mn = fold(lo16, [](__m512i a, __m512i b) { return _mm512_min_epu16(a, b); });
+            mx = fold(hi16, [](__m512i a, __m512i b) { return _mm512_max_epu16(a, b); });
+        }
+        return true;
+    }
+#endif
 
     // Voxels index[l] and index[l] + 1 of every lane in one 32-bit gather (kGather only).
     simd::Vi gatherPairs(simd::Vi index) const {
@@ -535,6 +610,7 @@ private:
     const T* data_;
     int64_t count_;
     bool gather_ = false;
+    bool pairGathers_ = false;
     glm::i64vec3 stride_;
     glm::i64vec3 next_;
     glm::vec3 maxPos_;

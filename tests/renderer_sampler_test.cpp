@@ -87,11 +87,12 @@ Volume randomTypedVolume(VoxelType type, glm::i64vec3 dims, test::Rng& rng) {
 }
 
 template <typename T>
-void expectPacketsMatchScalar(const Volume& vol, bool gather, test::Rng& rng) {
+void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, test::Rng& rng) {
     // The packet kernels promise the scalar result bit for bit, lane by lane (simd.h), for any
     // position: inside, on the border, outside (clamped) and NaN; with voxel loads by gathers
-    // (AVX2 builds, 16-bit voxels) and by per-lane pointers (what volumes past 2^31 voxels use).
-    const VolumeView<T> s(vol, gather);
+    // (AVX2 builds, 16-bit voxels), by per-lane loads at 32-bit indices (the default on AMD
+    // processors) and by per-lane pointers (what volumes past 2^31 voxels use).
+    const VolumeView<T> s(vol, gather, pairGathers);
     const glm::dvec3 n(vol.dims());
     auto coordinate = [&](int a) -> float {
         switch (rng.integer(0, 9)) {
@@ -145,7 +146,9 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
                      std::to_string(dims.y) + "x" + std::to_string(dims.z));
         dispatchVoxelType(type, [&](auto* tag) {
             for (bool gather : {true, false}) {
-                expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, gather, rng);
+                for (bool pairGathers : {true, false}) {
+                    expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, gather, pairGathers, rng);
+                }
             }
         });
     }
@@ -214,8 +217,10 @@ void expectSmallBoxesMatchBoxRange(const Volume& v, test::Rng& rng) {
 
 TEST(Sampler, GatheredSmallBoxRangesEqualBoxRange) {
     // The detectors test boxes of up to 2 cells per axis eight lanes at a time by gathers
-    // (smallBoxRange4, AVX2 builds, 16-bit voxels); each lane must equal boxRange, which the
-    // test above checks against brute force.
+    // (smallBoxRange4, AVX2 builds, 16-bit voxels; with AVX-512 four voxels per lane and row,
+    // which declines for packets that reach the array's last voxels: the small volumes here
+    // take both ways); each lane must equal boxRange, which the test above checks against
+    // brute force.
     if (!VolumeView<int16_t>(Volume(VoxelType::I16, {2, 2, 2})).gathersBoxes()) {
         GTEST_SKIP() << "this build has no AVX2 gathers (LEAPSCOPE_NATIVE off or an older CPU)";
     }
