@@ -147,7 +147,8 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
         dispatchVoxelType(type, [&](auto* tag) {
             for (bool gather : {true, false}) {
                 for (bool pairGathers : {true, false}) {
-                    expectPacketsMatchScalar<std::remove_pointer_t<decltype(tag)>>(v, gather, pairGathers, rng);
+                    using T = std::remove_pointer_t<decltype(tag)>;
+                    expectPacketsMatchScalar<T>(v, gather, pairGathers, rng);
                 }
             }
         });
