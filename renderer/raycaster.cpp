@@ -370,7 +370,7 @@ void Frame::detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0
     range4(r, dtD, growLo, growHi, j0, j1);
     for (int l = 0; l < 4; ++l) {
         out[l] = laneRay(r, l);
-        if (j0[l] >= j1[l]) j0[l] = j1[l] = kMaxSampleIndex;  // finishDetectorRange()'s first step
+        finishDetectorRange(out[l], j0[l], j1[l]);  // the lane's own range is empty: never widens
 #ifndef NDEBUG
         int32_t c0, c1;
         const Ray q = detectorRay(x[l], y[l], c0, c1);

@@ -90,8 +90,8 @@ template <typename T>
 void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, test::Rng& rng) {
     // The packet kernels promise the scalar result bit for bit, lane by lane (simd.h), for any
     // position: inside, on the border, outside (clamped) and NaN; with voxel loads by gathers
-    // (AVX2 builds, 16-bit voxels), by per-lane loads at 32-bit indices (the default on AMD
-    // processors) and by per-lane pointers (what volumes past 2^31 voxels use).
+    // (AVX2 builds, 16-bit voxels), by per-lane loads at 32-bit indices (the default on
+    // processors other than Intel's) and by per-lane pointers (what volumes past 2^31 voxels use).
     const VolumeView<T> s(vol, gather, pairGathers);
     const glm::dvec3 n(vol.dims());
     auto coordinate = [&](int a) -> float {
