@@ -47,8 +47,12 @@
 //     8 x 8 pixels, through the block's centre, first proves emptiness for all of them: its box
 //     at sample j is dilated to contain every detector's box at j (the same-index argument of
 //     (2) with the pixel distance to the block centre), so a detector starts its own tests
-//     where the block ray stopped. Block rays stop where their dilation reaches four times the
-//     detectors' limit; beyond that the detectors continue alone.
+//     where the block ray stopped. The same holds one level up: a ray per 16 x 16 pixels whose
+//     box contains every box of their detectors proves emptiness for them too, so its four
+//     8 x 8 block rays start where it stopped, and likewise 32 x 32 above 16 x 16 (a level's
+//     proof is about the detectors, so it needs no containment of the finer levels' boxes).
+//     Block rays stop where their dilation reaches four times the detectors' limit; beyond
+//     that the finer levels and then the detectors continue alone.
 //
 // (6) Image border (section 4.3): every border pixel is a detector, and in the zig-zag lattice
 //     every other pixel has an adjacent detector (leap_buffer.h), so (4) applies everywhere.
@@ -102,7 +106,10 @@ double msSince(Clock::time_point t0) {
 }
 
 constexpr int32_t kMaxSampleIndex = 1 << 30;
-constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels
+constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels at level 0
+// Levels of block rays: level n has one ray per (kBlock << n)^2 pixels, and its 2 x 2 children
+// at level n - 1 start where it stopped (point (7) above).
+constexpr int kBlockLevels = 3;
 // Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2 or 4 x 2):
 // close rays agree most on depth and voxels.
 constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
@@ -186,11 +193,15 @@ struct Frame {
     glm::vec3 dilationBias{0.0f};   // constant dilation in voxels (orthographic pitch, rounding)
     glm::dvec3 growLo, growHi;      // the box detectors test in (volume grown by the dilation)
     int32_t jCap = kMaxSampleIndex; // last index a detector may prove empty
-    // Block rays (point (7) above): one coarse detector per kBlock x kBlock pixels.
-    bool blocks = false;
-    glm::vec3 blockSlope{0.0f}, blockBias{0.0f};
-    glm::dvec3 blockGrowLo, blockGrowHi;
-    int32_t jCapBlock = 0;
+    // Block rays (point (7) above), level n: one coarse detector per (kBlock << n)^2 pixels.
+    // A level is on only if the finer ones are.
+    struct BlockLevel {
+        bool on = false;
+        glm::vec3 slope{0.0f}, bias{0.0f};  // dilation, as dilationSlope and dilationBias
+        glm::dvec3 growLo, growHi;          // the box its rays test in
+        int32_t jCap = 0;                   // last index it may prove empty
+    };
+    BlockLevel blockLevel[kBlockLevels];
 
     explicit Frame(const CameraFrame& c) : cam(c) {}
 
@@ -659,7 +670,8 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
     Vi knownLo[3] = {splat(1), splat(1), splat(1)}, knownHi[3] = {splat(0), splat(0), splat(0)};
     int id[kLanes] = {};
     bool more = true;
-    // Loads the next ray that has samples to test into lane l (a ray with none is done at once).
+    // Loads the next ray that has samples to test into lane l (a ray with none is done at once);
+    // false when there are no more.
     auto load = [&](int l) {
         Ray r;
         int32_t j0, j1;
@@ -673,14 +685,29 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
             d.x[l] = r.d.x, d.y[l] = r.d.y, d.z[l] = r.d.z;
             j[l] = j0;
             jStop[l] = stop;
-            for (int a = 0; a < 3; ++a) knownLo[a][l] = 1, knownHi[a][l] = 0;  // none proved yet
-            active[l] = -1;
-            return;
+            return true;
         }
         more = false;
-        active[l] = 0;
+        return false;
     };
-    for (int l = 0; l < kLanes; ++l) load(l);
+    // Refills the lanes whose bit is set in `free`: those that take a ray start with no box
+    // proved, the others go idle. (Lanes are visited by their bits, not by a loop over all
+    // lanes with a test each: the finished lanes are unpredictable, and those branches
+    // mispredicted. Measured: search 8% faster.)
+    auto refill = [&](unsigned free) {
+        unsigned loaded = 0;
+        for (unsigned m = free; m != 0; m &= m - 1) {
+            const int l = __builtin_ctz(m);
+            if (load(l)) loaded |= 1u << l;
+        }
+        const Vi fresh = fromBits(loaded);
+        for (int a = 0; a < 3; ++a) {
+            knownLo[a] = select(fresh, splat(1), knownLo[a]);
+            knownHi[a] = select(fresh, splat(0), knownHi[a]);
+        }
+        active = (active & ~fromBits(free)) | fresh;
+    };
+    refill((1u << kLanes) - 1);
     const bool gathers = vol.gathersBoxes();
     while (any(active)) {
         Vi lo[3], hi[3];
@@ -688,14 +715,14 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
         const Vi inside = (knownLo[0] <= lo[0]) & (knownLo[1] <= lo[1]) & (knownLo[2] <= lo[2]) &
                           (knownHi[0] >= hi[0]) & (knownHi[1] >= hi[1]) & (knownHi[2] >= hi[2]);
         const Vi need = active & ~inside;
-        Vi finished = splat(0);
+        Vi found = splat(0);  // lanes whose count is this sample
         if (any(need)) {
             const Vi small = gathers ? ((hi[0] - lo[0]) <= 1) & ((hi[1] - lo[1]) <= 1) & ((hi[2] - lo[2]) <= 1)
                                      : splat(0);
             Vf mn = splat(0.0f), mx = splat(0.0f);
             if (any(need & small)) vol.smallBoxRange4(lo, hi, mn, mx);
-            for (int l = 0; l < kLanes; ++l) {
-                if (!need[l] || small[l]) continue;
+            for (unsigned m = bits(need & ~small); m != 0; m &= m - 1) {
+                const int l = __builtin_ctz(m);
                 float a, b;
                 vol.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
                 mn[l] = a;
@@ -708,26 +735,20 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
                 knownLo[a] = select(proved, lo[a], knownLo[a]);
                 knownHi[a] = select(proved, hi[a], knownHi[a]);
             }
-            const Vi found = need & ~empty;  // the count is this sample
-            if (any(found)) {
-                for (int l = 0; l < kLanes; ++l) {
-                    if (found[l]) done(id[l], j[l]);
-                }
-                finished = found;
+            found = need & ~empty;
+            for (unsigned m = bits(found); m != 0; m &= m - 1) {
+                const int l = __builtin_ctz(m);
+                done(id[l], j[l]);
             }
         }
         j -= active;  // active lanes are -1: they step, idle lanes stay put
         // Lanes that tested up to jStop: detect() returns min(max(j0, jStop), jLimit) = jStop.
-        const Vi ran = active & ~finished & (j >= jStop);
-        for (int l = 0; l < kLanes; ++l) {
-            if (ran[l]) done(id[l], jStop[l]);
+        const Vi ran = active & ~found & (j >= jStop);
+        for (unsigned m = bits(ran); m != 0; m &= m - 1) {
+            const int l = __builtin_ctz(m);
+            done(id[l], jStop[l]);
         }
-        finished |= ran;
-        if (any(finished)) {
-            for (int l = 0; l < kLanes; ++l) {
-                if (finished[l]) load(l);
-            }
-        }
+        if (const unsigned free = bits(found | ran)) refill(free);
     }
 }
 
@@ -824,42 +845,30 @@ public:
         lb.resize(w, h);
         scratch.detectorCount.resize(size_t(w) * h);
         const auto t0 = Clock::now();
-        // Phase 1: the empty-space search, tile by tile, each tile a whole number of kBlock x
-        // kBlock blocks. First the tile's block rays (point (7)): how far empty space reaches
-        // for every detector of a block at once. Then its detector rays (section 3.1) search on
-        // from there for the first sample they cannot prove empty; they read the voxels the
-        // block rays just read, while those are still in cache. (Detector rays composite their
-        // own pixel in phase 3, with everybody else, so that "detect" times only what leaping
-        // adds.)
+        // Phase 1: the empty-space search, tile by tile, a tile being one cell of the coarsest
+        // block level. First its block rays (point (7)), coarsest first: how far empty space
+        // reaches for every detector of a cell at once, each level starting where its parent
+        // stopped. After the blocks of each 2 x 2-block cell, its detector rays (section 3.1)
+        // search on from there for the first sample they cannot prove empty; they read the
+        // voxels the block rays just read, while those are still in cache. (Detector rays
+        // composite their own pixel in phase 3, with everybody else, so that "detect" times only
+        // what leaping adds.)
         const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
         std::vector<int32_t>& blockStart = scratch.blockStart;
         std::vector<int32_t>& blockCount = scratch.blockCount;
         blockStart.assign(size_t(bw) * bh, kMaxSampleIndex);
         blockCount.assign(size_t(bw) * bh, 0);
-        if (f_.blocks) st.blockRays = int64_t(bw) * bh;
+        for (int n = 0; n < kBlockLevels; ++n) {
+            const int size = kBlock << n;
+            if (f_.blockLevel[n].on) st.blockRays += int64_t((w + size - 1) / size) * ((h + size - 1) / size);
+        }
         std::vector<int32_t>& detectorCount = scratch.detectorCount;
-        const int tileBlocks = std::max(1, s_.tileSize / kBlock);
+        constexpr int kTop = kBlock << (kBlockLevels - 1);
+        static_assert(kBlockLevels >= 2, "detectors run per level-1 cell");
         tbb::enumerable_thread_specific<Counters> local;
-        tbb::parallel_for(tbb::blocked_range2d<int>(0, bh, tileBlocks, 0, bw, tileBlocks),
+        tbb::parallel_for(tbb::blocked_range2d<int>(0, (h + kTop - 1) / kTop, 0, (w + kTop - 1) / kTop),
                           [&](const tbb::blocked_range2d<int>& tb) {
             Counters& k = local.local();
-            for (int by = tb.rows().begin(); f_.blocks && by < tb.rows().end(); ++by) {
-                for (int bx = tb.cols().begin(); bx < tb.cols().end(); ++bx) {
-                    const int x0 = bx * kBlock, y0 = by * kBlock;
-                    const double cx = 0.5 * (x0 + std::min(x0 + kBlock, w));
-                    const double cy = 0.5 * (y0 + std::min(y0 + kBlock, h));
-                    const Ray r = f_.rayThrough(cx, cy, f_.blockGrowLo, f_.blockGrowHi);
-                    if (r.jBegin >= r.jEnd) continue;  // misses: proves nothing, costs nothing
-                    const size_t i = size_t(by) * bw + bx;
-                    blockStart[i] = r.jBegin;
-                    blockCount[i] = detect<T, P>(vol_, tf_, f_.dt, r, r.jBegin, r.jEnd,
-                                                 f_.jCapBlock + 1, f_.blockSlope, f_.blockBias, k,
-                                                 kBlockLookAhead);
-                }
-            }
-            // The tile's pixels.
-            const int xBegin = tb.cols().begin() * kBlock, xEnd = std::min(w, tb.cols().end() * kBlock);
-            const int yBegin = tb.rows().begin() * kBlock, yEnd = std::min(h, tb.rows().end() * kBlock);
             // Detector (x, y)'s ray and the range left to test. The block proved [its start,
             // its count) empty for this detector's boxes; that covers the detector's range only
             // if the block started no later.
@@ -867,49 +876,83 @@ public:
                 const size_t b = size_t(y / kBlock) * bw + x / kBlock;
                 if (j0 >= blockStart[b]) j0 = std::max(j0, blockCount[b]);
             };
-            // The tile's detector pixels in row order, set up four at a time.
-            int x = xBegin, y = yBegin;
-            Ray qRay[4];
-            int qx[4], qy[4], qn = 0, qi = 0;
-            int32_t q0[4], q1[4];
-            auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
-                if (qi == qn) {
-                    qn = qi = 0;
-                    for (; y < yEnd; ++y, x = xBegin) {
-                        for (; x < xEnd && qn < 4; ++x) {
-                            if (LeapBuffer::isDetector(x, y, w, h)) qx[qn] = x, qy[qn] = y, ++qn;
+            // The detectors of pixels [xBegin, xEnd) x [yBegin, yEnd), whose blocks are done.
+            auto detectors = [&](int xBegin, int xEnd, int yBegin, int yEnd) {
+                // The detector pixels in row order, set up four at a time.
+                int x = xBegin, y = yBegin;
+                Ray qRay[4];
+                int qx[4], qy[4], qn = 0, qi = 0;
+                int32_t q0[4], q1[4];
+                auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
+                    if (qi == qn) {
+                        qn = qi = 0;
+                        for (; y < yEnd; ++y, x = xBegin) {
+                            for (; x < xEnd && qn < 4; ++x) {
+                                if (LeapBuffer::isDetector(x, y, w, h)) qx[qn] = x, qy[qn] = y, ++qn;
+                            }
+                            if (qn == 4) break;
                         }
-                        if (qn == 4) break;
+                        if (qn == 0) return false;
+                        for (int l = qn; l < 4; ++l) qx[l] = qx[0], qy[l] = qy[0];  // unused lanes
+                        f_.detectorRays4(qx, qy, qRay, q0, q1);
                     }
-                    if (qn == 0) return false;
-                    for (int l = qn; l < 4; ++l) qx[l] = qx[0], qy[l] = qy[0];  // unused lanes
-                    f_.detectorRays4(qx, qy, qRay, q0, q1);
-                }
-                r = qRay[qi];
-                j0 = q0[qi];
-                j1 = q1[qi];
-                afterBlock(qx[qi], qy[qi], j0);
-                id = qy[qi] * w + qx[qi];
-                ++qi;
-                return true;
-            };
-            auto done = [&](int id, int32_t count) {
-                const int px = id % w, py = id / w;
+                    r = qRay[qi];
+                    j0 = q0[qi];
+                    j1 = q1[qi];
+                    afterBlock(qx[qi], qy[qi], j0);
+                    id = qy[qi] * w + qx[qi];
+                    ++qi;
+                    return true;
+                };
+                auto done = [&](int id, int32_t count) {
+                    const int px = id % w, py = id / w;
 #ifndef NDEBUG
-                int32_t j0, j1;
-                const Ray r = f_.detectorRay(px, py, j0, j1);
-                afterBlock(px, py, j0);
-                Counters scratch;
-                const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1,
-                                                    f_.dilationSlope, f_.dilationBias, scratch, 0);
-                assert(count == scalar);
+                    int32_t j0, j1;
+                    const Ray r = f_.detectorRay(px, py, j0, j1);
+                    afterBlock(px, py, j0);
+                    Counters scratch;
+                    const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, f_.jCap + 1,
+                                                        f_.dilationSlope, f_.dilationBias, scratch, 0);
+                    assert(count == scalar);
 #endif
-                lb.storeDetector(px, py, count);
-                detectorCount[size_t(id)] = count;
-                ++k.detectors;
+                    lb.storeDetector(px, py, count);
+                    detectorCount[size_t(id)] = count;
+                    ++k.detectors;
+                };
+                detectLanes<T, P>(vol_, tf_, f_.dt, f_.jCap + 1, f_.dilationSlope, f_.dilationBias, k,
+                                  next, done);
             };
-            detectLanes<T, P>(vol_, tf_, f_.dt, f_.jCap + 1, f_.dilationSlope, f_.dilationBias, k,
-                              next, done);
+            // Cell (cx, cy) of level n, whose parent proved [start, count) empty for the
+            // cell's detectors (start = kMaxSampleIndex: nothing), then its children.
+            auto trace = [&](auto& self, int n, int cx, int cy, int32_t start, int32_t count) -> void {
+                const int size = kBlock << n, x0 = cx * size, y0 = cy * size;
+                if (x0 >= w || y0 >= h) return;
+                const int x1 = std::min(x0 + size, w), y1 = std::min(y0 + size, h);
+                const Frame::BlockLevel& L = f_.blockLevel[n];
+                int32_t ownStart = kMaxSampleIndex, ownCount = 0;
+                if (L.on) {
+                    const Ray r = f_.rayThrough(0.5 * (x0 + x1), 0.5 * (y0 + y1), L.growLo, L.growHi);
+                    if (r.jBegin < r.jEnd) {  // a ray that misses proves nothing and costs nothing
+                        // The parent's proof covers this ray's range only if it started no later.
+                        const int32_t j0 = r.jBegin >= start ? std::max(r.jBegin, count) : r.jBegin;
+                        ownStart = r.jBegin;
+                        ownCount = detect<T, P>(vol_, tf_, f_.dt, r, j0, r.jEnd, L.jCap + 1, L.slope,
+                                                L.bias, k, kBlockLookAhead);
+                    }
+                }
+                if (n == 0) {
+                    blockStart[size_t(cy) * bw + cx] = ownStart;
+                    blockCount[size_t(cy) * bw + cx] = ownCount;
+                    return;
+                }
+                for (int c = 0; c < 4; ++c) self(self, n - 1, 2 * cx + (c & 1), 2 * cy + (c >> 1), ownStart, ownCount);
+                if (n == 1) detectors(x0, x1, y0, y1);
+            };
+            for (int cy = tb.rows().begin(); cy < tb.rows().end(); ++cy) {
+                for (int cx = tb.cols().begin(); cx < tb.cols().end(); ++cx) {
+                    trace(trace, kBlockLevels - 1, cx, cy, kMaxSampleIndex, 0);
+                }
+            }
         });
         addCounters(st, local);
         st.detectMs = msSince(t0);
@@ -1084,36 +1127,44 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
     f.dilationSlope = glm::vec3(slope);
     f.dilationBias = glm::vec3(bias);
 
-    // Block rays (point (7)): the block ray's box must contain the box of every detector of
-    // the block, whose sample j is within (distance in pixels) * t / f of the block ray's; so
-    // its dilation is (farthest pixel centre + the detector's own 1 pixel) * t / f plus both
-    // rounding margins. Blocks may dilate four times as far as detectors before they stop.
-    const double blockPx = std::hypot(0.5 * (kBlock - 1), 0.5 * (kBlock - 1)) + 1.0;
+    // Block rays (point (7)): a block ray's box must contain the box of every detector of its
+    // block, whose sample j is within (distance in pixels) * t / f of the block ray's; so its
+    // dilation is (farthest pixel centre + the detector's own 1 pixel) * t / f plus both
+    // rounding margins. A level's box so contains every box its child levels test for the
+    // same detectors, so children may start where it stopped. Blocks may dilate four times as
+    // far as detectors before they stop.
     const double blockMax = 4.0 * s.maxDilationVoxels;
-    glm::dvec3 bBias = 2.0 * bias, bSlope(0.0);
-    double tReachBlock = 0.0;
-    if (persp) {
-        const double biasMax = std::max({bBias.x, bBias.y, bBias.z});
-        bSlope = slope * blockPx;
-        const double tCapB = (blockMax - biasMax) * muMin * f.cam.focalPixels() / (blockPx * (1.0 + 1e-6));
-        f.jCapBlock = static_cast<int32_t>(std::clamp(std::floor(tCapB / f.dtD), -1.0, double(f.jCap)));
-        f.blocks = f.jCapBlock >= 4;
-        tReachBlock = std::min(tMax, (f.jCapBlock + 1) * f.dtD);
-    } else {
-        // bias already holds the detector's one pixel pitch: add the distance to the centre.
-        for (int a = 0; a < 3; ++a) {
-            bBias[a] = 2.0 * bias[a] + (blockPx - 1.0) * (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
+    for (int n = 0; n < kBlockLevels; ++n) {
+        Frame::BlockLevel& L = f.blockLevel[n];
+        const int size = kBlock << n;
+        const double blockPx = std::hypot(0.5 * (size - 1), 0.5 * (size - 1)) + 1.0;
+        const bool finerOn = n == 0 || f.blockLevel[n - 1].on;
+        const int32_t finerCap = n == 0 ? f.jCap : f.blockLevel[n - 1].jCap;
+        glm::dvec3 bBias = 2.0 * bias, bSlope(0.0);
+        double tReachBlock = 0.0;
+        if (persp) {
+            const double biasMax = std::max({bBias.x, bBias.y, bBias.z});
+            bSlope = slope * blockPx;
+            const double tCapB = (blockMax - biasMax) * muMin * f.cam.focalPixels() / (blockPx * (1.0 + 1e-6));
+            L.jCap = static_cast<int32_t>(std::clamp(std::floor(tCapB / f.dtD), -1.0, double(finerCap)));
+            L.on = finerOn && L.jCap >= 4;
+            tReachBlock = std::min(tMax, (L.jCap + 1) * f.dtD);
+        } else {
+            // bias already holds the detector's one pixel pitch: add the distance to the centre.
+            for (int a = 0; a < 3; ++a) {
+                bBias[a] = 2.0 * bias[a] + (blockPx - 1.0) * (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
+            }
+            L.on = finerOn && blockPx * f.cam.pixelMm() / muMin <= blockMax;
+            L.jCap = kMaxSampleIndex - 1;
+            tReachBlock = tMax;
         }
-        f.blocks = blockPx * f.cam.pixelMm() / muMin <= blockMax;
-        f.jCapBlock = kMaxSampleIndex - 1;
-        tReachBlock = tMax;
+        L.slope = glm::vec3(bSlope);
+        L.bias = glm::vec3(bBias);
+        // One voxel more than needed, so a block never starts after one of its detectors.
+        const glm::dvec3 bGrow = bBias + bSlope * tReachBlock + 1.0;
+        L.growLo = f.boxLo - bGrow;
+        L.growHi = f.boxHi + bGrow;
     }
-    f.blockSlope = glm::vec3(bSlope);
-    f.blockBias = glm::vec3(bBias);
-    // One voxel more than needed, so a block never starts after one of its detectors.
-    const glm::dvec3 bGrow = bBias + bSlope * tReachBlock + 1.0;
-    f.blockGrowLo = f.boxLo - bGrow;
-    f.blockGrowHi = f.boxHi + bGrow;
     // Detectors must cover every depth at which an adjacent ray is inside the volume.
     glm::dvec3 grow = bias;
     const double tReach = std::min(tMax, f.jCap >= kMaxSampleIndex - 1 ? tMax : (f.jCap + 1) * f.dtD);

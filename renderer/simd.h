@@ -63,6 +63,12 @@ inline unsigned bits(Vi m) {
 #endif
 }
 inline bool any(Vi m) { return bits(m) != 0; }
+// The mask whose lane l is true iff bit l of b is set (bits() inverted).
+inline Vi fromBits(unsigned b) {
+    Vi bit;
+    for (int l = 0; l < kLanes; ++l) bit[l] = int32_t(1) << l;
+    return (splat(int32_t(b)) & bit) != 0;
+}
 inline int count(Vi m) {
 #if defined(__POPCNT__)
     return __builtin_popcount(bits(m));
