@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+#include <vector>
+
 namespace leapscope {
 namespace {
 
@@ -49,22 +53,38 @@ TEST(LeapBuffer, EveryLeapPixelHasAnAdjacentDetector) {
 }
 
 TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
-    const int w = 9, h = 9;
-    LeapBuffer lb;
-    lb.resize(w, h);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            if (LeapBuffer::isDetector(x, y, w, h)) lb.storeDetector(x, y, 100 + 10 * x + y);
-    lb.fillRows(0, h);
-    for (int y = 1; y < h - 1; ++y)
-        for (int x = 1; x < w - 1; ++x) {
-            if (LeapBuffer::isDetector(x, y, w, h)) continue;
-            int m = 1 << 30;
-            const int nb[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
-            for (const auto& q : nb)
-                if (LeapBuffer::isDetector(q[0], q[1], w, h)) m = std::min(m, 100 + 10 * q[0] + q[1]);
-            EXPECT_EQ(lb.at(x, y), m);
+    // Random counts (fixed seed) on images of every size class: odd and even sides, the
+    // smallest with an interior, thin ones with none; each pixel against its definition.
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> count(0, 70000);
+    for (int w : {1, 2, 3, 4, 5, 8, 9, 17, 64}) {
+        for (int h : {1, 2, 3, 4, 7, 10, 33}) {
+            LeapBuffer lb;
+            lb.resize(w, h);
+            std::vector<int> stored(size_t(w) * h, 0);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x)
+                    if (LeapBuffer::isDetector(x, y, w, h)) {
+                        stored[size_t(y) * w + x] = std::min(count(rng), int(LeapBuffer::kSaturated));
+                        lb.storeDetector(x, y, stored[size_t(y) * w + x]);
+                    }
+            // In two row ranges, as the renderer's parallel rows do.
+            lb.fillRows(0, h / 2);
+            lb.fillRows(h / 2, h);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    int m = 1 << 30;
+                    if (LeapBuffer::isDetector(x, y, w, h)) {
+                        m = stored[size_t(y) * w + x];
+                    } else {
+                        const int nb[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+                        for (const auto& q : nb)
+                            if (LeapBuffer::isDetector(q[0], q[1], w, h)) m = std::min(m, stored[size_t(q[1]) * w + q[0]]);
+                    }
+                    EXPECT_EQ(lb.at(x, y), m) << x << "," << y << " in " << w << "x" << h;
+                }
         }
+    }
 }
 
 TEST(LeapBuffer, CountsSaturateInsteadOfWrapping) {
