@@ -58,7 +58,8 @@ struct RenderStats {
     int64_t rays = 0;                  // pixels
     int64_t detectorRays = 0;          // Buffer: rays cast from detector pixels
     int64_t leapRays = 0;              // Buffer: rays cast from leap-buffer pixels
-    int64_t blockRays = 0;             // Buffer: coarse detectors, one per 8x8 pixels
+    int64_t blockRays = 0;             // Buffer: coarse detectors, one per 8x8, 16x16 and
+                                       // 32x32 pixels (the levels that are on)
     int64_t raysInVolume = 0;          // rays that have at least one sample in the volume
     int64_t samplesInterpolated = 0;   // trilinear samples classified (not counting gradients)
     int64_t gradientSamples = 0;       // trilinear samples taken for shading (6 per shaded sample)
