@@ -279,6 +279,7 @@ bool hasNaN(const Image& img) {
 
 struct Outcome {
     int64_t leapedRays = 0, limited = 0, dropped = 0, samplesSaved = 0;
+    int64_t allBlockLevels = 0;  // scenes whose search ran block rays at 8, 16 and 32 pixels
 };
 
 // Renders all three modes and checks exactness; returns what leaping did.
@@ -306,6 +307,9 @@ void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
     out.limited += b.raysLimited > 0;
     out.leapedRays += b.samplesInterpolated < a.samplesInterpolated;
     out.samplesSaved += a.samplesInterpolated - b.samplesInterpolated;
+    int64_t cells = 0;  // one block ray per cell of each level
+    for (int size : {8, 16, 32}) cells += int64_t((s.width + size - 1) / size) * ((s.height + size - 1) / size);
+    out.allBlockLevels += b.blockRays == cells;
     EXPECT_LE(o.samplesInterpolated, b.samplesInterpolated) << "the oracle is the ideal";
 }
 
@@ -326,8 +330,8 @@ TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
     // few pixels drop leaping).
     EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
     EXPECT_GT(out.samplesSaved, 0);
-    std::printf("shard %d: %d scenes leaped, %d limited, %d dropped\n", shard, int(out.leapedRays),
-                int(out.limited), int(out.dropped));
+    std::printf("shard %d: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
+                shard, int(out.leapedRays), int(out.limited), int(out.dropped), int(out.allBlockLevels));
     RecordProperty("dropped", int(out.dropped));
     RecordProperty("limited", int(out.limited));
 }
@@ -342,8 +346,10 @@ TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
         if (::testing::Test::HasFatalFailure()) return;
     }
     EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
-    std::printf("realistic: %d scenes leaped, %d limited, %d dropped\n", int(out.leapedRays),
-                int(out.limited), int(out.dropped));
+    // The coarse block levels' proofs are what these views must test, not just the finest.
+    EXPECT_GE(out.allBlockLevels, 20) << "too few views ran all three block levels";
+    std::printf("realistic: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
+                int(out.leapedRays), int(out.limited), int(out.dropped), int(out.allBlockLevels));
 }
 
 TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
