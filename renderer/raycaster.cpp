@@ -848,11 +848,12 @@ public:
         // Phase 1: the empty-space search, tile by tile, a tile being one cell of the coarsest
         // block level. First its block rays (point (7)), coarsest first: how far empty space
         // reaches for every detector of a cell at once, each level starting where its parent
-        // stopped. After the blocks of each 2 x 2-block cell, its detector rays (section 3.1)
-        // search on from there for the first sample they cannot prove empty; they read the
-        // voxels the block rays just read, while those are still in cache. (Detector rays
-        // composite their own pixel in phase 3, with everybody else, so that "detect" times only
-        // what leaping adds.)
+        // stopped. Then the tile's detector rays (section 3.1) search on from there for the
+        // first sample they cannot prove empty; they read voxels the block rays just read, while
+        // those are still in cache. (Detector rays composite their own pixel in phase 3, with
+        // everybody else, so that "detect" times only what leaping adds. Detectors after each
+        // 16 x 16 cell's blocks instead of each tile's measured 3 to 6% slower: their lanes
+        // drain four times as often.)
         const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
         std::vector<int32_t>& blockStart = scratch.blockStart;
         std::vector<int32_t>& blockCount = scratch.blockCount;
@@ -864,7 +865,6 @@ public:
         }
         std::vector<int32_t>& detectorCount = scratch.detectorCount;
         constexpr int kTop = kBlock << (kBlockLevels - 1);
-        static_assert(kBlockLevels >= 2, "detectors run per level-1 cell");
         tbb::enumerable_thread_specific<Counters> local;
         tbb::parallel_for(tbb::blocked_range2d<int>(0, (h + kTop - 1) / kTop, 0, (w + kTop - 1) / kTop),
                           [&](const tbb::blocked_range2d<int>& tb) {
@@ -946,11 +946,11 @@ public:
                     return;
                 }
                 for (int c = 0; c < 4; ++c) self(self, n - 1, 2 * cx + (c & 1), 2 * cy + (c >> 1), ownStart, ownCount);
-                if (n == 1) detectors(x0, x1, y0, y1);
             };
             for (int cy = tb.rows().begin(); cy < tb.rows().end(); ++cy) {
                 for (int cx = tb.cols().begin(); cx < tb.cols().end(); ++cx) {
                     trace(trace, kBlockLevels - 1, cx, cy, kMaxSampleIndex, 0);
+                    detectors(cx * kTop, std::min(w, (cx + 1) * kTop), cy * kTop, std::min(h, (cy + 1) * kTop));
                 }
             }
         });
