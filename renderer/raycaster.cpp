@@ -1130,9 +1130,9 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
     // Block rays (point (7)): a block ray's box must contain the box of every detector of its
     // block, whose sample j is within (distance in pixels) * t / f of the block ray's; so its
     // dilation is (farthest pixel centre + the detector's own 1 pixel) * t / f plus both
-    // rounding margins. A level's box so contains every box its child levels test for the
-    // same detectors, so children may start where it stopped. Blocks may dilate four times as
-    // far as detectors before they stop.
+    // rounding margins. A coarser level's box so contains the box of every detector under it,
+    // which is all its children need to start where it stopped. Blocks of every level may
+    // dilate four times as far as detectors before they stop.
     const double blockMax = 4.0 * s.maxDilationVoxels;
     for (int n = 0; n < kBlockLevels; ++n) {
         Frame::BlockLevel& L = f.blockLevel[n];
@@ -1160,7 +1160,9 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
         }
         L.slope = glm::vec3(bSlope);
         L.bias = glm::vec3(bBias);
-        // One voxel more than needed, so a block never starts after one of its detectors.
+        // One voxel more than needed, so a block never starts after one of its detectors. (All
+        // levels grow by about the same, so a finer ray may start before its parent; it then
+        // searches from its own start.)
         const glm::dvec3 bGrow = bBias + bSlope * tReachBlock + 1.0;
         L.growLo = f.boxLo - bGrow;
         L.growHi = f.boxHi + bGrow;

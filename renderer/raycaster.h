@@ -49,7 +49,8 @@ struct RenderSettings {
     // perspective the dilation grows with depth, so this bounds how deep leaping reaches: the
     // perspective accuracy bound of the paper's section 4.1 (see raycaster.cpp).
     double maxDilationVoxels = 1.0;
-    int tileSize = 16;  // pixels per side of a parallel work item
+    int tileSize = 16;  // pixels per side of a parallel work item of the cast (rows, of the
+                        // fill; the search works in cells of 32 x 32 pixels)
 };
 
 // Everything a frame did. Counts are exact and do not depend on the thread count.
