@@ -110,11 +110,19 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels at level 0
 // Levels of block rays: level n has one ray per (kBlock << n)^2 pixels, and its 2 x 2 children
 // at level n - 1 start where it stopped (point (7) above).
 constexpr int kBlockLevels = 3;
+// Rays are set up kRayW at a time in double precision: 8 with AVX-512 (one register; measured
+// 2% faster per frame than 4 on the EPYC), else 4 (with AVX2 eight were two registers and no
+// faster).
+#if defined(__AVX512F__)
+constexpr int kRayW = 8;
+#else
+constexpr int kRayW = 4;
+#endif
 // Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2 or 4 x 2):
 // close rays agree most on depth and voxels.
 constexpr int kPacketW = simd::kLanes >= 8 ? 4 : 2;
 constexpr int kPacketH = simd::kLanes / kPacketW;
-static_assert(kPacketW * kPacketH == simd::kLanes && simd::kLanes % 4 == 0);  // makeRays4
+static_assert(kPacketW * kPacketH == simd::kLanes && simd::kLanes % kRayW == 0);  // makeRays()
 // Block rays test the hull of the boxes 12 samples apart first (detect()); detectors, which
 // mostly start next to a wall, do better without. Both measured on the default colon path
 // (12 against 8 on an AVX-512 EPYC: about 3% less search time; 4, 6 and 16 were no better).
@@ -217,11 +225,11 @@ struct Frame {
     }
     Ray makeRay(int x, int y) const { return rayThrough(x + 0.5, y + 0.5, boxLo, boxHi); }
 
-    // makeRay() for four pixels at once: the same double operations in the same order (the
-    // camera's rayThrough(), clipToBox(), latticeRange()), four lanes wide, so each ray is
+    // makeRay() for kRayW pixels at once: the same double operations in the same order (the
+    // camera's rayThrough(), clipToBox(), latticeRange()), kRayW lanes wide, so each ray is
     // bit-identical to makeRay()'s (debug builds check every one). Ray set-up was a tenth of a
     // frame, mostly its six double divisions and square root per ray.
-    void makeRays4(const int x[4], const int y[4], Ray out[4]) const;
+    void makeRays(const int x[kRayW], const int y[kRayW], Ray out[kRayW]) const;
 
     // A detector pixel's ray, and its test range [j0, j1): the ray inside the grown box, at
     // least its own samples. A ray that misses the grown box gets [kMax, kMax): all its
@@ -239,12 +247,13 @@ struct Frame {
         finishDetectorRange(r, j0, j1);
         return r;
     }
-    // detectorRay() for four pixels at once (as makeRays4() is makeRay()), but without the
+    // detectorRay() for kRayW pixels at once (as makeRays() is makeRay()), but without the
     // rays' own sample ranges (jBegin, jEnd), which the search does not read: the grown box
     // contains the volume's box and clipping is monotonic in the box, so the grown range
     // already holds the ray's own samples (finishDetectorRange() never widens it; debug builds
     // check the ranges against detectorRay()'s).
-    void detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const;
+    void detectorRays(const int x[kRayW], const int y[kRayW], Ray out[kRayW], int32_t j0[kRayW],
+                      int32_t j1[kRayW]) const;
 
     // [j0, j1) is the ray's lattice range in the grown box ([0, 0) when it misses): an empty
     // range becomes [kMax, kMax), and the range grows to hold the ray's own samples.
@@ -268,43 +277,46 @@ private:
     }
 };
 
-// Four doubles or 64-bit masks side by side (GCC vector extensions: AVX, or two SSE2 halves).
-typedef double Vd __attribute__((vector_size(32)));
-typedef int64_t Vm __attribute__((vector_size(32)));
+// kRayW doubles or 64-bit masks side by side (GCC vector extensions: one AVX-512 or AVX
+// register, or two SSE2 halves).
+typedef double Vd __attribute__((vector_size(8 * kRayW)));
+typedef int64_t Vm __attribute__((vector_size(8 * kRayW)));
 
-Vd splatD(double v) { return Vd{v, v, v, v}; }
+Vd splatD(double v) { Vd r; for (int l = 0; l < kRayW; ++l) r[l] = v; return r; }
 Vd selectD(Vm m, Vd a, Vd b) { return m ? a : b; }
 Vd sqrtD(Vd v) {
-#if defined(__AVX__)
+#if defined(__AVX512F__)
+    return reinterpret_cast<Vd>(_mm512_sqrt_pd(reinterpret_cast<__m512d>(v)));
+#elif defined(__AVX__)
     return reinterpret_cast<Vd>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
 #else
-    for (int l = 0; l < 4; ++l) v[l] = std::sqrt(v[l]);
+    for (int l = 0; l < kRayW; ++l) v[l] = std::sqrt(v[l]);
     return v;
 #endif
 }
 Vd ceilD(Vd v) {
-    for (int l = 0; l < 4; ++l) v[l] = std::ceil(v[l]);  // vroundpd with -march: exact either way
+    for (int l = 0; l < kRayW; ++l) v[l] = std::ceil(v[l]);  // vroundpd with -march: exact either way
     return v;
 }
 Vd floorD(Vd v) {
-    for (int l = 0; l < 4; ++l) v[l] = std::floor(v[l]);
+    for (int l = 0; l < kRayW; ++l) v[l] = std::floor(v[l]);
     return v;
 }
 
-// Frame::setUp() for four pixels (x + 0.5, y + 0.5): index-space origins ov and directions dv,
-// and the world directions d.
-struct Rays4 {
+// Frame::setUp() for kRayW pixels (x + 0.5, y + 0.5): index-space origins ov and directions
+// dv, and the world directions d.
+struct RayBatch {
     Vd ov[3], dv[3], d[3];
 };
-Rays4 setUp4(const Frame& f, const int x[4], const int y[4]) {
+RayBatch setUpRays(const Frame& f, const int x[kRayW], const int y[kRayW]) {
     // CameraFrame::rayThrough().
     const CameraFrame& cam = f.cam;
     Vd px, py;
-    for (int l = 0; l < 4; ++l) px[l] = x[l] + 0.5, py[l] = y[l] + 0.5;
+    for (int l = 0; l < kRayW; ++l) px[l] = x[l] + 0.5, py[l] = y[l] + 0.5;
     const Vd u = px - 0.5 * cam.width(), v = 0.5 * cam.height() - py;
     const glm::dvec3 F = cam.forward(), R = cam.right(), U = cam.up(), E = cam.eye();
     Vd o[3];
-    Rays4 r;
+    RayBatch r;
     if (cam.projection() == Projection::Perspective) {
         const glm::dvec3 Ff = F * cam.focalPixels();
         Vd w[3];
@@ -323,12 +335,12 @@ Rays4 setUp4(const Frame& f, const int x[4], const int y[4]) {
     return r;
 }
 
-// clipToBox(ov, 1 / dv, lo, hi) and latticeRange() for four rays: [j0, j1) per lane, 0 and 0
+// clipToBox(ov, 1 / dv, lo, hi) and latticeRange() for kRayW rays: [j0, j1) per lane, 0 and 0
 // where a ray misses the box.
-void range4(const Rays4& r, double dt, const glm::dvec3& boxLo, const glm::dvec3& boxHi,
-            int32_t j0[4], int32_t j1[4]) {
+void rangeOfRays(const RayBatch& r, double dt, const glm::dvec3& boxLo, const glm::dvec3& boxHi,
+            int32_t j0[kRayW], int32_t j1[kRayW]) {
     Vd t0 = splatD(0.0), t1 = splatD(std::numeric_limits<double>::infinity());
-    Vm miss = Vm{0, 0, 0, 0};
+    Vm miss = Vm{};
     for (int a = 0; a < 3; ++a) {
         const Vd inv = 1.0 / r.dv[a];
         const Vm finite = (inv - inv) == 0.0;  // std::isfinite
@@ -344,13 +356,13 @@ void range4(const Rays4& r, double dt, const glm::dvec3& boxLo, const glm::dvec3
     const Vd a = ceilD(t0 / dt), b = floorD(t1 / dt) + 1.0;
     const Vd c0 = selectD(a < 0.0, splatD(0.0), selectD(kMax < a, splatD(kMax), a));  // std::clamp
     const Vd c1 = selectD(b < c0, c0, selectD(kMax < b, splatD(kMax), b));
-    for (int l = 0; l < 4; ++l) {
+    for (int l = 0; l < kRayW; ++l) {
         j0[l] = hit[l] ? static_cast<int32_t>(c0[l]) : 0;
         j1[l] = hit[l] ? static_cast<int32_t>(c1[l]) : 0;
     }
 }
 
-Ray laneRay(const Rays4& r, int l) {
+Ray laneRay(const RayBatch& r, int l) {
     Ray q;
     q.o = glm::vec3(float(r.ov[0][l]), float(r.ov[1][l]), float(r.ov[2][l]));
     q.d = glm::vec3(float(r.dv[0][l]), float(r.dv[1][l]), float(r.dv[2][l]));
@@ -364,11 +376,11 @@ bool sameRay(const Ray& a, const Ray& b) {
 }
 #endif
 
-void Frame::makeRays4(const int x[4], const int y[4], Ray out[4]) const {
-    const Rays4 r = setUp4(*this, x, y);
-    int32_t j0[4], j1[4];
-    range4(r, dtD, boxLo, boxHi, j0, j1);
-    for (int l = 0; l < 4; ++l) {
+void Frame::makeRays(const int x[kRayW], const int y[kRayW], Ray out[kRayW]) const {
+    const RayBatch r = setUpRays(*this, x, y);
+    int32_t j0[kRayW], j1[kRayW];
+    rangeOfRays(r, dtD, boxLo, boxHi, j0, j1);
+    for (int l = 0; l < kRayW; ++l) {
         out[l] = laneRay(r, l);
         out[l].jBegin = j0[l];
         out[l].jEnd = j1[l];
@@ -376,10 +388,11 @@ void Frame::makeRays4(const int x[4], const int y[4], Ray out[4]) const {
     }
 }
 
-void Frame::detectorRays4(const int x[4], const int y[4], Ray out[4], int32_t j0[4], int32_t j1[4]) const {
-    const Rays4 r = setUp4(*this, x, y);
-    range4(r, dtD, growLo, growHi, j0, j1);
-    for (int l = 0; l < 4; ++l) {
+void Frame::detectorRays(const int x[kRayW], const int y[kRayW], Ray out[kRayW], int32_t j0[kRayW],
+                         int32_t j1[kRayW]) const {
+    const RayBatch r = setUpRays(*this, x, y);
+    rangeOfRays(r, dtD, growLo, growHi, j0, j1);
+    for (int l = 0; l < kRayW; ++l) {
         out[l] = laneRay(r, l);
         finishDetectorRange(out[l], j0[l], j1[l]);  // the lane's own range is empty: never widens
 #ifndef NDEBUG
@@ -878,23 +891,23 @@ public:
             };
             // The detectors of pixels [xBegin, xEnd) x [yBegin, yEnd), whose blocks are done.
             auto detectors = [&](int xBegin, int xEnd, int yBegin, int yEnd) {
-                // The detector pixels in row order, set up four at a time.
+                // The detector pixels in row order, set up kRayW at a time.
                 int x = xBegin, y = yBegin;
-                Ray qRay[4];
-                int qx[4], qy[4], qn = 0, qi = 0;
-                int32_t q0[4], q1[4];
+                Ray qRay[kRayW];
+                int qx[kRayW], qy[kRayW], qn = 0, qi = 0;
+                int32_t q0[kRayW], q1[kRayW];
                 auto next = [&](Ray& r, int32_t& j0, int32_t& j1, int& id) {
                     if (qi == qn) {
                         qn = qi = 0;
                         for (; y < yEnd; ++y, x = xBegin) {
-                            for (; x < xEnd && qn < 4; ++x) {
+                            for (; x < xEnd && qn < kRayW; ++x) {
                                 if (LeapBuffer::isDetector(x, y, w, h)) qx[qn] = x, qy[qn] = y, ++qn;
                             }
-                            if (qn == 4) break;
+                            if (qn == kRayW) break;
                         }
                         if (qn == 0) return false;
-                        for (int l = qn; l < 4; ++l) qx[l] = qx[0], qy[l] = qy[0];  // unused lanes
-                        f_.detectorRays4(qx, qy, qRay, q0, q1);
+                        for (int l = qn; l < kRayW; ++l) qx[l] = qx[0], qy[l] = qy[0];  // unused lanes
+                        f_.detectorRays(qx, qy, qRay, q0, q1);
                     }
                     r = qRay[qi];
                     j0 = q0[qi];
@@ -994,7 +1007,7 @@ public:
 private:
     // The cast: rays in packets of kPacketW x kPacketH pixels (closer together than a row, so
     // their depths and voxels agree more: 2 x 2 measured 3% faster than 1 x 4).
-    // start(x, y, ray, counters, check) takes pixel (x, y)'s ray (makeRays4) and returns its
+    // start(x, y, ray, counters, check) takes pixel (x, y)'s ray (makeRays) and returns its
     // first sample, setting check when that sample must be proved empty first (a leap ray's
     // backtracking, point (4), which march() does on its first step); march() composites the
     // packet.
@@ -1021,7 +1034,7 @@ private:
                         }
                     }
                     for (int l = n; l < simd::kLanes; ++l) px[l] = px[0], py[l] = py[0];  // unused
-                    for (int l = 0; l < simd::kLanes; l += 4) f_.makeRays4(px + l, py + l, rays + l);
+                    for (int l = 0; l < simd::kLanes; l += kRayW) f_.makeRays(px + l, py + l, rays + l);
                     bool check[simd::kLanes] = {};
                     for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
                     march<T, Shade>(vol_, tf_, f_, rays, j0, check, n, out, k);
