@@ -282,7 +282,11 @@ private:
 typedef double Vd __attribute__((vector_size(8 * kRayW)));
 typedef int64_t Vm __attribute__((vector_size(8 * kRayW)));
 
-Vd splatD(double v) { Vd r; for (int l = 0; l < kRayW; ++l) r[l] = v; return r; }
+Vd splatD(double v) {
+    Vd r;
+    for (int l = 0; l < kRayW; ++l) r[l] = v;
+    return r;
+}
 Vd selectD(Vm m, Vd a, Vd b) { return m ? a : b; }
 Vd sqrtD(Vd v) {
 #if defined(__AVX512F__)
@@ -338,7 +342,7 @@ RayBatch setUpRays(const Frame& f, const int x[kRayW], const int y[kRayW]) {
 // clipToBox(ov, 1 / dv, lo, hi) and latticeRange() for kRayW rays: [j0, j1) per lane, 0 and 0
 // where a ray misses the box.
 void rangeOfRays(const RayBatch& r, double dt, const glm::dvec3& boxLo, const glm::dvec3& boxHi,
-            int32_t j0[kRayW], int32_t j1[kRayW]) {
+                 int32_t j0[kRayW], int32_t j1[kRayW]) {
     Vd t0 = splatD(0.0), t1 = splatD(std::numeric_limits<double>::infinity());
     Vm miss = Vm{};
     for (int a = 0; a < 3; ++a) {
