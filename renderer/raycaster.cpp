@@ -111,8 +111,8 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels at level 0
 // at level n - 1 start where it stopped (point (7) above).
 constexpr int kBlockLevels = 3;
 // Rays are set up kRayW at a time in double precision: 8 with AVX-512 (one register; measured
-// 2% faster per frame than 4 on the EPYC), else 4 (with AVX2 eight were two registers and no
-// faster).
+// 2% faster per frame than 4 on the EPYC), else 4 (with AVX2, on the Xeon, eight were two
+// registers and no faster).
 #if defined(__AVX512F__)
 constexpr int kRayW = 8;
 #else
@@ -874,8 +874,8 @@ public:
         const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
         std::vector<int32_t>& blockStart = scratch.blockStart;
         std::vector<int32_t>& blockCount = scratch.blockCount;
-        blockStart.assign(size_t(bw) * bh, kMaxSampleIndex);
-        blockCount.assign(size_t(bw) * bh, 0);
+        blockStart.resize(size_t(bw) * bh);  // trace() writes every block, on or off
+        blockCount.resize(size_t(bw) * bh);
         for (int n = 0; n < kBlockLevels; ++n) {
             const int size = kBlock << n;
             if (f_.blockLevel[n].on) st.blockRays += int64_t((w + size - 1) / size) * ((h + size - 1) / size);
