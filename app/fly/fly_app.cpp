@@ -415,25 +415,7 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
             ImGui_ImplOpenGL3_NewFrame();
             ImGui_ImplGlfw_NewFrame();
             ImGui::NewFrame();
-            OverlayStatus st;
-            st.guiFps = guiFps;
-            st.guiFrameMs = guiFps > 0 ? 1000.0 / guiFps : 0.0;
-            st.frame = haveFrame ? &shown : nullptr;
-            st.fullWidth = fbw;
-            st.fullHeight = fbh;
-            st.renderFps = renderFps;
-            st.autopilotAvailable = nav.autopilotAvailable;
-            st.navigationNote = nav.note;
-            st.recording = s.recording;
-            st.recordedPoses = s.recorded.poses.size();
-            st.playing = s.playing;
-            st.playSeconds = s.playSeconds;
-            st.playDuration = s.playPath.durationSeconds();
-            st.speedMmPerS = nav.flight->settings().speedMmPerS * s.pilot.speedScale;
-            st.message = s.message;
-            st.messageIsError = s.messageIsError;
-            changed |= drawOverlay(s.view, s.pilot, st);
-            drawHelp(s.showHelp);
+            changed |= drawSettings(s.view, s.pilot);
             // A key that changed a setting (L, V) counts as an edit too.
             changed |= s.view.render.leap != last.settings.leap || s.view.verify != last.verify;
             if (fbw > 0 && fbh > 0 && changed) {
@@ -459,6 +441,26 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
                 if (batch && shown.verified && shown.differingPixels != 0)
                     exitCode = kExitVerifyFailed;
             }
+            // The statistics come after the frame is taken, so they describe the image on screen.
+            OverlayStatus st;
+            st.guiFps = guiFps;
+            st.guiFrameMs = guiFps > 0 ? 1000.0 / guiFps : 0.0;
+            st.frame = haveFrame ? &shown : nullptr;
+            st.fullWidth = fbw;
+            st.fullHeight = fbh;
+            st.renderFps = renderFps;
+            st.autopilotAvailable = nav.autopilotAvailable;
+            st.navigationNote = nav.note;
+            st.recording = s.recording;
+            st.recordedPoses = s.recorded.poses.size();
+            st.playing = s.playing;
+            st.playSeconds = s.playSeconds;
+            st.playDuration = s.playPath.durationSeconds();
+            st.speedMmPerS = nav.flight->settings().speedMmPerS * s.pilot.speedScale;
+            st.message = s.message;
+            st.messageIsError = s.messageIsError;
+            drawStats(s.view, s.pilot, st);
+            drawHelp(s.showHelp);
             if (haveFrame && !shown.rgba.empty()) {
                 ImGui::GetBackgroundDrawList()->AddImage(
                     reinterpret_cast<ImTextureID>(static_cast<intptr_t>(texture)), ImVec2(0, 0),

@@ -170,9 +170,10 @@ const std::vector<const char*>& overlayPresetNames() {
     return names;
 }
 
-bool drawOverlay(ViewSettings& view, PilotState& pilot, const OverlayStatus& status) {
+bool drawSettings(ViewSettings& view, PilotState& pilot) { return settingsPanel(view, pilot); }
+
+void drawStats(const ViewSettings& view, const PilotState& pilot, const OverlayStatus& status) {
     statsPanel(view, pilot, status);
-    return settingsPanel(view, pilot);
 }
 
 void drawHelp(bool& open) {

@@ -45,9 +45,13 @@ struct OverlayStatus {
 
 const std::vector<const char*>& overlayPresetNames();
 
-// Draws the statistics and settings windows. Returns true when a setting the worker uses
-// changed (the caller then submits a new request).
-bool drawOverlay(ViewSettings& view, PilotState& pilot, const OverlayStatus& status);
+// Draws the settings window. Returns true when a setting the worker uses changed (the caller
+// then submits a new request).
+bool drawSettings(ViewSettings& view, PilotState& pilot);
+
+// Draws the statistics window for the frame on screen. The caller draws it after taking the
+// newest frame from the worker, so the numbers describe the image they sit on.
+void drawStats(const ViewSettings& view, const PilotState& pilot, const OverlayStatus& status);
 
 // The help window listing every key (keyHelp()); `open` is cleared when it is closed.
 void drawHelp(bool& open);
