@@ -24,8 +24,12 @@ void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3
         }
     }
     // Same folder, same extension (OpenImageIO picks the format from it), unique per process.
-    const fs::path tmp = path.parent_path() /
-        ("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + path.extension().string());
+    // (Appended piece by piece: GCC 12 warns falsely, -Wrestrict, about "." + std::string&&.)
+    std::string tmpName = ".";
+    tmpName += path.stem().string();
+    tmpName += ".tmp" + std::to_string(::getpid());
+    tmpName += path.extension().string();
+    const fs::path tmp = path.parent_path() / tmpName;
     auto out = OIIO::ImageOutput::create(path.string());
     if (!out) {
         throw std::runtime_error(path.string() + ": no image writer for this file type (" +

@@ -290,7 +290,9 @@ Vd splatD(double v) {
 Vd selectD(Vm m, Vd a, Vd b) { return m ? a : b; }
 Vd sqrtD(Vd v) {
 #if defined(__AVX512F__)
-    return reinterpret_cast<Vd>(_mm512_sqrt_pd(reinterpret_cast<__m512d>(v)));
+    // Zero-masked with every lane selected: _mm512_sqrt_pd's undefined pass-through operand
+    // draws a false -Wmaybe-uninitialized from GCC 12.
+    return reinterpret_cast<Vd>(_mm512_maskz_sqrt_pd(0xFF, reinterpret_cast<__m512d>(v)));
 #elif defined(__AVX__)
     return reinterpret_cast<Vd>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
 #else
@@ -1151,12 +1153,12 @@ bool setUpLeaping(Frame& f, const Volume& vol, const RenderSettings& s, std::str
     // which is all its children need to start where it stopped. Blocks of every level may
     // dilate four times as far as detectors before they stop.
     const double blockMax = 4.0 * s.maxDilationVoxels;
-    for (int n = 0; n < kBlockLevels; ++n) {
-        Frame::BlockLevel& L = f.blockLevel[n];
-        const int size = kBlock << n;
+    for (int level = 0; level < kBlockLevels; ++level) {
+        Frame::BlockLevel& L = f.blockLevel[level];
+        const int size = kBlock << level;
         const double blockPx = std::hypot(0.5 * (size - 1), 0.5 * (size - 1)) + 1.0;
-        const bool finerOn = n == 0 || f.blockLevel[n - 1].on;
-        const int32_t finerCap = n == 0 ? f.jCap : f.blockLevel[n - 1].jCap;
+        const bool finerOn = level == 0 || f.blockLevel[level - 1].on;
+        const int32_t finerCap = level == 0 ? f.jCap : f.blockLevel[level - 1].jCap;
         glm::dvec3 bBias = 2.0 * bias, bSlope(0.0);
         double tReachBlock = 0.0;
         if (persp) {
