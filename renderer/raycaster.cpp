@@ -111,12 +111,14 @@ constexpr int kBlock = 8;  // block rays: one per 8 x 8 pixels at level 0
 // at level n - 1 start where it stopped (point (7) above).
 constexpr int kBlockLevels = 3;
 // Rays are set up kRayW at a time in double precision: 8 with AVX-512 (one register; measured
-// 2% faster per frame than 4 on the EPYC), else 4 (with AVX2, on the Xeon, eight were two
-// registers and no faster).
+// 2% faster per frame than 4 on the EPYC), 4 with AVX (with AVX2, on the Xeon, eight were two
+// registers and no faster), else 2 (one SSE2 register).
 #if defined(__AVX512F__)
 constexpr int kRayW = 8;
-#else
+#elif defined(__AVX__)
 constexpr int kRayW = 4;
+#else
+constexpr int kRayW = 2;
 #endif
 // Cast packets: kLanes neighbouring pixels, as square as the width allows (2 x 2 or 4 x 2):
 // close rays agree most on depth and voxels.
@@ -295,6 +297,8 @@ Vd sqrtD(Vd v) {
     return reinterpret_cast<Vd>(_mm512_maskz_sqrt_pd(0xFF, reinterpret_cast<__m512d>(v)));
 #elif defined(__AVX__)
     return reinterpret_cast<Vd>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
+#elif defined(__SSE2__)
+    return reinterpret_cast<Vd>(_mm_sqrt_pd(reinterpret_cast<__m128d>(v)));
 #else
     for (int l = 0; l < kRayW; ++l) v[l] = std::sqrt(v[l]);
     return v;
