@@ -1,6 +1,7 @@
 #include "app/bench.h"
 
 #include "app/commands.h"
+#include "app/plot.h"
 #include "navigation/default_path.h"
 #include "renderer/verify.h"
 
@@ -179,15 +180,53 @@ std::string benchJson(const BenchResult& r) {
         e["speedup_vs_none"] = none->mean() / m.mean();
         e["samples_per_ray"] = m.samplesPerRay;
         e["diff_pixels_total"] = m.diffPixelsTotal;
+        e["frame_ms"] = m.frameMs;  // per view, in path order (median over the repeats)
         if (m.mode == LeapMode::Buffer) {
             const double share = r.oracleSavingShare();
             if (std::isfinite(share)) e["oracle_saving_share"] = share;
             e["leap_overhead_share"] =
                 std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size() / m.mean();
+            e["leap_ms"] = m.leapMs;
         }
         j["modes"][leapModeName(m.mode)] = e;
     }
     return j.dump(2) + "\n";
+}
+
+void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file) {
+    std::vector<PlotSeries> series;
+    auto colour = [](LeapMode m) {
+        return m == LeapMode::None     ? glm::vec3(0.80f, 0.25f, 0.15f)
+               : m == LeapMode::Buffer ? glm::vec3(0.15f, 0.40f, 0.80f)
+                                       : glm::vec3(0.20f, 0.60f, 0.25f);
+    };
+    char label[96];
+    for (const BenchModeResult& m : r.modes) {
+        PlotSeries s;
+        std::snprintf(label, sizeof label, "%s (mean %.1f)", leapModeName(m.mode), m.mean());
+        s.label = label;
+        s.colour = colour(m.mode);
+        for (size_t f = 0; f < m.frameMs.size(); ++f) s.points.push_back({double(f + 1), m.frameMs[f]});
+        series.push_back(s);
+        if (m.mode == LeapMode::Buffer) {
+            PlotSeries search;
+            const double mean = std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();
+            std::snprintf(label, sizeof label, "buffer's search (%.0f%%)", 100.0 * mean / m.mean());
+            search.label = label;
+            search.colour = colour(m.mode);
+            search.dashed = true;
+            for (size_t f = 0; f < m.leapMs.size(); ++f) search.points.push_back({double(f + 1), m.leapMs[f]});
+            series.push_back(search);
+        }
+    }
+    const std::string title = "leapscope bench: " + std::to_string(r.width) + " x " +
+                              std::to_string(r.height) + ", " + std::to_string(r.threads) +
+                              " threads, " + r.machine;
+    PlotAxes axes;
+    axes.xLog = axes.yLog = false;
+    axes.yFromZero = true;
+    writePlot(file, {title, "view along the path", "ms per frame (median of " + std::to_string(r.repeat) + ")"},
+              series, axes);
 }
 
 }  // namespace leapscope

@@ -9,6 +9,7 @@
 #include "app/scene.h"
 #include "navigation/recorded_path.h"
 
+#include <filesystem>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -59,5 +60,8 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
 
 void printBench(const BenchResult& r, std::ostream& out);
 std::string benchJson(const BenchResult& r);
+// The time of every view, one line per mode, and the leap buffer's search (block and detector
+// rays plus the fill), as a chart with linear axes from 0 ms. Throws naming the file.
+void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file);
 
 }  // namespace leapscope

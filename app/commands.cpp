@@ -54,6 +54,25 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
     }
 }
 
+namespace {
+
+// Fails before long work when an output could not be written at its end: its folder is
+// missing, a folder is in its place, or (images) no writer handles its extension. An empty
+// path is an output not asked for.
+void checkOutput(const std::string& path, bool image) {
+    if (path.empty()) return;
+    const fs::path p(path);
+    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) {
+        throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() + "' does not exist");
+    }
+    if (fs::is_directory(p, ec)) throw std::runtime_error(path + ": cannot write here: it is a folder");
+    if (image) checkImageWriter(p);
+}
+
+}  // namespace
+
 std::string machineDescription() {
     std::string model = "unknown CPU";
     std::ifstream cpu("/proc/cpuinfo");
@@ -173,6 +192,8 @@ struct SceneOptions {
 
 int cmdRender(const SceneOptions& so, const std::string& leap, const std::string& outPath,
               const std::string& statsPath, std::ostream& out, std::ostream& err) {
+    checkOutput(outPath, true);
+    checkOutput(statsPath, false);
     Scene s = so.load(err);
     if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
     Image img;
@@ -187,6 +208,7 @@ int cmdRender(const SceneOptions& so, const std::string& leap, const std::string
 
 int cmdVerify(const SceneOptions& so, const std::string& mode, const std::string& diffPath,
               std::ostream& out, std::ostream& err) {
+    checkOutput(diffPath, true);
     Scene s = so.load(err);
     Image plain, leaped;
     RenderSettings set = s.settings;
@@ -220,6 +242,7 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
     if (ext != ".nrrd" && ext != ".nhdr" && ext != ".mhd" && ext != ".mha") {
         throw CLI::ValidationError("--out", "'" + outPath + "' must end in .nrrd, .mhd or .mha");
     }
+    checkOutput(outPath, false);
     SyntheticColon colon = [&] {
         Progress progress(err, "generating the synthetic colon");
         return generateColon(p, progress.callback());
@@ -238,7 +261,10 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
 }
 
 int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, int repeat,
-             const std::string& modes, const std::string& jsonPath, std::ostream& out, std::ostream& err) {
+             const std::string& modes, const std::string& jsonPath, const std::string& plotPath,
+             std::ostream& out, std::ostream& err) {
+    checkOutput(jsonPath, false);
+    checkOutput(plotPath, true);
     Scene s = so.load(err);
     // Views: the given path; with no scene, the built-in colon's shipped path; else the scene.
     std::vector<Camera> cameras;
@@ -262,6 +288,10 @@ int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, in
     if (!views.empty()) r.path = views;
     printBench(r, out);
     if (!jsonPath.empty()) writeFileAtomic(jsonPath, benchJson(r));
+    if (!plotPath.empty()) {
+        writeBenchPlot(r, plotPath);
+        out << "wrote " << plotPath << "\n";
+    }
     int64_t diff = 0;
     for (const BenchModeResult& m : r.modes) diff += m.diffPixelsTotal;
     return diff == 0 ? kExitOk : kExitVerifyFailed;
@@ -286,6 +316,8 @@ std::vector<T> parseList(const std::string& text, const std::string& option) {
 int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, const std::string& sizes,
                 const std::string& csvPath, const std::string& plotPath, std::ostream& out,
                 std::ostream& err) {
+    checkOutput(csvPath, false);
+    checkOutput(plotPath, true);
     TradeoffOptions opt;
     opt.frames = frames;
     opt.stepsVoxels = parseList<double>(steps, "--steps");
@@ -309,6 +341,7 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
 }
 
 int cmdCenterline(const SceneOptions& so, const std::string& outPath, std::ostream& out, std::ostream& err) {
+    checkOutput(outPath, false);
     Scene s = so.load(err);
     std::vector<glm::dvec3> line;
     {
@@ -327,6 +360,7 @@ int cmdCenterline(const SceneOptions& so, const std::string& outPath, std::ostre
 }
 
 int cmdMakePath(const std::string& outPath, std::ostream& out, std::ostream& err) {
+    checkOutput(outPath, false);
     const Scene s = SceneOptions{}.load(err);
     const RecordedPath path = defaultColonFlightPath(*s.truth);
     writeRecordedPath(path, outPath);
@@ -505,6 +539,9 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
             return std::string();
         });
     bench->add_option("--json", benchJsonPath, "Write the results as JSON here");
+    std::string benchPlotPath;
+    bench->add_option("--plot", benchPlotPath,
+                      "Write a chart of every view's time per mode here (.png, .jpg, ...)");
     std::string benchPath;
     bench->add_option("--path", benchPath, "Recorded path to play (default: the built-in colon's)")
         ->check(CLI::ExistingFile);
@@ -568,7 +605,10 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         if (fly->parsed()) return cmdFly(fo, out, err);
         if (render->parsed()) return cmdRender(so, leap, outPath, statsPath, out, err);
         if (verify->parsed()) return cmdVerify(vo, mode, diffPath, out, err);
-        if (bench->parsed()) return cmdBench(bo, benchPath, frames, benchRepeat, benchModes, benchJsonPath, out, err);
+        if (bench->parsed()) {
+            return cmdBench(bo, benchPath, frames, benchRepeat, benchModes, benchJsonPath,
+                            benchPlotPath, out, err);
+        }
         if (cl->parsed()) return cmdCenterline(co, centerlineOut, out, err);
         if (trade->parsed()) {
             return cmdTradeoff(to, tradeFrames, tradeSteps, tradeSizes, csvPath, plotPath, out, err);

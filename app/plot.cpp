@@ -40,13 +40,59 @@ std::string decadeLabel(int e) {
     return s;
 }
 
+// The smallest of 1, 2, 5 and 10 times a power of ten that is at least `raw`.
+double roundStep(double raw) {
+    const double p = std::pow(10.0, std::floor(std::log10(raw)));
+    for (double m : {1.0, 2.0, 5.0}) {
+        if (m * p >= raw) return m * p;
+    }
+    return 10.0 * p;
+}
+
+// One axis: where a value goes (0 at the low end, 1 at the high end) and the grid lines.
+struct Axis {
+    bool log = false;
+    double lo = 0.0, hi = 1.0;  // log: decade exponents; linear: values
+    std::vector<std::pair<double, std::string>> ticks;  // value, label
+    double frac(double v) const { return ((log ? std::log10(v) : v) - lo) / (hi - lo); }
+};
+
+// An axis over the values [vlo, vhi] (vlo > vhi: no values).
+Axis makeAxis(bool log, double vlo, double vhi, bool fromZero) {
+    Axis ax;
+    ax.log = log;
+    if (log) {
+        if (!(vlo <= vhi)) vlo = 1.0, vhi = 10.0;
+        int a, b;
+        decades(vlo, vhi, a, b);
+        ax.lo = a, ax.hi = b;
+        for (int e = a; e <= b; ++e) ax.ticks.push_back({std::pow(10.0, e), decadeLabel(e)});
+        return ax;
+    }
+    if (!(vlo <= vhi)) vlo = 0.0, vhi = 1.0;
+    if (fromZero) vlo = std::min(vlo, 0.0);
+    if (vhi <= vlo) vhi = vlo + 1.0;
+    const double step = roundStep((vhi - vlo) / 6.0);  // about 4 to 7 grid lines
+    const double first = std::floor(vlo / step), last = std::ceil(vhi / step);
+    ax.lo = first * step, ax.hi = last * step;
+    const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(step))));
+    for (double k = first; k <= last; k += 1.0) {
+        char s[32];
+        std::snprintf(s, sizeof s, "%.*f", decimals, k * step);
+        ax.ticks.push_back({k * step, s});
+    }
+    return ax;
+}
+
 }  // namespace
 
-void writeLogLogPlot(const std::filesystem::path& file, const PlotLabels& labels,
-                     const std::vector<PlotSeries>& series, int width, int height) {
-    double xlo = std::numeric_limits<double>::infinity(), xhi = 0.0, ylo = xlo, yhi = 0.0;
-    auto valid = [](const std::pair<double, double>& p) {
-        return p.first > 0.0 && p.second > 0.0 && std::isfinite(p.first) && std::isfinite(p.second);
+void writePlot(const std::filesystem::path& file, const PlotLabels& labels,
+               const std::vector<PlotSeries>& series, const PlotAxes& axes, int width, int height) {
+    const double inf = std::numeric_limits<double>::infinity();
+    double xlo = inf, xhi = -inf, ylo = inf, yhi = -inf;
+    auto valid = [&](const std::pair<double, double>& p) {
+        return std::isfinite(p.first) && std::isfinite(p.second) && (!axes.xLog || p.first > 0.0) &&
+               (!axes.yLog || p.second > 0.0);
     };
     for (const PlotSeries& s : series) {
         for (const auto& p : s.points) {
@@ -57,16 +103,14 @@ void writeLogLogPlot(const std::filesystem::path& file, const PlotLabels& labels
             yhi = std::max(yhi, p.second);
         }
     }
-    if (!(xhi > 0.0)) xlo = 1.0, xhi = 10.0, ylo = 1.0, yhi = 10.0;  // nothing to draw: empty axes
-    int xa, xb, ya, yb;
-    decades(xlo, xhi, xa, xb);
-    decades(ylo, yhi, ya, yb);
+    const Axis xa = makeAxis(axes.xLog, xlo, xhi, false);
+    const Axis ya = makeAxis(axes.yLog, ylo, yhi, axes.yFromZero);
 
     OIIO::ImageBuf img(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::FLOAT));
     OIIO::ImageBufAlgo::fill(img, {1.0f, 1.0f, 1.0f});
     const int left = 90, right = width - 230, top = 50, bottom = height - 60;
-    auto px = [&](double x) { return left + (std::log10(x) - xa) / (xb - xa) * (right - left); };
-    auto py = [&](double y) { return bottom - (std::log10(y) - ya) / (yb - ya) * (bottom - top); };
+    auto px = [&](double x) { return left + xa.frac(x) * (right - left); };
+    auto py = [&](double y) { return bottom - ya.frac(y) * (bottom - top); };
     const std::string font = fontPath();
     auto text = [&](int x, int y, const std::string& s, int size, OIIO::ImageBufAlgo::TextAlignX ax,
                     OIIO::ImageBufAlgo::TextAlignY ay = OIIO::ImageBufAlgo::TextAlignY::Baseline) {
@@ -76,16 +120,16 @@ void writeLogLogPlot(const std::filesystem::path& file, const PlotLabels& labels
     };
     const float grid[3] = {0.85f, 0.85f, 0.85f}, axis[3] = {0.2f, 0.2f, 0.2f};
 
-    // Decade grid lines with labels, and the frame.
-    for (int e = xa; e <= xb; ++e) {
-        const int x = static_cast<int>(std::lround(px(std::pow(10.0, e))));
+    // Grid lines with labels, and the frame.
+    for (const auto& [v, label] : xa.ticks) {
+        const int x = static_cast<int>(std::lround(px(v)));
         OIIO::ImageBufAlgo::render_line(img, x, top, x, bottom, grid);
-        text(x, bottom + 22, decadeLabel(e), 15, OIIO::ImageBufAlgo::TextAlignX::Center);
+        text(x, bottom + 22, label, 15, OIIO::ImageBufAlgo::TextAlignX::Center);
     }
-    for (int e = ya; e <= yb; ++e) {
-        const int y = static_cast<int>(std::lround(py(std::pow(10.0, e))));
+    for (const auto& [v, label] : ya.ticks) {
+        const int y = static_cast<int>(std::lround(py(v)));
         OIIO::ImageBufAlgo::render_line(img, left, y, right, y, grid);
-        text(left - 8, y + 5, decadeLabel(e), 15, OIIO::ImageBufAlgo::TextAlignX::Right);
+        text(left - 8, y + 5, label, 15, OIIO::ImageBufAlgo::TextAlignX::Right);
     }
     OIIO::ImageBufAlgo::render_box(img, left, top, right, bottom, axis);
     text((left + right) / 2, height - 15, labels.x, 17, OIIO::ImageBufAlgo::TextAlignX::Center);
@@ -117,7 +161,12 @@ void writeLogLogPlot(const std::filesystem::path& file, const PlotLabels& labels
             OIIO::ImageBufAlgo::render_box(img, int(p.first) - 3, int(p.second) - 3,
                                            int(p.first) + 3, int(p.second) + 3, c, true);
         }
-        OIIO::ImageBufAlgo::render_box(img, right + 15, legendY - 9, right + 35, legendY - 3, c, true);
+        if (s.dashed) {  // two dashes
+            OIIO::ImageBufAlgo::render_box(img, right + 15, legendY - 7, right + 21, legendY - 5, c, true);
+            OIIO::ImageBufAlgo::render_box(img, right + 29, legendY - 7, right + 35, legendY - 5, c, true);
+        } else {
+            OIIO::ImageBufAlgo::render_box(img, right + 15, legendY - 9, right + 35, legendY - 3, c, true);
+        }
         text(right + 42, legendY, s.label, 15, OIIO::ImageBufAlgo::TextAlignX::Left);
         legendY += 24;
     }

@@ -1,5 +1,6 @@
-// A small log-log line chart written as an image (OpenImageIO draws the lines and the text),
-// for reports people would rather look at than read.
+// A small line chart written as an image (OpenImageIO draws the lines and the text), for
+// reports people would rather look at than read: log-log for error against time, linear for
+// frame times along a path.
 #pragma once
 
 #include <glm/vec3.hpp>
@@ -15,18 +16,24 @@ struct PlotSeries {
     std::string label;
     glm::vec3 colour{0.0f};
     bool dashed = false;
-    std::vector<std::pair<double, double>> points;  // (x, y), both > 0
+    std::vector<std::pair<double, double>> points;  // (x, y)
 };
 
 struct PlotLabels {
     std::string title, x, y;
 };
 
-// Writes a width x height chart with logarithmic axes (decade grid lines) and a legend.
-// Non-positive or non-finite points are left out. Text needs a TrueType font: DejaVu Sans
+struct PlotAxes {
+    bool xLog = true, yLog = true;  // logarithmic (decade grid) or linear (round-number grid)
+    bool yFromZero = false;         // linear y only: the axis starts at 0 (times, counts)
+};
+
+// Writes a width x height line chart with a legend. A logarithmic axis leaves out non-positive
+// points; every axis leaves out non-finite ones. Text needs a TrueType font: DejaVu Sans
 // (Debian's fonts-dejavu-core) or $LEAPSCOPE_FONT; without one the chart has no text.
 // Atomic like every output. Throws std::runtime_error naming the file on failure.
-void writeLogLogPlot(const std::filesystem::path& file, const PlotLabels& labels,
-                     const std::vector<PlotSeries>& series, int width = 900, int height = 600);
+void writePlot(const std::filesystem::path& file, const PlotLabels& labels,
+               const std::vector<PlotSeries>& series, const PlotAxes& axes, int width = 900,
+               int height = 600);
 
 }  // namespace leapscope

@@ -126,8 +126,8 @@ void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, const std::filesyst
             if (!s.points.empty()) series.push_back(s);
         }
     }
-    writeLogLogPlot(file, {title, "time per frame (ms)", "RMS error against the fine-step reference"},
-                    series);
+    writePlot(file, {title, "time per frame (ms)", "RMS error against the fine-step reference"},
+              series, PlotAxes{});  // log-log
 }
 
 }  // namespace leapscope

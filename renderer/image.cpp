@@ -10,6 +10,19 @@
 
 namespace leapscope {
 
+namespace {
+auto createWriter(const std::filesystem::path& path) {
+    auto out = OIIO::ImageOutput::create(path.string());
+    if (!out) {
+        throw std::runtime_error(path.string() + ": no image writer for this file type (" +
+                                 OIIO::geterror() + ")");
+    }
+    return out;
+}
+}  // namespace
+
+void checkImageWriter(const std::filesystem::path& path) { createWriter(path); }
+
 void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3 background) {
     namespace fs = std::filesystem;
     if (image.width <= 0 || image.height <= 0) {
@@ -30,11 +43,7 @@ void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3
     tmpName += ".tmp" + std::to_string(::getpid());
     tmpName += path.extension().string();
     const fs::path tmp = path.parent_path() / tmpName;
-    auto out = OIIO::ImageOutput::create(path.string());
-    if (!out) {
-        throw std::runtime_error(path.string() + ": no image writer for this file type (" +
-                                 OIIO::geterror() + ")");
-    }
+    auto out = createWriter(path);
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
     if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) ||
         !out->close()) {

@@ -29,4 +29,8 @@ struct Image {
 void writeImage(const Image& image, const std::filesystem::path& path,
                 glm::vec3 background = glm::vec3(0.0f));
 
+// Throws writeImage()'s std::runtime_error when no writer handles the path's extension, so
+// commands that work long before they write can fail first.
+void checkImageWriter(const std::filesystem::path& path);
+
 }  // namespace leapscope

@@ -7,6 +7,7 @@
 #include "navigation/recorded_path.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -182,9 +183,9 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
 }
 
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
-    const fs::path json = dir_ / "bench.json";
+    const fs::path json = dir_ / "bench.json", png = dir_ / "bench.png";
     const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat", "2",
-                          "--json", json.string()});
+                          "--json", json.string(), "--plot", png.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("bit-identical"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("rendered 2 times per mode"), std::string::npos) << r.out;
@@ -194,6 +195,17 @@ TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
                             "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     }
+    // Every view's time, per mode, and the leap buffer's search per view.
+    const nlohmann::json j = nlohmann::json::parse(text);
+    for (const char* mode : {"none", "buffer", "oracle"}) {
+        EXPECT_EQ(j["modes"][mode]["frame_ms"].size(), 3u) << mode;
+    }
+    EXPECT_EQ(j["modes"]["buffer"]["leap_ms"].size(), 3u);
+    std::ifstream image(png, std::ios::binary);
+    char magic[4] = {};
+    image.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+    EXPECT_GT(fs::file_size(png), 1000u);
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code, kExitBadInput);
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--repeat", "0"}).code, kExitBadInput);
 }
@@ -215,6 +227,46 @@ TEST_F(Commands, BenchPlaysARecordedPath) {
     const Result bad = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
     EXPECT_EQ(bad.code, kExitBadInput);
     EXPECT_NE(bad.err.find("bad.path.json"), std::string::npos) << bad.err;
+}
+
+// Outputs that could not be written at the end fail at the start: before the scene is loaded
+// or a frame rendered (no progress lines), naming the file, leaving every existing file alone.
+TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
+    const fs::path keep = write("keep.json", "precious");
+    const std::string missing = (dir_ / "no-such-folder" / "out").string();
+    const std::string scene = ballScene().string();
+    struct Case {
+        std::vector<std::string> args;
+        std::string file, expect;
+    };
+    const Case cases[] = {
+        {{"bench", "--scene", scene, "--json", keep.string(), "--plot", missing + ".png"},
+         missing + ".png", "does not exist"},
+        {{"bench", "--scene", scene, "--json", keep.string(), "--plot", (dir_ / "b.nosuchformat").string()},
+         "b.nosuchformat", "no image writer"},
+        {{"bench", "--scene", scene, "--json", dir_.string()}, dir_.string(), "it is a folder"},
+        {{"tradeoff", "--scene", scene, "--csv", keep.string(), "--plot", missing + ".png"},
+         missing + ".png", "does not exist"},
+        {{"render", "--scene", scene, "--out", missing + ".png"}, missing + ".png", "does not exist"},
+        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--stats", missing + ".json"},
+         missing + ".json", "does not exist"},
+        {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()}, "d.nosuchformat",
+         "no image writer"},
+        {{"centerline", "--scene", scene, "--out", missing + ".json"}, missing + ".json", "does not exist"},
+        {{"make-path", "--out", missing + ".json"}, missing + ".json", "does not exist"},
+    };
+    for (const Case& c : cases) {
+        const Result r = run(c.args);
+        EXPECT_EQ(r.code, kExitBadInput) << c.args[0] << " " << c.file;
+        EXPECT_NE(r.err.find(c.file), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+        EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos) << "rendered before failing: " << r.err;
+        std::ifstream in(keep);
+        std::string text;
+        in >> text;
+        EXPECT_EQ(text, "precious") << c.args[0];
+    }
+    EXPECT_FALSE(fs::exists(dir_ / "r.png"));
 }
 
 TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
