@@ -15,11 +15,14 @@
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -57,8 +60,9 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
 namespace {
 
 // Fails before long work when an output could not be written at its end: its folder is
-// missing, a folder is in its place, or (images) no writer handles its extension. An empty
-// path is an output not asked for.
+// missing or not writable, a folder is in its place, or (images) no writer handles its
+// extension. An empty path is an output not asked for. Commands with two outputs check both
+// first, so the second cannot fail after the first replaced an existing file.
 void checkOutput(const std::string& path, bool image) {
     if (path.empty()) return;
     const fs::path p(path);
@@ -68,7 +72,33 @@ void checkOutput(const std::string& path, bool image) {
         throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() + "' does not exist");
     }
     if (fs::is_directory(p, ec)) throw std::runtime_error(path + ": cannot write here: it is a folder");
+    // The save's temporary file goes into the folder: try one (permissions, a read-only mount).
+    const fs::path probe = dir / (".leapscope-probe." + std::to_string(::getpid()));
+    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+    if (fd < 0) {
+        throw std::runtime_error(path + ": cannot write in folder '" + dir.string() +
+                                 "': " + std::strerror(errno));
+    }
+    ::close(fd);
+    fs::remove(probe, ec);
     if (image) checkImageWriter(p);
+}
+
+// A number in [lo, hi]. CLI11's Range and PositiveNumber let NaN through (every comparison
+// with it is false), and a step of 1e-7 mm would take a render days.
+CLI::Validator numberIn(double lo, double hi) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    return CLI::Validator(
+        [lo, hi, r = range.str()](std::string& text) -> std::string {
+            std::istringstream in(text);
+            double v = 0.0;
+            if (!(in >> v) || !in.eof() || !(v >= lo && v <= hi)) {
+                return "expected a number in " + r + ", got '" + text + "'";
+            }
+            return "";
+        },
+        "FLOAT in " + range.str());
 }
 
 }  // namespace
@@ -164,7 +194,7 @@ struct SceneOptions {
             ->check(CLI::Range(1, 1024));
         app->add_option("--size", size, "Image size WxH, overriding the scene (e.g. 512x512)");
         app->add_option("--step", step, "Sample step in mm, overriding the scene")
-            ->check(CLI::PositiveNumber);
+            ->check(numberIn(1e-4, 1e4));  // the scene file's bounds
         app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
             ->check(CLI::IsMember({"on", "off"}));
     }
@@ -231,7 +261,7 @@ int cmdVerify(const SceneOptions& so, const std::string& mode, const std::string
     return v.pass() ? kExitOk : kExitVerifyFailed;
 }
 
-int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<int64_t>& dims,
+int cmdMakeColon(const std::string& outPath, int64_t seed, const std::vector<int64_t>& dims,
                  const std::vector<double>& spacing, bool gzip, std::ostream& out, std::ostream& err) {
     ColonParams p;
     p.seed = seed;
@@ -242,16 +272,18 @@ int cmdMakeColon(const std::string& outPath, uint64_t seed, const std::vector<in
     if (ext != ".nrrd" && ext != ".nhdr" && ext != ".mhd" && ext != ".mha") {
         throw CLI::ValidationError("--out", "'" + outPath + "' must end in .nrrd, .mhd or .mha");
     }
+    VolumeSaveOptions opt;
+    opt.compress = gzip;
+    fs::path truth = file;
+    truth.replace_extension(".truth.json");
     checkOutput(outPath, false);
+    checkOutput(truth.string(), false);
+    checkVolumeSave(file, opt);
     SyntheticColon colon = [&] {
         Progress progress(err, "generating the synthetic colon");
         return generateColon(p, progress.callback());
     }();
-    VolumeSaveOptions opt;
-    opt.compress = gzip;
     saveVolume(colon.volume, file, opt);
-    fs::path truth = file;
-    truth.replace_extension(".truth.json");
     writeColonTruthJson(colon.truth, truth);
     out << "wrote " << outPath << " (" << p.dims.x << "x" << p.dims.y << "x" << p.dims.z << " i16, "
         << p.spacing.x << " x " << p.spacing.y << " x " << p.spacing.z << " mm) and " << truth.string()
@@ -321,6 +353,12 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
     TradeoffOptions opt;
     opt.frames = frames;
     opt.stepsVoxels = parseList<double>(steps, "--steps");
+    for (double v : opt.stepsVoxels) {
+        // Its reference step is a quarter of the finest: below 0.01 voxels it would take hours.
+        if (!(v >= 0.01 && v <= 100.0)) {
+            throw CLI::ValidationError("--steps", "steps go from 0.01 to 100 voxels, got '" + steps + "'");
+        }
+    }
     opt.sizes = parseList<int>(sizes, "--sizes");
     for (int s : opt.sizes) {
         if (s > 4096) throw CLI::ValidationError("--sizes", "sizes go up to 4096");
@@ -469,7 +507,8 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     fly->add_option("--size", fo.size, "Window size WxH (default 1024x768)");
     fly->add_option("--threads", fo.threads, "Render threads (default: all hardware threads)")
         ->check(CLI::Range(1, 1024));
-    fly->add_option("--step", fo.step, "Sample step in mm, overriding the scene")->check(CLI::PositiveNumber);
+    fly->add_option("--step", fo.step, "Sample step in mm, overriding the scene")
+        ->check(numberIn(1e-4, 1e4));
     fly->add_option("--shading", fo.shading, "Gradient shading on or off, overriding the scene")
         ->check(CLI::IsMember({"on", "off"}));
     fly->add_option("--leap", fo.leap, "Leap mode to start with: none, buffer or oracle")
@@ -501,20 +540,21 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     verify->add_option("--diff", diffPath, "Write the difference image (x16) here");
 
     std::string colonOut;
-    uint64_t seed = 1;
+    int64_t seed = 1;
     std::vector<int64_t> dims;
     std::vector<double> spacing;
     bool gzip = true;
     auto* mk = app.add_subcommand("make-colon", "Write the synthetic colon and its ground truth");
     mk->add_option("--out", colonOut, "Volume file (.nrrd, .mhd or .mha); NAME.truth.json beside it")
         ->required();
-    mk->add_option("--seed", seed, "Random seed (default 1)");
+    mk->add_option("--seed", seed, "Random seed (default 1)")
+        ->check(CLI::Range(int64_t(0), int64_t(1) << 62));  // as a scene's "seed"
     mk->add_option("--dims", dims, "Voxels X Y Z (default 512 512 361)")
         ->expected(3)
         ->check(CLI::Range(int64_t(4), int64_t(4096)));
     mk->add_option("--spacing", spacing, "Voxel spacing X Y Z in mm (default 0.7 0.7 0.7)")
         ->expected(3)
-        ->check(CLI::Range(0.01, 100.0));
+        ->check(numberIn(0.01, 100.0));
     mk->add_flag("!--raw", gzip, "Write uncompressed data (default: gzip)");
 
     SceneOptions bo;
@@ -617,6 +657,10 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
         if (mk->parsed()) return cmdMakeColon(colonOut, seed, dims, spacing, gzip, out, err);
     } catch (const CLI::Error& e) {
         err << "leapscope: " << e.what() << "\n";
+        return kExitBadInput;
+    } catch (const std::bad_alloc&) {
+        err << "leapscope: out of memory: the volume or image asked for does not fit in this "
+               "machine's memory\n";
         return kExitBadInput;
     } catch (const std::exception& e) {
         // SceneError, VolumeFileError, image-writing errors: they name the file and the problem.

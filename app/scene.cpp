@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <sstream>
 
 namespace leapscope {
@@ -65,17 +66,21 @@ public:
     double number(const std::string& key, double lo, double hi, double fallback) const {
         return has(key) ? number(key, lo, hi) : fallback;
     }
-    int integer(const std::string& key, int64_t lo, int64_t hi, int64_t fallback) const {
-        if (!has(key)) return static_cast<int>(fallback);
+    int64_t integer(const std::string& key, int64_t lo, int64_t hi, int64_t fallback) const {
+        if (!has(key)) return fallback;
         const json& v = j_.at(key);
         if (!v.is_number_integer()) failKey(key, "must be an integer");
+        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max())) {
+            failKey(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                             std::to_string(v.get<uint64_t>()));
+        }
         const int64_t x = v.get<int64_t>();
         if (x < lo || x > hi) {
             std::ostringstream m;
             m << "must be in [" << lo << ", " << hi << "], got " << x;
             failKey(key, m.str());
         }
-        return static_cast<int>(x);
+        return x;
     }
     bool boolean(const std::string& key, bool fallback) const {
         if (!has(key)) return fallback;
@@ -287,12 +292,17 @@ TransferFunction transferFunctionPreset(const std::string& name) {
 
 Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress) {
     const std::string f = file.string();
+    // A regular file only: a named pipe would block until something writes to it.
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) {
+        throw SceneError(f + ": cannot read the scene: not a regular file");
+    }
     std::ifstream in(file);
     if (!in) throw SceneError(f + ": cannot open the scene file");
     json j;
     try {
         j = json::parse(in);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // syntax, and numbers beyond double (1e400)
         throw SceneError(f + ": not valid JSON: " + e.what());
     }
     const Reader root(j, "", f);

@@ -418,13 +418,15 @@ struct ColonModel {
 
 SyntheticColon generateColon(const ColonParams& params, const ProgressCallback& progress) {
     SyntheticColon out;
-    out.volume = Volume(VoxelType::I16, params.dims, params.spacing);  // validates dims, spacing
     const glm::dvec3 extent = (glm::dvec3(params.dims) - 1.0) * params.spacing;
-    if (std::min({extent.x, extent.y, extent.z}) < kMinColonExtentMm) {
-        throw std::invalid_argument("the synthetic colon needs at least " +
-                                    std::to_string(int(kMinColonExtentMm)) +
-                                    " mm of extent on every axis");
+    if (std::min({extent.x, extent.y, extent.z}) < kMinColonExtentMm ||
+        std::max({extent.x, extent.y, extent.z}) > kMaxColonExtentMm) {
+        throw std::invalid_argument("the synthetic colon needs " +
+                                    std::to_string(int(kMinColonExtentMm)) + " to " +
+                                    std::to_string(int(kMaxColonExtentMm)) +
+                                    " mm of extent on every axis, (dims - 1) x spacing");
     }
+    out.volume = Volume(VoxelType::I16, params.dims, params.spacing);  // validates dims, spacing
 
     SplitMix64 rng(SplitMix64::mix(params.seed ^ 0x636f6c6f6eull));
     const Course course = buildCourse(params, rng);

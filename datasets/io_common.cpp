@@ -128,10 +128,11 @@ uint64_t checkedByteCount(const fs::path& file, const glm::i64vec3& dims, VoxelT
 
 void checkSpacing(const fs::path& file, std::string_view what, const glm::dvec3& spacing) {
     for (int a = 0; a < 3; ++a) {
-        if (!std::isfinite(spacing[a]) || spacing[a] <= 0.0) {
+        if (!(spacing[a] >= kMinSpacingMm && spacing[a] <= kMaxSpacingMm)) {
             fail(file, std::string(what) + " " + formatDouble(spacing.x) + " " +
                            formatDouble(spacing.y) + " " + formatDouble(spacing.z) +
-                           " must be finite and positive");
+                           " must be between " + formatDouble(kMinSpacingMm) + " and " +
+                           formatDouble(kMaxSpacingMm) + " mm");
         }
     }
 }

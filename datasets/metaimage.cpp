@@ -228,7 +228,8 @@ Volume loadMetaImage(const fs::path& file) {
 
 void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
-    const bool detached = toLower(file.extension().string()) == ".mhd";
+    const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
+    const bool detached = !dataFile.empty();
     const glm::i64vec3 n = volume.dims();
     const glm::dvec3 s = volume.spacing();
     const glm::dvec3 o = volume.origin();
@@ -254,10 +255,10 @@ void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveO
         out.commit();
         return;
     }
-    const std::string dataName = file.stem().string() + (options.compress ? ".zraw" : ".raw");
-    AtomicFile data(file.parent_path() / dataName);
+    checkVolumeSave(file, options);
+    AtomicFile data(dataFile);
     writeVolumeData(data, volume, options.byteOrder, stream, options.compressionLevel);
-    out.write(header + "ElementDataFile = " + dataName + "\n");
+    out.write(header + "ElementDataFile = " + dataFile.filename().string() + "\n");
     commitPair(data, out);
 }
 

@@ -379,7 +379,8 @@ void saveNrrd(const Volume& volume, const fs::path& file, bool gzip) {
 
 void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
-    const bool detached = toLower(file.extension().string()) == ".nhdr";
+    const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
+    const bool detached = !dataFile.empty();
     const glm::i64vec3 n = volume.dims();
     const glm::dvec3 s = volume.spacing();
     const glm::dvec3 o = volume.origin();
@@ -406,9 +407,9 @@ void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOption
         out.commit();
         return;
     }
-    const std::string dataName = file.stem().string() + (options.compress ? ".raw.gz" : ".raw");
-    header += "data file: " + dataName + "\n";
-    AtomicFile data(file.parent_path() / dataName);
+    checkVolumeSave(file, options);
+    header += "data file: " + dataFile.filename().string() + "\n";
+    AtomicFile data(dataFile);
     writeVolumeData(data, volume, options.byteOrder, stream, options.compressionLevel);
     out.write(header);
     commitPair(data, out);

@@ -58,6 +58,8 @@ struct ColonParams {
 };
 
 constexpr double kMinColonExtentMm = 100.0;
+// And at most this much: the generator's work grows with the extent in mm, not with the voxels.
+constexpr double kMaxColonExtentMm = 1000.0;
 
 // Bump when generateColon's output changes for the same parameters: it names cached colons.
 constexpr int kColonGeneratorVersion = 2;

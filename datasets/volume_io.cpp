@@ -34,4 +34,23 @@ void saveVolume(const Volume& volume, const std::filesystem::path& file,
     }
 }
 
+std::filesystem::path detachedDataFile(const std::filesystem::path& file,
+                                       const VolumeSaveOptions& options) {
+    const std::string ext = detail::toLower(file.extension().string());
+    const std::string stem = file.stem().string();
+    if (ext == ".nhdr") return file.parent_path() / (stem + (options.compress ? ".raw.gz" : ".raw"));
+    if (ext == ".mhd") return file.parent_path() / (stem + (options.compress ? ".zraw" : ".raw"));
+    return {};
+}
+
+void checkVolumeSave(const std::filesystem::path& file, const VolumeSaveOptions& options) {
+    const std::filesystem::path data = detachedDataFile(file, options);
+    std::error_code ec;
+    if (!data.empty() && std::filesystem::exists(data, ec) && !std::filesystem::exists(file, ec)) {
+        detail::fail(file, "its data file '" + data.string() +
+                               "' exists already and may belong to another volume: not replacing "
+                               "it (remove it, or choose another name)");
+    }
+}
+
 }  // namespace leapscope

@@ -68,6 +68,17 @@ Volume loadMetaImage(const std::filesystem::path& file);
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options = VolumeSaveOptions());
 
+// The data file a save of `file` writes beside its header (see saveNrrd and saveMetaImage), or
+// an empty path when the data go into the header's own file.
+std::filesystem::path detachedDataFile(const std::filesystem::path& file,
+                                       const VolumeSaveOptions& options);
+
+// Throws the VolumeFileError a save would throw for a file it must not replace: a detached data
+// file that exists while its header does not belongs to something else (another format's
+// header, the user's own data). Re-saving a header over itself replaces its data file. Saves
+// check this themselves; commands that work long before they save call it first.
+void checkVolumeSave(const std::filesystem::path& file, const VolumeSaveOptions& options);
+
 // A .nhdr target gets a detached data file beside it, NAME.raw (NAME.raw.gz when compressed);
 // any other extension gets an attached header.
 void saveNrrd(const Volume& volume, const std::filesystem::path& file, bool gzip);

@@ -1,11 +1,14 @@
 #include "navigation/distance_field.h"
 
+#include "renderer/volume.h"
+
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -39,13 +42,14 @@ void lowerEnvelope(const double* f, double* d, int64_t n, double s2, EnvelopeScr
             w.z[1] = kInf;
             continue;
         }
-        // Pop the parabolas that the new one hides; z[0] = -inf stops the loop at k = 0.
+        // Pop the parabolas that the new one hides; z[0] = -inf stops the loop at k = 0 (and so
+        // does k = 0 itself, should s be NaN: checkArguments() bounds the spacing so it is not).
         double s;
         for (;;) {
             const int64_t v = w.v[size_t(k)];
             const double fv = f[v] + s2 * double(v) * double(v);
             s = (fq - fv) / (2.0 * s2 * double(q - v));
-            if (s > w.z[size_t(k)]) break;
+            if (s > w.z[size_t(k)] || k == 0) break;
             --k;
         }
         ++k;
@@ -70,8 +74,11 @@ void checkArguments(const std::vector<uint8_t>& mask, glm::i64vec3 dims, glm::dv
         throw std::invalid_argument("distance transform: dims must be positive");
     }
     for (int a = 0; a < 3; ++a) {
-        if (!(std::isfinite(spacing[a]) && spacing[a] > 0.0)) {
-            throw std::invalid_argument("distance transform: spacing must be finite and positive");
+        if (!(spacing[a] >= kMinSpacingMm && spacing[a] <= kMaxSpacingMm)) {
+            std::ostringstream msg;
+            msg << "distance transform: spacing must be between " << kMinSpacingMm << " and "
+                << kMaxSpacingMm << " mm";
+            throw std::invalid_argument(msg.str());
         }
     }
     if (uint64_t(mask.size()) != uint64_t(dims.x) * uint64_t(dims.y) * uint64_t(dims.z)) {

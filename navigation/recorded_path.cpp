@@ -27,11 +27,17 @@ struct Problem {
     std::string key, message;
 };
 
+// Bounds that keep interpolation's differences and products finite: 30 years, 1000 km.
+constexpr double kMaxPathSeconds = 1e9;
+constexpr double kMaxPathMm = 1e9;
+
 std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
-    if (!std::isfinite(p.t)) return Problem{"t", "must be finite"};
+    if (!(std::abs(p.t) <= kMaxPathSeconds)) return Problem{"t", "must be a number within +-1e9 s"};
     if (previous && !(p.t > previous->t)) return Problem{"t", "times must increase"};
     for (int a = 0; a < 3; ++a) {
-        if (!std::isfinite(p.position[a])) return Problem{"position", "must be finite"};
+        if (!(std::abs(p.position[a]) <= kMaxPathMm)) {
+            return Problem{"position", "must be numbers within +-1e9 mm"};
+        }
     }
     const glm::dquat& q = p.orientation;
     if (!(std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) {

@@ -13,7 +13,10 @@ TransferFunction::TransferFunction(std::vector<TfPoint> points) : points_(std::m
         const TfPoint& p = points_[i];
         std::ostringstream where;
         where << "transfer function point " << i << " (value " << p.value << ")";
-        if (!std::isfinite(p.value)) throw std::invalid_argument(where.str() + ": value is not finite");
+        // The classified table holds its range in float: keep it, and its width, far inside.
+        if (!(std::abs(p.value) <= 1e30)) {
+            throw std::invalid_argument(where.str() + ": value must be a number within +-1e30");
+        }
         if (i > 0 && p.value < points_[i - 1].value) {
             throw std::invalid_argument(where.str() + ": values must be non-decreasing");
         }

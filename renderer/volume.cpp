@@ -44,10 +44,10 @@ Volume::Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm, glm::dve
                 << " that float sample positions can address";
             throw std::invalid_argument(msg.str());
         }
-        if (!std::isfinite(spacingMm[a]) || spacingMm[a] <= 0.0) {
+        if (!(spacingMm[a] >= kMinSpacingMm && spacingMm[a] <= kMaxSpacingMm)) {
             std::ostringstream msg;
-            msg << "voxel spacing must be finite and positive, got " << spacingMm.x << " "
-                << spacingMm.y << " " << spacingMm.z;
+            msg << "voxel spacing must be between " << kMinSpacingMm << " and " << kMaxSpacingMm
+                << " mm, got " << spacingMm.x << " " << spacingMm.y << " " << spacingMm.z;
             throw std::invalid_argument(msg.str());
         }
         if (!std::isfinite(originMm[a])) throw std::invalid_argument("volume origin is not finite");

@@ -35,6 +35,11 @@ size_t voxelTypeSize(VoxelType type);
 // Longest axis: sample positions are floats, exact for integers up to 2^24.
 constexpr int64_t kMaxAxisVoxels = int64_t(1) << 24;
 
+// Voxel spacing, in mm: from a nanometre to a kilometre. Far outside, squared distances (the
+// centreline's distance transform, the camera's pixel spacing) underflow or overflow a double.
+constexpr double kMinSpacingMm = 1e-6;
+constexpr double kMaxSpacingMm = 1e6;
+
 // Finite bound for f32 voxels (see the header comment). 1e18 squared times 3 is below FLT_MAX.
 constexpr float kMaxVoxelMagnitude = 1e18f;
 
@@ -50,8 +55,8 @@ public:
     Volume() = default;
 
     // Allocates a zero-filled volume. Throws std::invalid_argument on a non-positive size, an
-    // axis longer than kMaxAxisVoxels,
-    // non-finite or non-positive spacing, non-finite origin, or a byte count that overflows.
+    // axis longer than kMaxAxisVoxels, a spacing outside [kMinSpacingMm, kMaxSpacingMm] (or not
+    // a number), a non-finite origin, or a byte count that overflows.
     Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm = glm::dvec3(1.0),
            glm::dvec3 originMm = glm::dvec3(0.0));
 

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -232,7 +234,7 @@ TEST_F(Commands, BenchPlaysARecordedPath) {
 // Outputs that could not be written at the end fail at the start: before the scene is loaded
 // or a frame rendered (no progress lines), naming the file, leaving every existing file alone.
 TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
-    const fs::path keep = write("keep.json", "precious");
+    const fs::path keep = write("keep.json", "precious"), keepPng = write("keep.png", "precious");
     const std::string missing = (dir_ / "no-such-folder" / "out").string();
     const std::string scene = ballScene().string();
     struct Case {
@@ -254,6 +256,12 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
          "no image writer"},
         {{"centerline", "--scene", scene, "--out", missing + ".json"}, missing + ".json", "does not exist"},
         {{"make-path", "--out", missing + ".json"}, missing + ".json", "does not exist"},
+        // A folder nobody may create files in (root neither): the second output fails its check,
+        // so the first one (an existing file) is not replaced.
+        {{"render", "--scene", scene, "--out", keepPng.string(), "--stats", "/proc/leapscope.json"},
+         "/proc/leapscope.json", "cannot write in folder '/proc'"},
+        {{"bench", "--scene", scene, "--json", keep.string(), "--plot", "/proc/leapscope.png"},
+         "/proc/leapscope.png", "cannot write in folder '/proc'"},
     };
     for (const Case& c : cases) {
         const Result r = run(c.args);
@@ -261,12 +269,88 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
         EXPECT_NE(r.err.find(c.file), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
         EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos) << "rendered before failing: " << r.err;
-        std::ifstream in(keep);
-        std::string text;
-        in >> text;
-        EXPECT_EQ(text, "precious") << c.args[0];
+        for (const fs::path& f : {keep, keepPng}) {
+            std::ifstream in(f);
+            std::string text;
+            in >> text;
+            EXPECT_EQ(text, "precious") << c.args[0] << " " << f;
+        }
     }
     EXPECT_FALSE(fs::exists(dir_ / "r.png"));
+}
+
+TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
+    // The truth file's name is taken by a folder: nothing is generated, the volume kept.
+    const fs::path vol = write("vol.nrrd", "precious");
+    fs::create_directories(dir_ / "vol.truth.json");
+    Result r = run({"make-colon", "--out", vol.string(), "--dims", "64", "64", "48", "--spacing", "3", "3", "3"});
+    EXPECT_EQ(r.code, kExitBadInput);
+    EXPECT_NE(r.err.find("vol.truth.json: cannot write here: it is a folder"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("generating"), std::string::npos) << r.err;
+    std::ifstream in(vol);
+    std::string text;
+    in >> text;
+    EXPECT_EQ(text, "precious");
+    // A detached data file that belongs to another volume (scan.nhdr's scan.raw) is not replaced
+    // by a save of scan.mhd.
+    write("scan.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: scan.raw\n\n");
+    const fs::path raw = write("scan.raw", "12345678");
+    r = run({"make-colon", "--out", (dir_ / "scan.mhd").string(), "--raw", "--dims", "64", "64", "48",
+             "--spacing", "3", "3", "3"});
+    EXPECT_EQ(r.code, kExitBadInput);
+    EXPECT_NE(r.err.find("scan.raw' exists already"), std::string::npos) << r.err;
+    EXPECT_EQ(fs::file_size(raw), 8u);
+    EXPECT_FALSE(fs::exists(dir_ / "scan.mhd"));
+}
+
+TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
+    const std::string scene = ballScene().string(), out = (dir_ / "x.png").string();
+    const std::vector<std::vector<std::string>> cases = {
+        {"render", "--scene", scene, "--out", out, "--step", "nan"},  // CLI11's checks pass NaN
+        {"render", "--scene", scene, "--out", out, "--step", "1e-7"},  // a render of days
+        {"render", "--scene", scene, "--out", out, "--step", "1e5"},
+        {"tradeoff", "--scene", scene, "--steps", "1e-300"},
+        {"tradeoff", "--scene", scene, "--steps", "0.5,1e308"},
+        {"make-colon", "--out", (dir_ / "c.nrrd").string(), "--seed", "-1"},
+        {"make-colon", "--out", (dir_ / "c.nrrd").string(), "--seed", "18446744073709551616"},
+        {"make-colon", "--out", (dir_ / "c.nrrd").string(), "--spacing", "nan", "1", "1"},
+        // Inside each option's range, but a colon 6 m wide (its generator works per mm).
+        {"make-colon", "--out", (dir_ / "c.nrrd").string(), "--dims", "64", "64", "64", "--spacing",
+         "100", "100", "100"},
+    };
+    for (const auto& args : cases) {
+        const Result r = run(args);
+        EXPECT_EQ(r.code, kExitBadInput) << args.back() << ": " << r.err;
+        EXPECT_FALSE(r.err.empty());
+    }
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(dir_ / "c.nrrd"));
+}
+
+TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
+    // A number beyond double, a pipe nobody writes to (would block), a transfer function too wide
+    // for the classified table's float range.
+    const fs::path huge = write("huge.json", R"({"volume": {"generator": "sphere"}, "image": {"width": 1e400}})");
+    const fs::path fifo = dir_ / "fifo.json";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const fs::path wide = ballScene();
+    {
+        std::ifstream in(wide);
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        text.replace(text.find("[0, 0, 0, 0, 0]"), 15, "[-1e308, 0, 0, 0, 0]");
+        std::ofstream(dir_ / "wide.json") << text;
+    }
+    const std::pair<fs::path, std::string> cases[] = {
+        {huge, "not valid JSON"},
+        {fifo, "not a regular file"},
+        {dir_ / "wide.json", "within +-1e30"},
+    };
+    for (const auto& [file, expect] : cases) {
+        const Result r = run({"render", "--scene", file.string(), "--out", (dir_ / "x.png").string()});
+        EXPECT_EQ(r.code, kExitBadInput) << file;
+        EXPECT_NE(r.err.find(file.filename().string()), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+    }
 }
 
 TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {

@@ -175,6 +175,8 @@ TEST(DatasetsColon, ReportsProgressSeriallyUpToOneAndCanBeCancelled) {
 TEST(DatasetsColon, RejectsBadParameters) {
     EXPECT_THROW(generateColon({1, {0, 64, 64}, glm::dvec3(2.0)}), std::invalid_argument);
     EXPECT_THROW(generateColon({1, {64, 64, 64}, {2.0, -1.0, 2.0}}), std::invalid_argument);
+    // 6.3 m on every axis in 512 voxels: the generator's work grows with the mm (it took minutes).
+    EXPECT_THROW(generateColon({1, {8, 8, 8}, glm::dvec3(900.0)}), std::invalid_argument);
     // 40 voxels of 2 mm are below kMinColonExtentMm.
     EXPECT_THROW(generateColon({1, {64, 64, 40}, glm::dvec3(2.0)}), std::invalid_argument);
 }

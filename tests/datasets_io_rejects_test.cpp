@@ -110,14 +110,18 @@ TEST(DatasetsNrrd, RejectsUnsupportedEncodingsAndEndians) {
 TEST(DatasetsNrrd, RejectsBadSpacing) {
     const std::string data(8, '\0');
     expectNrrdRejected(kU8 + "spacings: 1 0 1\n", data,
-                       "spacings 1 0 1 must be finite and positive");
-    expectNrrdRejected(kU8 + "spacings: 1 -2 1\n", data, "spacings 1 -2 1 must be finite");
-    expectNrrdRejected(kU8 + "spacings: nan 1 1\n", data, "spacings nan 1 1 must be finite");
-    expectNrrdRejected(kU8 + "spacings: 1 inf 1\n", data, "spacings 1 inf 1 must be finite");
+                       "spacings 1 0 1 must be between 1e-06 and 1e+06 mm");
+    expectNrrdRejected(kU8 + "spacings: 1 -2 1\n", data, "spacings 1 -2 1 must be between");
+    expectNrrdRejected(kU8 + "spacings: nan 1 1\n", data, "spacings nan 1 1 must be between");
+    expectNrrdRejected(kU8 + "spacings: 1 inf 1\n", data, "spacings 1 inf 1 must be between");
+    // Finite and positive, but squared distances (the centreline's distance transform) would
+    // underflow or overflow: these crashed `leapscope centerline` before they were refused.
+    expectNrrdRejected(kU8 + "spacings: 1e-170 1 1\n", data, "spacings 1e-170 1 1 must be between");
+    expectNrrdRejected(kU8 + "spacings: 1 1 1e160\n", data, "spacings 1 1 1e+160 must be between");
     expectNrrdRejected(kU8 + "spacings: 1 1\n", data, "spacings 1 1 needs 3 values");
     expectNrrdRejected(kU8 + "spacings: 1 one 1\n", data, "spacings value 'one' is not a number");
     expectNrrdRejected(kU8 + "space directions: (0,0,0) (0,1,0) (0,0,1)\n", data,
-                       "space directions 0 1 1 must be finite and positive");
+                       "space directions 0 1 1 must be between");
 }
 
 TEST(DatasetsNrrd, RejectsRotatedSpaceDirections) {
@@ -280,9 +284,9 @@ TEST(DatasetsMetaImage, RejectsUnsupportedTypesAndDimensions) {
 TEST(DatasetsMetaImage, RejectsBadSpacingAndRotations) {
     const std::string data(8, '\0');
     expectMetaRejected(kMetaU8 + "ElementSpacing = 1 0 1\nElementDataFile = LOCAL\n", data,
-                       "ElementSpacing 1 0 1 must be finite and positive");
+                       "ElementSpacing 1 0 1 must be between");
     expectMetaRejected(kMetaU8 + "ElementSize = 1 -1 1\nElementDataFile = LOCAL\n", data,
-                       "ElementSize 1 -1 1 must be finite and positive");
+                       "ElementSize 1 -1 1 must be between");
     expectMetaRejected(kMetaU8 + "TransformMatrix = 0 1 0 1 0 0 0 0 1\nElementDataFile = LOCAL\n",
                        data, "TransformMatrix 0 1 0 1 0 0 0 0 1 is a rotation");
     expectMetaRejected(kMetaU8 + "BinaryDataByteOrderMSB = maybe\nElementDataFile = LOCAL\n", data,

@@ -106,6 +106,10 @@ TEST(NavigationDistanceField, RejectsMismatchedArguments) {
     EXPECT_THROW(euclideanDistanceMm(mask, {3, 3, 1}, glm::dvec3(1.0)), std::invalid_argument);
     EXPECT_THROW(euclideanDistanceMm(mask, {10, 1, 1}, {1.0, 0.0, 1.0}), std::invalid_argument);
     EXPECT_THROW(euclideanDistanceMm(mask, {10, 1, 0}, glm::dvec3(1.0)), std::invalid_argument);
+    // Squared spacings that underflow to 0 or overflow: NaN parabola intersections once ran the
+    // lower envelope's stack below its start.
+    EXPECT_THROW(euclideanDistanceMm(mask, {10, 1, 1}, {1e-170, 1.0, 1.0}), std::invalid_argument);
+    EXPECT_THROW(euclideanDistanceMm(mask, {10, 1, 1}, {1e160, 1.0, 1.0}), std::invalid_argument);
 }
 
 TEST(NavigationDistanceField, SamplesTrilinearlyAndIsZeroOutsideTheGrid) {

@@ -213,6 +213,9 @@ TEST_F(NavigationRecordedPath, RejectsEveryProblemWithItsPlace) {
     expectRejected(file(pose("0", "[0, 0]")), "poses[0].position: must be an array of 3 numbers");
     expectRejected(file(pose("0", "[0, null, 0]")), "poses[0].position[1]: must be a number");
     expectRejected(file(pose("0", "[0, 0, 1e400]")), "not valid JSON");
+    // Finite, but interpolating between them overflows (the camera came out non-finite).
+    expectRejected(file(ok + ", " + pose("1.7e308")), "poses[1].t: must be a number within +-1e9 s");
+    expectRejected(file(pose("0", "[0, 1e308, 0]")), "poses[0].position: must be numbers within +-1e9 mm");
     expectRejected(file(pose("0", "[0, 0, 0]", "[1, 0, 0]")),
                    "poses[0].orientation: must be an array of 4 numbers");
     expectRejected(file(pose("0", "[0, 0, 0]", "[0.5, 0, 0, 0]")),

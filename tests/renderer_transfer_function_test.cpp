@@ -29,6 +29,8 @@ TEST(TransferFunction, RejectsBadPointsWithTheirIndex) {
     }
     EXPECT_THROW(TransferFunction({{0, {0, 0, 0, 1.5f}}}), std::invalid_argument);
     EXPECT_THROW(TransferFunction({{std::nan(""), {0, 0, 0, 0}}}), std::invalid_argument);
+    // Finite, but the classified table's float range (and its width) would overflow.
+    EXPECT_THROW(TransferFunction({{-1e308, {0, 0, 0, 0}}, {1e308, {1, 1, 1, 1}}}), std::invalid_argument);
 }
 
 TEST(ClassifiedTable, OpacityCorrectionKeepsZeroAndOneExact) {

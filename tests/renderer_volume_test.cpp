@@ -22,6 +22,10 @@ TEST(Volume, RejectsBadSizesAndSpacing) {
     EXPECT_THROW(Volume(VoxelType::U8, {0, 1, 1}), std::invalid_argument);
     EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {0.0, 1.0, 1.0}), std::invalid_argument);
     EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {std::nan(""), 1.0, 1.0}), std::invalid_argument);
+    // Positive and finite, but squared distances in mm underflow or overflow a double.
+    EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {1e-170, 1.0, 1.0}), std::invalid_argument);
+    EXPECT_THROW(Volume(VoxelType::U8, {1, 1, 1}, {1.0, 1.0, 1e160}), std::invalid_argument);
+    EXPECT_NO_THROW(Volume(VoxelType::U8, {1, 1, 1}, {kMinSpacingMm, 1.0, kMaxSpacingMm}));
     const int64_t big = int64_t(1) << 22;
     EXPECT_THROW(Volume(VoxelType::F32, {big, big, big}), std::invalid_argument);  // overflow
     // An axis past 2^24 voxels cannot be addressed by float sample positions.
