@@ -9,6 +9,7 @@
 #include "navigation/centerline.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/image.h"
 #include "renderer/verify.h"
 
 #include <CLI/CLI.hpp>
@@ -38,7 +39,7 @@ using nlohmann::json;
 
 void writeFileAtomic(const std::string& path, const std::string& content) {
     const fs::path p(path);
-    const fs::path tmp = p.parent_path() / ("." + p.filename().string() + ".tmp" + std::to_string(::getpid()));
+    const fs::path tmp = temporaryBeside(p);
     {
         std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
         out << content;
@@ -60,9 +61,10 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
 namespace {
 
 // Fails before long work when an output could not be written at its end: its folder is
-// missing or not writable, a folder is in its place, or (images) no writer handles its
-// extension. An empty path is an output not asked for. Commands with two outputs check both
-// first, so the second cannot fail after the first replaced an existing file.
+// missing or not writable, a folder is in its place, its name is too long for the file system,
+// or (images) no writer handles its extension. An empty path is an output not asked for.
+// Commands with two outputs check both first, so the second cannot fail after the first
+// replaced an existing file.
 void checkOutput(const std::string& path, bool image) {
     if (path.empty()) return;
     const fs::path p(path);
@@ -72,8 +74,11 @@ void checkOutput(const std::string& path, bool image) {
         throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() + "' does not exist");
     }
     if (fs::is_directory(p, ec)) throw std::runtime_error(path + ": cannot write here: it is a folder");
+    if (p.filename().string().size() > 255) {
+        throw std::runtime_error(path + ": cannot write here: the name is longer than 255 bytes");
+    }
     // The save's temporary file goes into the folder: try one (permissions, a read-only mount).
-    const fs::path probe = dir / (".leapscope-probe." + std::to_string(::getpid()));
+    const fs::path probe = temporaryBeside(p);
     const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
     if (fd < 0) {
         throw std::runtime_error(path + ": cannot write in folder '" + dir.string() +

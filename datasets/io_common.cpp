@@ -1,10 +1,11 @@
 #include "datasets/io_common.h"
 
+#include "renderer/image.h"  // temporaryBeside()
+
 #include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -414,10 +415,7 @@ void flipAxes(Volume& volume, const glm::bvec3& flip) {
 }
 
 AtomicFile::AtomicFile(fs::path target) : target_(std::move(target)) {
-    static std::atomic<uint64_t> counter{0};
-    const std::string name = std::string(".") + target_.filename().string() + ".tmp." +
-                             std::to_string(::getpid()) + "." + std::to_string(counter++);
-    temp_ = target_.parent_path() / name;
+    temp_ = temporaryBeside(target_);
     // "x": fail rather than reuse a file someone else is writing.
     f_ = std::fopen(temp_.c_str(), "wbx");
     if (!f_) {

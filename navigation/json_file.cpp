@@ -1,8 +1,9 @@
 #include "navigation/json_file.h"
 
+#include "renderer/image.h"  // temporaryBeside()
+
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -42,9 +43,7 @@ Json readJsonFile(const fs::path& file) {
 }
 
 void writeFileAtomic(const fs::path& file, std::string_view text) {
-    static std::atomic<unsigned> counter{0};
-    fs::path temp = file;
-    temp += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+    const fs::path temp = temporaryBeside(file);
     std::FILE* f = std::fopen(temp.c_str(), "wb");
     if (!f)
         fail(file, "", std::string("cannot create ") + temp.string() + ": " + std::strerror(errno));

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -21,6 +22,16 @@ auto createWriter(const std::filesystem::path& path) {
 }
 }  // namespace
 
+std::filesystem::path temporaryBeside(const std::filesystem::path& target, const std::string& suffix) {
+    static std::atomic<uint64_t> counter{0};
+    const std::string tag = ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + suffix;
+    constexpr size_t kMaxName = 255;  // bytes, NAME_MAX on Linux file systems
+    std::string name = target.filename().string();
+    const size_t room = kMaxName - 1 - tag.size();  // "." + name + tag
+    if (name.size() > room) name.resize(room);
+    return target.parent_path() / ("." + name + tag);
+}
+
 void checkImageWriter(const std::filesystem::path& path) { createWriter(path); }
 
 void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3 background) {
@@ -37,12 +48,7 @@ void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3
         }
     }
     // Same folder, same extension (OpenImageIO picks the format from it), unique per process.
-    // (Appended piece by piece: GCC 12 warns falsely, -Wrestrict, about "." + std::string&&.)
-    std::string tmpName = ".";
-    tmpName += path.stem().string();
-    tmpName += ".tmp" + std::to_string(::getpid());
-    tmpName += path.extension().string();
-    const fs::path tmp = path.parent_path() / tmpName;
+    const fs::path tmp = temporaryBeside(path, path.extension().string());
     auto out = createWriter(path);
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
     if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) ||

@@ -5,6 +5,7 @@
 #include <glm/vec4.hpp>
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace leapscope {
@@ -28,6 +29,13 @@ struct Image {
 // Throws std::runtime_error naming the file on failure.
 void writeImage(const Image& image, const std::filesystem::path& path,
                 glm::vec3 background = glm::vec3(0.0f));
+
+// A fresh name for the temporary file of an atomic save of `target`: in the same folder (so the
+// rename cannot cross file systems), hidden, unique in this process and among processes, ending
+// in `suffix` (an image writer picks its format from it). The target's name is kept as far as
+// the file system's 255-byte name limit allows, so a target of any valid name can be saved.
+std::filesystem::path temporaryBeside(const std::filesystem::path& target,
+                                      const std::string& suffix = ".tmp");
 
 // Throws writeImage()'s std::runtime_error when no writer handles the path's extension, so
 // commands that work long before they write can fail first.

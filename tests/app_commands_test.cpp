@@ -303,6 +303,25 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     EXPECT_FALSE(fs::exists(dir_ / "scan.mhd"));
 }
 
+// Names up to the file system's 255 bytes: the temporary files of the atomic saves must fit too.
+TEST_F(Commands, OutputsWithTheLongestNamesAreWritten) {
+    const fs::path png = dir_ / (std::string(251, 'a') + ".png"), json = dir_ / (std::string(250, 'b') + ".json");
+    const fs::path vol = dir_ / (std::string(244, 'c') + ".nhdr");  // and .truth.json beside it
+    EXPECT_EQ(run({"render", "--scene", ballScene().string(), "--out", png.string(), "--stats", json.string()}).code,
+              kExitOk);
+    const Result r = run({"make-colon", "--out", vol.string(), "--raw", "--dims", "64", "64", "48",
+                          "--spacing", "3", "3", "3"});
+    EXPECT_EQ(r.code, kExitOk) << r.err;
+    for (const fs::path& f : {png, json, vol}) EXPECT_TRUE(fs::exists(f)) << f.filename().string().size();
+    // One character more and the truth file's name is too long: refused before generating.
+    const Result longer = run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
+    EXPECT_EQ(longer.code, kExitBadInput);
+    EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos) << longer.err;
+    int hidden = 0;
+    for (const auto& e : fs::directory_iterator(dir_)) hidden += e.path().filename().string()[0] == '.';
+    EXPECT_EQ(hidden, 0) << "temporary files left behind";
+}
+
 TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
     const std::string scene = ballScene().string(), out = (dir_ / "x.png").string();
     const std::vector<std::vector<std::string>> cases = {
