@@ -206,16 +206,21 @@ void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file) {
         std::snprintf(label, sizeof label, "%s (mean %.1f)", leapModeName(m.mode), m.mean());
         s.label = label;
         s.colour = colour(m.mode);
-        for (size_t f = 0; f < m.frameMs.size(); ++f) s.points.push_back({double(f + 1), m.frameMs[f]});
+        for (size_t f = 0; f < m.frameMs.size(); ++f) {
+            s.points.push_back({double(f + 1), m.frameMs[f]});
+        }
         series.push_back(s);
         if (m.mode == LeapMode::Buffer) {
             PlotSeries search;
-            const double mean = std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();
+            const double mean =
+                std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();
             std::snprintf(label, sizeof label, "buffer's search (%.0f%%)", 100.0 * mean / m.mean());
             search.label = label;
             search.colour = colour(m.mode);
             search.dashed = true;
-            for (size_t f = 0; f < m.leapMs.size(); ++f) search.points.push_back({double(f + 1), m.leapMs[f]});
+            for (size_t f = 0; f < m.leapMs.size(); ++f) {
+                search.points.push_back({double(f + 1), m.leapMs[f]});
+            }
             series.push_back(search);
         }
     }
@@ -225,8 +230,8 @@ void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file) {
     PlotAxes axes;
     axes.xLog = axes.yLog = false;
     axes.yFromZero = true;
-    writePlot(file, {title, "view along the path", "ms per frame (median of " + std::to_string(r.repeat) + ")"},
-              series, axes);
+    const std::string yLabel = "ms per frame (median of " + std::to_string(r.repeat) + ")";
+    writePlot(file, {title, "view along the path", yLabel}, series, axes);
 }
 
 }  // namespace leapscope

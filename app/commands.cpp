@@ -71,9 +71,12 @@ void checkOutput(const std::string& path, bool image) {
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) {
-        throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() + "' does not exist");
+        throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() +
+                                 "' does not exist");
     }
-    if (fs::is_directory(p, ec)) throw std::runtime_error(path + ": cannot write here: it is a folder");
+    if (fs::is_directory(p, ec)) {
+        throw std::runtime_error(path + ": cannot write here: it is a folder");
+    }
     if (p.filename().string().size() > 255) {
         throw std::runtime_error(path + ": cannot write here: the name is longer than 255 bytes");
     }
@@ -361,7 +364,8 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
     for (double v : opt.stepsVoxels) {
         // Its reference step is a quarter of the finest: below 0.01 voxels it would take hours.
         if (!(v >= 0.01 && v <= 100.0)) {
-            throw CLI::ValidationError("--steps", "steps go from 0.01 to 100 voxels, got '" + steps + "'");
+            throw CLI::ValidationError("--steps",
+                                       "steps go from 0.01 to 100 voxels, got '" + steps + "'");
         }
     }
     opt.sizes = parseList<int>(sizes, "--sizes");

@@ -161,11 +161,12 @@ void writePlot(const std::filesystem::path& file, const PlotLabels& labels,
             OIIO::ImageBufAlgo::render_box(img, int(p.first) - 3, int(p.second) - 3,
                                            int(p.first) + 3, int(p.second) + 3, c, true);
         }
+        using OIIO::ImageBufAlgo::render_box;
         if (s.dashed) {  // two dashes
-            OIIO::ImageBufAlgo::render_box(img, right + 15, legendY - 7, right + 21, legendY - 5, c, true);
-            OIIO::ImageBufAlgo::render_box(img, right + 29, legendY - 7, right + 35, legendY - 5, c, true);
+            render_box(img, right + 15, legendY - 7, right + 21, legendY - 5, c, true);
+            render_box(img, right + 29, legendY - 7, right + 35, legendY - 5, c, true);
         } else {
-            OIIO::ImageBufAlgo::render_box(img, right + 15, legendY - 9, right + 35, legendY - 3, c, true);
+            render_box(img, right + 15, legendY - 9, right + 35, legendY - 3, c, true);
         }
         text(right + 42, legendY, s.label, 15, OIIO::ImageBufAlgo::TextAlignX::Left);
         legendY += 24;

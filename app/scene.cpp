@@ -70,9 +70,10 @@ public:
         if (!has(key)) return fallback;
         const json& v = j_.at(key);
         if (!v.is_number_integer()) failKey(key, "must be an integer");
-        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max())) {
-            failKey(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                             std::to_string(v.get<uint64_t>()));
+        constexpr uint64_t kMaxInt64 = uint64_t(std::numeric_limits<int64_t>::max());
+        if (v.is_number_unsigned() && v.get<uint64_t>() > kMaxInt64) {
+            failKey(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                             "], got " + std::to_string(v.get<uint64_t>()));
         }
         const int64_t x = v.get<int64_t>();
         if (x < lo || x > hi) {

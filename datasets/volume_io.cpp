@@ -38,8 +38,9 @@ std::filesystem::path detachedDataFile(const std::filesystem::path& file,
                                        const VolumeSaveOptions& options) {
     const std::string ext = detail::toLower(file.extension().string());
     const std::string stem = file.stem().string();
-    if (ext == ".nhdr") return file.parent_path() / (stem + (options.compress ? ".raw.gz" : ".raw"));
-    if (ext == ".mhd") return file.parent_path() / (stem + (options.compress ? ".zraw" : ".raw"));
+    const std::filesystem::path dir = file.parent_path();
+    if (ext == ".nhdr") return dir / (stem + (options.compress ? ".raw.gz" : ".raw"));
+    if (ext == ".mhd") return dir / (stem + (options.compress ? ".zraw" : ".raw"));
     return {};
 }
 

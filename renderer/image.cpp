@@ -22,9 +22,11 @@ auto createWriter(const std::filesystem::path& path) {
 }
 }  // namespace
 
-std::filesystem::path temporaryBeside(const std::filesystem::path& target, const std::string& suffix) {
+std::filesystem::path temporaryBeside(const std::filesystem::path& target,
+                                      const std::string& suffix) {
     static std::atomic<uint64_t> counter{0};
-    const std::string tag = ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + suffix;
+    const std::string tag =
+        ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + suffix;
     constexpr size_t kMaxName = 255;  // bytes, NAME_MAX on Linux file systems
     std::string name = target.filename().string();
     const size_t room = kMaxName - 1 - tag.size();  // "." + name + tag
@@ -47,7 +49,7 @@ void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3
             rgb[3 * i + c] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
         }
     }
-    // Same folder, same extension (OpenImageIO picks the format from it), unique per process.
+    // Same folder, same extension (OpenImageIO picks the format from it).
     const fs::path tmp = temporaryBeside(path, path.extension().string());
     auto out = createWriter(path);
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
