@@ -92,6 +92,10 @@ void checkOutput(const std::string& path, bool image) {
     if (image) checkImageWriter(p);
 }
 
+void sayNotes(const Scene& s, std::ostream& err) {
+    for (const std::string& n : s.notes) err << "leapscope: note: " << n << "\n";
+}
+
 // A number in [lo, hi]. CLI11's Range and PositiveNumber let NaN through (every comparison
 // with it is false), and a step of 1e-7 mm would take a render days.
 CLI::Validator numberIn(double lo, double hi) {
@@ -208,9 +212,12 @@ struct SceneOptions {
     }
 
     Scene load(std::ostream& err) const {
-        Progress progress(err, "preparing the synthetic colon");
-        Scene s = scene.empty() ? defaultColonScene(progress.callback())
-                                : loadScene(scene, progress.callback());
+        Scene s = [&] {
+            Progress progress(err, "preparing the synthetic colon");
+            return scene.empty() ? defaultColonScene(progress.callback())
+                                 : loadScene(scene, progress.callback());
+        }();
+        sayNotes(s, err);
         if (!size.empty()) {
             int w = 0, h = 0;
             char x = 0;
@@ -467,9 +474,12 @@ int cmdFly(const FlyCommandOptions& o, std::ostream& out, std::ostream& err) {
             s.settings.stepMm = 0.5 * std::min({sp.x, sp.y, sp.z});
             s.settings.shading = true;
         } else {
-            Progress progress(e, "preparing the synthetic colon");
-            s = o.scene.empty() ? defaultColonScene(progress.callback())
-                                : loadScene(o.scene, progress.callback());
+            {
+                Progress progress(e, "preparing the synthetic colon");
+                s = o.scene.empty() ? defaultColonScene(progress.callback())
+                                    : loadScene(o.scene, progress.callback());
+            }
+            sayNotes(s, e);
         }
         if (o.step > 0.0) s.settings.stepMm = o.step;
         if (!o.shading.empty()) s.settings.shading = o.shading == "on";

@@ -16,6 +16,11 @@ namespace leapscope {
 
 namespace {
 
+std::string colonCacheNote(const std::string& problem) {
+    return "the colon was generated in memory and will be generated again next time: the cache "
+           "could not be written (" + problem + "; set LEAPSCOPE_CACHE_DIR to a writable folder)";
+}
+
 using nlohmann::json;
 
 // A JSON object being read, with the path of keys that led to it for error messages.
@@ -161,7 +166,9 @@ void readVolume(const Reader& r, const std::filesystem::path& sceneFile, Scene& 
         p.seed = static_cast<uint64_t>(r.integer("seed", 0, int64_t(1) << 62, 1));
         p.dims = dimsOf(r, "dims", p.dims);
         p.spacing = spacingOf(r, p.spacing);
-        SyntheticColon colon = loadCachedColon(p, progress);
+        std::string cacheProblem;
+        SyntheticColon colon = loadCachedColon(p, progress, &cacheProblem);
+        if (!cacheProblem.empty()) scene.notes.push_back(colonCacheNote(cacheProblem));
         scene.volume = std::move(colon.volume);
         scene.truth = std::move(colon.truth);
     } else if (g == "sphere") {
@@ -355,7 +362,9 @@ Camera cameraOnCenterline(const std::vector<glm::dvec3>& c, double fraction, dou
 Scene defaultColonScene(const ProgressCallback& progress) {
     Scene s;
     const ColonParams p;  // the default size: 512 x 512 x 361 at 0.7 mm
-    SyntheticColon colon = loadCachedColon(p, progress);
+    std::string cacheProblem;
+    SyntheticColon colon = loadCachedColon(p, progress, &cacheProblem);
+    if (!cacheProblem.empty()) s.notes.push_back(colonCacheNote(cacheProblem));
     s.volume = std::move(colon.volume);
     s.truth = std::move(colon.truth);
     s.volumeDescription = "built-in synthetic colon (seed 1, 512x512x361 at 0.7 mm)";

@@ -25,6 +25,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace leapscope {
 
@@ -41,6 +42,9 @@ struct Scene {
     Camera camera;
     int width = 512, height = 512;
     RenderSettings settings;
+    // What the user should hear about the loading, e.g. that the colon cache could not be
+    // written (so the next run generates the colon again).
+    std::vector<std::string> notes;
 };
 
 // The transfer-function presets a scene may name: "colon" (CT colonography: air clear, the

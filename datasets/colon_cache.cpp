@@ -36,17 +36,25 @@ CachePaths cachePaths(const ColonParams& params) {
     return {nrrd, colonTruthPath(nrrd)};
 }
 
-// Generates and saves; returns the colon so a caller that wants it need not reload it.
-SyntheticColon generateAndSave(const ColonParams& params, const CachePaths& paths,
-                               const ProgressCallback& progress) {
+SyntheticColon generate(const ColonParams& params, const ProgressCallback& progress) {
     ProgressCallback scaled;
     if (progress) scaled = [&](double f) { progress(kGenerateShare * f); };
-    SyntheticColon colon = generateColon(params, scaled);
+    return generateColon(params, scaled);
+}
+
+void save(const SyntheticColon& colon, const CachePaths& paths) {
     writeColonTruthJson(colon.truth, paths.truth);
     VolumeSaveOptions options;
     options.compress = true;
     options.compressionLevel = kCacheCompressionLevel;
     saveNrrd(colon.volume, paths.nrrd, options);
+}
+
+// Generates and saves; returns the colon so a caller that wants it need not reload it.
+SyntheticColon generateAndSave(const ColonParams& params, const CachePaths& paths,
+                               const ProgressCallback& progress) {
+    SyntheticColon colon = generate(params, progress);
+    save(colon, paths);
     if (progress) progress(1.0);
     return colon;
 }
@@ -89,8 +97,17 @@ fs::path cachedColon(const ColonParams& params, const ProgressCallback& progress
     return paths.nrrd;
 }
 
-SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback& progress) {
-    const CachePaths paths = cachePaths(params);
+SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback& progress,
+                               std::string* cacheProblem) {
+    CachePaths paths;
+    try {
+        paths = cachePaths(params);
+    } catch (const std::runtime_error& e) {  // no folder, or it cannot be created
+        SyntheticColon colon = generate(params, progress);
+        if (cacheProblem) *cacheProblem = e.what();
+        if (progress) progress(1.0);
+        return colon;
+    }
     if (cached(paths)) {
         try {
             SyntheticColon colon{loadNrrd(paths.nrrd), readColonTruthJson(paths.truth)};
@@ -103,7 +120,14 @@ SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback
             // Damaged or foreign files under our name: replace them below.
         }
     }
-    return generateAndSave(params, paths, progress);
+    SyntheticColon colon = generate(params, progress);
+    try {
+        save(colon, paths);
+    } catch (const std::runtime_error& e) {  // a read-only folder, a full disk: use it unsaved
+        if (cacheProblem) *cacheProblem = e.what();
+    }
+    if (progress) progress(1.0);
+    return colon;
 }
 
 }  // namespace leapscope

@@ -28,8 +28,11 @@ std::filesystem::path cachedColon(const ColonParams& params,
                                   const ProgressCallback& progress = ProgressCallback());
 
 // The colon and its truth, from the cache (generated on first use). A cached pair that fails to
-// load or does not match the parameters is regenerated.
+// load or does not match the parameters is regenerated. When the cache cannot be written (no
+// cache folder, a read-only one, a full disk), the colon is generated in memory all the same and
+// `cacheProblem`, when given, says why it will be generated again next time.
 SyntheticColon loadCachedColon(const ColonParams& params,
-                               const ProgressCallback& progress = ProgressCallback());
+                               const ProgressCallback& progress = ProgressCallback(),
+                               std::string* cacheProblem = nullptr);
 
 }  // namespace leapscope

@@ -439,5 +439,22 @@ TEST(DatasetsColonCache, ReplacesADamagedCachedFile) {
     EXPECT_TRUE(sameBytes(loadVolume(nrrd), colon.volume));
 }
 
+// A cache that cannot be written (no folder can be made there, or a file stands where the
+// folder should be) still gives the colon, generated in memory, and says why.
+TEST(DatasetsColonCache, UnwritableCacheStillGivesTheColonAndSaysWhy) {
+    const ColonParams params{7, {96, 96, 72}, glm::dvec3(2.5)};
+    const SyntheticColon fresh = generateColon(params);
+    const fs::path file = testDir() / "a-file";
+    std::ofstream(file) << "not a folder";
+    for (const std::string& dir : {std::string("/proc/leapscope-cache"), (file / "cache").string()}) {
+        ScopedEnv env("LEAPSCOPE_CACHE_DIR", dir.c_str());
+        std::string problem;
+        const SyntheticColon colon = loadCachedColon(params, {}, &problem);
+        EXPECT_TRUE(sameBytes(colon.volume, fresh.volume)) << dir;
+        EXPECT_NE(problem.find(dir), std::string::npos) << problem;
+        EXPECT_THROW(cachedColon(params), VolumeFileError) << dir;  // it promises a file
+    }
+}
+
 }  // namespace
 }  // namespace leapscope
