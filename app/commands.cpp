@@ -402,6 +402,13 @@ int cmdCenterline(const SceneOptions& so, const std::string& outPath, std::ostre
         Progress progress(err, "extracting the centreline");
         line = extractCenterline(s.volume, CenterlineSettings{}, progress.callback());
     }
+    // The library returns a one-voxel lumen's centreline of 0 mm; as a file it is of no use.
+    const glm::dvec3 sp = s.volume.spacing();
+    if (polylineLengthMm(line) < std::min({sp.x, sp.y, sp.z})) {
+        throw std::runtime_error(s.volumeDescription + ": the largest enclosed air region is "
+                                 "shorter than a voxel, so there is no centreline to follow (is "
+                                 "it a CT volume in Hounsfield units, with air inside?)");
+    }
     writeCenterlineJson(line, outPath);
     out << "wrote " << outPath << ": " << line.size() << " points, " << polylineLengthMm(line)
         << " mm\n";

@@ -11,6 +11,7 @@
 
 #include <sys/stat.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -408,6 +409,24 @@ TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("points"), std::string::npos);
     EXPECT_TRUE(fs::exists(dir_ / "line.json"));
+}
+
+// One air voxel inside tissue: the library's centreline is one point, 0 mm; the command says
+// there is nothing to follow instead of writing it.
+TEST_F(Commands, CenterlineOfAVolumeWithoutALumenIsRefused) {
+    std::string voxels(5 * 5 * 5 * 2, '\0');  // i16, 0 HU
+    const int16_t air = -1000;
+    std::memcpy(&voxels[(2 * 25 + 2 * 5 + 2) * 2], &air, 2);
+    write("dot.nrrd", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 5 5\nendian: little\n"
+                      "encoding: raw\n\n" + voxels);
+    const fs::path scene = write("dot.json", R"({"volume": {"file": "dot.nrrd"},
+        "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
+    const fs::path line = dir_ / "line.json";
+    const Result r = run({"centerline", "--scene", scene.string(), "--out", line.string()});
+    EXPECT_EQ(r.code, kExitBadInput);
+    EXPECT_NE(r.err.find("dot.nrrd: the largest enclosed air region is shorter than a voxel"),
+              std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(line));
 }
 
 TEST(Scene, CameraOnCenterlineLooksAlongIt) {
