@@ -517,6 +517,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
                  "fly-through window on the built-in synthetic colon (leapscope fly).",
                  "leapscope"};
     app.require_subcommand(1);
+    app.set_help_all_flag("--help-all", "Print this help and every command's options, then exit");
     app.footer("Run 'leapscope COMMAND --help' for a command's options.\n");
 
     FlyCommandOptions fo;
@@ -641,6 +642,20 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     const bool optionFirst = !args.empty() && args[0].size() > 1 && args[0][0] == '-' &&
                              args[0] != "-h" && args[0] != "--help" && args[0] != "--help-all";
     if (args.empty() || optionFirst) argv.push_back("fly");
+    if (!args.empty() && !optionFirst && args[0][0] != '-') {
+        // CLI11 would only say "A subcommand is required": name the word and the commands.
+        std::string names;
+        bool known = false;
+        for (const CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; })) {
+            known = known || c->get_name() == args[0];
+            names += (names.empty() ? "" : ", ") + c->get_name();
+        }
+        if (!known) {
+            err << "leapscope: unknown command '" << args[0] << "' (the commands: " << names
+                << ")\nRun 'leapscope --help' for what they do.\n";
+            return kExitBadInput;
+        }
+    }
     for (const std::string& a : args) argv.push_back(a.c_str());
     try {
         app.parse(static_cast<int>(argv.size()), argv.data());

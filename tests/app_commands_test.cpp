@@ -68,7 +68,10 @@ TEST_F(Commands, HelpListsTheCommandsAndExitsZero) {
 }
 
 TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
-    EXPECT_EQ(run({"fly-to-the-moon"}).code, kExitBadInput);
+    const Result unknown = run({"fly-to-the-moon"});
+    EXPECT_EQ(unknown.code, kExitBadInput);
+    EXPECT_NE(unknown.err.find("unknown command 'fly-to-the-moon' (the commands: fly, render"),
+              std::string::npos) << unknown.err;
     const Result r = run({"render", "--out", (dir_ / "x.png").string(), "--leap", "fast"});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("--leap"), std::string::npos) << r.err;
