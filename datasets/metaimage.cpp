@@ -51,16 +51,26 @@ class Fields {
         const auto it = values_.find(toLower(key));
         return it == values_.end() ? nullptr : &it->second;
     }
-    // The first of several synonyms that is present.
-    const std::string* findAny(std::initializer_list<const char*> keys,
+    // The first of several synonyms that is present. Two present with different values are
+    // an error: which one a reader takes differs between readers.
+    const std::string* findAny(const fs::path& file, std::initializer_list<const char*> keys,
                                const char** found = nullptr) const {
+        const std::string* first = nullptr;
+        const char* firstKey = nullptr;
         for (const char* k : keys) {
-            if (const std::string* v = find(k)) {
-                if (found) *found = k;
-                return v;
+            const std::string* v = find(k);
+            if (!v) continue;
+            if (!first) {
+                first = v;
+                firstKey = k;
+            } else if (*v != *first) {
+                fail(file, std::string("fields '") + firstKey + "' and '" + k +
+                               "' mean the same but differ (" + quoteForMessage(*first) + ", " +
+                               quoteForMessage(*v) + "): give one");
             }
         }
-        return nullptr;
+        if (first && found) *found = firstKey;
+        return first;
     }
     const std::string& require(const fs::path& file, const char* key) const {
         const std::string* v = find(key);
@@ -108,6 +118,17 @@ Volume loadMetaImage(const fs::path& file) {
         if (!h.wholeFile) fail(file, "no ElementDataFile field within the first 1 MiB");
         fail(file, "required field 'ElementDataFile' is missing");
     }
+    // MetaImage readers stop at ElementDataFile: in a detached header, a field after it would be
+    // silently ignored (a spacing, say), so it is refused. After LOCAL the data follow.
+    if (toLower(*fields.find("ElementDataFile")) != "local") {
+        while (cursor.next(line, h.wholeFile)) {
+            if (trim(line).empty()) continue;
+            fail(file, "line " + std::to_string(cursor.lineNumber()) + " " +
+                           quoteForMessage(line) +
+                           " follows ElementDataFile, where MetaImage readers stop reading: "
+                           "move it before ElementDataFile");
+        }
+    }
 
     if (const std::string* ot = fields.find("ObjectType"); ot && toLower(*ot) != "image") {
         fail(file, "ObjectType " + quoteForMessage(*ot) +
@@ -142,13 +163,15 @@ Volume loadMetaImage(const fs::path& file) {
     // Geometry. TransformMatrix may only flip axes: Volume is axis-aligned.
     const char* spacingKey = "ElementSpacing";
     glm::dvec3 spacing(1.0);
-    if (const std::string* s = fields.findAny({"ElementSpacing", "ElementSize"}, &spacingKey)) {
-        spacing = parseVec3(file, spacingKey, *s);
-    }
+    // ElementSize (a voxel's extent) stands in for a missing ElementSpacing; with both, the
+    // spacing is the spacing (they differ legitimately when voxels leave gaps).
+    const std::string* s = fields.find("ElementSpacing");
+    if (!s && (s = fields.find("ElementSize"))) spacingKey = "ElementSize";
+    if (s) spacing = parseVec3(file, spacingKey, *s);
     checkSpacing(file, spacingKey, spacing);
     glm::dvec3 origin(0.0);
     const char* originKey = "Offset";
-    if (const std::string* o = fields.findAny({"Offset", "Origin", "Position"}, &originKey)) {
+    if (const std::string* o = fields.findAny(file, {"Offset", "Origin", "Position"}, &originKey)) {
         origin = parseVec3(file, originKey, *o);
         for (int a = 0; a < 3; ++a) {
             if (!std::isfinite(origin[a])) fail(file, std::string(originKey) + " is not finite");
@@ -157,7 +180,7 @@ Volume loadMetaImage(const fs::path& file) {
     glm::bvec3 flip(false);
     const char* matrixKey = "TransformMatrix";
     if (const std::string* m =
-            fields.findAny({"TransformMatrix", "Rotation", "Orientation"}, &matrixKey)) {
+            fields.findAny(file, {"TransformMatrix", "Rotation", "Orientation"}, &matrixKey)) {
         const auto v = parseDoubles(file, matrixKey, *m, 9);
         for (int r = 0; r < 3; ++r) {
             for (int c = 0; c < 3; ++c) {
@@ -179,7 +202,7 @@ Volume loadMetaImage(const fs::path& file) {
     const bool msb = [&] {
         const char* key = "BinaryDataByteOrderMSB";
         const std::string* v =
-            fields.findAny({"BinaryDataByteOrderMSB", "ElementByteOrderMSB"}, &key);
+            fields.findAny(file, {"BinaryDataByteOrderMSB", "ElementByteOrderMSB"}, &key);
         return v && parseBool(file, key, *v);
     }();
     layout.byteOrder = msb ? ByteOrder::Big : ByteOrder::Little;

@@ -301,6 +301,24 @@ TEST(DatasetsMetaImage, RejectsMissingFieldsAndMalformedLines) {
                        "line 2 'DimSize 2 2 2' is not 'Key = Value'");
     expectMetaRejected(kMetaU8 + "NDims = 3\nElementDataFile = LOCAL\n", "",
                        "field 'NDims' appears twice");
+    // Synonyms that disagree: readers differ in which one they take.
+    expectMetaRejected(kMetaU8 + "Offset = 0 0 0\nOrigin = 1 2 3\nElementDataFile = LOCAL\n",
+                       std::string(8, '\0'), "fields 'Offset' and 'Origin' mean the same but differ");
+    // A detached header's fields after ElementDataFile would be ignored (this spacing, say).
+    const fs::path dir = testDir();
+    writeFile(dir / "d.raw", std::string(8, '\0'));
+    writeFile(dir / "d.mhd", kMetaU8 + "ElementDataFile = d.raw\nElementSpacing = 2 2 2\n");
+    expectRejected(dir / "d.mhd", "line 6 'ElementSpacing = 2 2 2' follows ElementDataFile");
+}
+
+TEST(DatasetsMetaImage, AcceptsAgreeingSynonymsAndBothSpacingAndSize) {
+    const fs::path file = testDir() / "syn.mha";
+    writeFile(file, kMetaU8 + "Offset = 1 2 3\nOrigin = 1 2 3\nElementSpacing = 2 2 2\n"
+                              "ElementSize = 1.5 1.5 1.5\nElementDataFile = LOCAL\n" +
+                        std::string(8, '\0'));
+    const Volume v = loadVolume(file);
+    EXPECT_EQ(v.origin(), glm::dvec3(1, 2, 3));
+    EXPECT_EQ(v.spacing(), glm::dvec3(2.0));  // the spacing, not the voxel size
 }
 
 TEST(DatasetsMetaImage, RejectsTruncatedShortAndHugeData) {
