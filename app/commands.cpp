@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -283,9 +284,11 @@ int cmdMakeColon(const std::string& outPath, int64_t seed, const std::vector<int
     if (!dims.empty()) p.dims = {dims[0], dims[1], dims[2]};
     if (!spacing.empty()) p.spacing = {spacing[0], spacing[1], spacing[2]};
     const fs::path file(outPath);
-    const std::string ext = file.extension().string();
+    std::string ext = file.extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));  // as the loaders
     if (ext != ".nrrd" && ext != ".nhdr" && ext != ".mhd" && ext != ".mha") {
-        throw CLI::ValidationError("--out", "'" + outPath + "' must end in .nrrd, .mhd or .mha");
+        throw CLI::ValidationError("--out",
+                                   "'" + outPath + "' must end in .nrrd, .nhdr, .mhd or .mha");
     }
     VolumeSaveOptions opt;
     opt.compress = gzip;
@@ -572,7 +575,7 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     std::vector<double> spacing;
     bool gzip = true;
     auto* mk = app.add_subcommand("make-colon", "Write the synthetic colon and its ground truth");
-    mk->add_option("--out", colonOut, "Volume file (.nrrd, .mhd or .mha); NAME.truth.json beside it")
+    mk->add_option("--out", colonOut, "Volume file (.nrrd, .nhdr, .mhd or .mha); NAME.truth.json beside it")
         ->required();
     mk->add_option("--seed", seed, "Random seed (default 1)")
         ->check(CLI::Range(int64_t(0), int64_t(1) << 62));  // as a scene's "seed"
