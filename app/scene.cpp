@@ -6,6 +6,7 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -308,8 +309,22 @@ Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progr
     std::ifstream in(file);
     if (!in) throw SceneError(f + ": cannot open the scene file");
     json j;
+    // JSON lets a key repeat (the last one wins); in a scene that is a mistake to report.
+    std::vector<std::vector<std::string>> keys;  // per open object
+    const json::parser_callback_t noRepeats = [&](int, json::parse_event_t event, json& parsed) {
+        if (event == json::parse_event_t::object_start) keys.emplace_back();
+        if (event == json::parse_event_t::object_end) keys.pop_back();
+        if (event == json::parse_event_t::key) {
+            const std::string& key = parsed.get_ref<const std::string&>();
+            if (std::find(keys.back().begin(), keys.back().end(), key) != keys.back().end()) {
+                throw SceneError(f + ": key \"" + key + "\" appears twice in one object");
+            }
+            keys.back().push_back(key);
+        }
+        return true;
+    };
     try {
-        j = json::parse(in);
+        j = json::parse(in, noRepeats);
     } catch (const json::exception& e) {  // syntax, and numbers beyond double (1e400)
         throw SceneError(f + ": not valid JSON: " + e.what());
     }

@@ -363,8 +363,11 @@ TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
         text.replace(text.find("[0, 0, 0, 0, 0]"), 15, "[-1e308, 0, 0, 0, 0]");
         std::ofstream(dir_ / "wide.json") << text;
     }
+    const fs::path dup = write("dup.json", R"({"volume": {"generator": "sphere"},
+        "image": {"width": 8, "height": 8, "width": 16}})");
     const std::pair<fs::path, std::string> cases[] = {
         {huge, "not valid JSON"},
+        {dup, "key \"width\" appears twice in one object"},
         {fifo, "not a regular file"},
         {dir_ / "wide.json", "within +-1e30"},
     };
