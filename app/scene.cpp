@@ -168,7 +168,12 @@ void readVolume(const Reader& r, const std::filesystem::path& sceneFile, Scene& 
         p.dims = dimsOf(r, "dims", p.dims);
         p.spacing = spacingOf(r, p.spacing);
         std::string cacheProblem;
-        SyntheticColon colon = loadCachedColon(p, progress, &cacheProblem);
+        SyntheticColon colon;
+        try {
+            colon = loadCachedColon(p, progress, &cacheProblem);
+        } catch (const std::invalid_argument& e) {  // e.g. the extent; name the scene and key
+            r.fail(e.what());
+        }
         if (!cacheProblem.empty()) scene.notes.push_back(colonCacheNote(cacheProblem));
         scene.volume = std::move(colon.volume);
         scene.truth = std::move(colon.truth);
