@@ -575,7 +575,8 @@ int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std:
     std::vector<double> spacing;
     bool gzip = true;
     auto* mk = app.add_subcommand("make-colon", "Write the synthetic colon and its ground truth");
-    mk->add_option("--out", colonOut, "Volume file (.nrrd, .nhdr, .mhd or .mha); NAME.truth.json beside it")
+    mk->add_option("--out", colonOut,
+                   "Volume file (.nrrd, .nhdr, .mhd or .mha); NAME.truth.json beside it")
         ->required();
     mk->add_option("--seed", seed, "Random seed (default 1)")
         ->check(CLI::Range(int64_t(0), int64_t(1) << 62));  // as a scene's "seed"
