@@ -299,7 +299,11 @@ int cmdMakeColon(const std::string& outPath, int64_t seed, const std::vector<int
     checkVolumeSave(file, opt);
     SyntheticColon colon = [&] {
         Progress progress(err, "generating the synthetic colon");
-        return generateColon(p, progress.callback());
+        try {
+            return generateColon(p, progress.callback());
+        } catch (const std::invalid_argument& e) {  // the extent: (dims - 1) x spacing
+            throw CLI::ValidationError("--dims, --spacing", e.what());
+        }
     }();
     saveVolume(colon.volume, file, opt);
     writeColonTruthJson(colon.truth, truth);
@@ -462,6 +466,7 @@ int cmdFly(const FlyCommandOptions& o, std::ostream& out, std::ostream& err) {
     if (!o.frames && !o.screenshot.empty()) {
         throw CLI::ValidationError("--screenshot", "needs --frames N (batch mode)");
     }
+    checkOutput(o.screenshot, true);
     f.builtInColon = o.scene.empty() && o.volume.empty();
     f.pathFile = o.path;
     f.frames = o.frames;

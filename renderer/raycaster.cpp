@@ -279,8 +279,8 @@ private:
     }
 };
 
-// kRayW doubles or 64-bit masks side by side (GCC vector extensions: one AVX-512 or AVX
-// register, or two SSE2 halves).
+// kRayW doubles or 64-bit masks side by side (GCC vector extensions: one AVX-512, AVX or
+// SSE2 register).
 typedef double Vd __attribute__((vector_size(8 * kRayW)));
 typedef int64_t Vm __attribute__((vector_size(8 * kRayW)));
 

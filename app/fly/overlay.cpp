@@ -15,7 +15,9 @@ namespace {
 const ImVec4 kRed(1.0f, 0.25f, 0.2f, 1.0f);
 const ImVec4 kGreen(0.4f, 1.0f, 0.4f, 1.0f);
 
-void statsPanel(const ViewSettings& view, const PilotState& pilot, const OverlayStatus& st) {
+}  // namespace
+
+void drawStats(const ViewSettings& view, const PilotState& pilot, const OverlayStatus& st) {
     ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_FirstUseEver);
     ImGui::SetNextWindowBgAlpha(0.55f);
     ImGui::Begin("leapscope", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
@@ -61,6 +63,8 @@ void statsPanel(const ViewSettings& view, const PilotState& pilot, const Overlay
     ImGui::TextDisabled("H or F1: keys");
     ImGui::End();
 }
+
+namespace {
 
 // The transfer function's points, editable. Returns true when a valid edit is ready.
 bool transferFunctionPanel(ViewSettings& view) {
@@ -115,7 +119,9 @@ bool transferFunctionPanel(ViewSettings& view) {
     return false;
 }
 
-bool settingsPanel(ViewSettings& view, PilotState& pilot) {
+}  // namespace
+
+bool drawSettings(ViewSettings& view, PilotState& pilot) {
     bool changed = false;
     ImGui::SetNextWindowPos(ImVec2(8, 260), ImGuiCond_FirstUseEver);
     ImGui::SetNextWindowBgAlpha(0.55f);
@@ -163,17 +169,9 @@ bool settingsPanel(ViewSettings& view, PilotState& pilot) {
     return changed;
 }
 
-}  // namespace
-
 const std::vector<const char*>& overlayPresetNames() {
     static const std::vector<const char*> names{"(scene / edited)", "colon", "bone"};
     return names;
-}
-
-bool drawSettings(ViewSettings& view, PilotState& pilot) { return settingsPanel(view, pilot); }
-
-void drawStats(const ViewSettings& view, const PilotState& pilot, const OverlayStatus& status) {
-    statsPanel(view, pilot, status);
 }
 
 void drawHelp(bool& open) {
