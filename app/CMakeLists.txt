@@ -13,9 +13,6 @@ target_link_libraries(leapscope_app_core
   PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer
   PRIVATE nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::OIIO)
 
-# Shipped data (the default recorded path) is read from the source tree.
-target_compile_definitions(leapscope_app_core PRIVATE LEAPSCOPE_DATA_DIR="${PROJECT_SOURCE_DIR}/datasets")
-
 # The fly-through's parts that need no window (numbered files, the render worker,
 # navigation set-up, the screenshot rule): unit-tested in leapscope_tests.
 add_library(leapscope_fly_core STATIC

@@ -74,14 +74,6 @@ std::vector<Camera> benchCameras(const RecordedPath& path, int frames) {
     return cams;
 }
 
-RecordedPath defaultColonPath(const Scene& colon) {
-    const std::filesystem::path shipped =
-        std::filesystem::path(LEAPSCOPE_DATA_DIR) / "paths" / "colon-default.path.json";
-    if (std::filesystem::exists(shipped)) return readRecordedPath(shipped);
-    if (!colon.truth) throw std::invalid_argument("the built-in colon has no centreline");
-    return defaultColonFlightPath(*colon.truth);
-}
-
 BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress) {
     BenchResult r;

@@ -51,10 +51,6 @@ struct BenchResult {
 std::vector<Camera> benchCameras(const Scene& scene, int frames);
 std::vector<Camera> benchCameras(const RecordedPath& path, int frames);
 
-// The recorded path shipped for the built-in colon (datasets/paths/colon-default.path.json),
-// or, when that file is not there, the same path made again from the colon's centreline.
-RecordedPath defaultColonPath(const Scene& builtInColon);
-
 BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress);
 

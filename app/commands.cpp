@@ -10,6 +10,7 @@
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/image.h"
+#include "renderer/util/atomic_file.h"
 #include "renderer/verify.h"
 
 #include <CLI/CLI.hpp>
@@ -38,27 +39,6 @@ namespace leapscope {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-void writeFileAtomic(const std::string& path, const std::string& content) {
-    const fs::path p(path);
-    const fs::path tmp = temporaryBeside(p);
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        out << content;
-        out.close();
-        if (!out) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            throw std::runtime_error(path + ": cannot write the file");
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, p, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        throw std::runtime_error(path + ": cannot write the file: " + ec.message());
-    }
-}
-
 namespace {
 
 // Fails before long work when an output could not be written at its end: its folder is
@@ -68,29 +48,8 @@ namespace {
 // replaced an existing file.
 void checkOutput(const std::string& path, bool image) {
     if (path.empty()) return;
-    const fs::path p(path);
-    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) {
-        throw std::runtime_error(path + ": cannot write here: folder '" + dir.string() +
-                                 "' does not exist");
-    }
-    if (fs::is_directory(p, ec)) {
-        throw std::runtime_error(path + ": cannot write here: it is a folder");
-    }
-    if (p.filename().string().size() > 255) {
-        throw std::runtime_error(path + ": cannot write here: the name is longer than 255 bytes");
-    }
-    // The save's temporary file goes into the folder: try one (permissions, a read-only mount).
-    const fs::path probe = temporaryBeside(p);
-    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
-    if (fd < 0) {
-        throw std::runtime_error(path + ": cannot write in folder '" + dir.string() +
-                                 "': " + std::strerror(errno));
-    }
-    ::close(fd);
-    fs::remove(probe, ec);
-    if (image) checkImageWriter(p);
+    checkWritable(path);
+    if (image) checkImageWriter(path);
 }
 
 void sayNotes(const Scene& s, std::ostream& err) {
@@ -327,7 +286,7 @@ int cmdBench(const SceneOptions& so, const std::string& pathFile, int frames, in
         cameras = benchCameras(readRecordedPath(pathFile), frames);
         views = "recorded path " + pathFile;
     } else if (so.scene.empty()) {
-        cameras = benchCameras(defaultColonPath(s), frames);
+        cameras = benchCameras(shippedColonPath(s.truth->centerlineMm), frames);
         views = "the built-in colon's default path (datasets/paths/colon-default.path.json)";
     } else {
         cameras = benchCameras(s, frames);
@@ -388,7 +347,7 @@ int cmdTradeoff(const SceneOptions& so, int frames, const std::string& steps, co
     }
     opt.referenceStepVoxels = *std::min_element(opt.stepsVoxels.begin(), opt.stepsVoxels.end()) / 4.0;
     Scene s = so.load(err);
-    const std::vector<Camera> cameras = so.scene.empty() ? benchCameras(defaultColonPath(s), frames)
+    const std::vector<Camera> cameras = so.scene.empty() ? benchCameras(shippedColonPath(s.truth->centerlineMm), frames)
                                                          : benchCameras(s, frames);
     const std::vector<TradeoffRow> rows = runTradeoff(s, cameras, opt, err);
     printTradeoff(rows, out);
@@ -430,7 +389,7 @@ int cmdCenterline(const SceneOptions& so, const std::string& outPath, std::ostre
 int cmdMakePath(const std::string& outPath, std::ostream& out, std::ostream& err) {
     checkOutput(outPath, false);
     const Scene s = SceneOptions{}.load(err);
-    const RecordedPath path = defaultColonFlightPath(*s.truth);
+    const RecordedPath path = defaultColonFlightPath(s.truth->centerlineMm);
     writeRecordedPath(path, outPath);
     out << "wrote " << outPath << ": " << path.poses.size() << " poses, " << path.durationSeconds()
         << " s through the built-in colon\n";

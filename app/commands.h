@@ -18,10 +18,6 @@ constexpr int kExitBadInput = 2;
 // Runs the command line (without the program name). Output goes to `out`, messages to `err`.
 int runCommandLine(const std::vector<std::string>& args, std::ostream& out, std::ostream& err);
 
-// Writes `content` to `path` atomically (temporary file in the same folder, then rename).
-// Throws std::runtime_error naming the file.
-void writeFileAtomic(const std::string& path, const std::string& content);
-
 // "Linux x86_64, <cpu model>, N hardware threads" for benchmark reports.
 std::string machineDescription();
 

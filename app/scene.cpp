@@ -288,22 +288,6 @@ void readRender(const Reader& r, RenderSettings& s) {
 
 }  // namespace
 
-TransferFunction transferFunctionPreset(const std::string& name) {
-    if (name == "colon") {
-        // Air (-1000 HU) clear; the air/mucosa boundary crosses -500..-200 HU and turns opaque
-        // and flesh-coloured; everything denser stays opaque.
-        return TransferFunction({{-1000, {0, 0, 0, 0}},
-                                 {-500, {0.9f, 0.6f, 0.5f, 0}},
-                                 {-200, {0.85f, 0.55f, 0.45f, 0.9f}},
-                                 {3000, {1, 1, 1, 1}}});
-    }
-    if (name == "bone") {
-        return TransferFunction({{-1000, {0, 0, 0, 0}}, {150, {0.9f, 0.85f, 0.75f, 0}},
-                                 {400, {0.95f, 0.9f, 0.8f, 0.8f}}, {3000, {1, 1, 1, 1}}});
-    }
-    throw std::invalid_argument("unknown preset '" + name + "' (choose colon or bone)");
-}
-
 Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress) {
     const std::string f = file.string();
     // A regular file only: a named pipe would block until something writes to it.

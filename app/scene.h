@@ -47,10 +47,6 @@ struct Scene {
     std::vector<std::string> notes;
 };
 
-// The transfer-function presets a scene may name: "colon" (CT colonography: air clear, the
-// mucosa opaque and flesh-coloured) and "bone".
-TransferFunction transferFunctionPreset(const std::string& name);
-
 // Reads and validates a scene file; generators run (and the colon is cached) as needed.
 Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress = {});
 

@@ -9,7 +9,7 @@
 // handful of segments instead of the whole course, and cells far from the colon are plain fat.
 #include "datasets/synthetic.h"
 
-#include "datasets/catmull_rom.h"
+#include "renderer/util/catmull_rom.h"
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>

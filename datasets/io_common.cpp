@@ -1,7 +1,5 @@
 #include "datasets/io_common.h"
 
-#include "renderer/image.h"  // temporaryBeside()
-
 #include <unistd.h>
 #include <zlib.h>
 
@@ -414,63 +412,7 @@ void flipAxes(Volume& volume, const glm::bvec3& flip) {
     }
 }
 
-AtomicFile::AtomicFile(fs::path target) : target_(std::move(target)) {
-    temp_ = temporaryBeside(target_);
-    // "x": fail rather than reuse a file someone else is writing.
-    f_ = std::fopen(temp_.c_str(), "wbx");
-    if (!f_) {
-        fail(target_,
-             std::string("cannot create a temporary file beside it: ") + std::strerror(errno));
-    }
-}
-
-AtomicFile::~AtomicFile() {
-    if (f_) std::fclose(f_);
-    if (!renamed_) {
-        std::error_code ec;
-        fs::remove(temp_, ec);
-    }
-}
-
-void AtomicFile::write(const void* data, size_t n) {
-    if (!f_) fail(target_, "write after close");
-    if (n > 0 && std::fwrite(data, 1, n, f_) != n) {
-        fail(target_, std::string("write failed: ") + std::strerror(errno));
-    }
-}
-
-void AtomicFile::close() {
-    if (!f_) return;
-    // Flush to the disk before the rename, so a crash cannot publish a file with holes.
-    const bool ok = std::fflush(f_) == 0 && ::fsync(::fileno(f_)) == 0;
-    const int err = errno;
-    const bool closed = std::fclose(f_) == 0;
-    f_ = nullptr;
-    if (!ok || !closed) fail(target_, std::string("write failed: ") + std::strerror(err));
-}
-
-void AtomicFile::rename() {
-    close();
-    std::error_code ec;
-    fs::rename(temp_, target_, ec);
-    if (ec) fail(target_, "cannot replace it: " + ec.message());
-    renamed_ = true;
-}
-
-void commitPair(AtomicFile& data, AtomicFile& header) {
-    data.close();
-    header.close();
-    data.rename();
-    try {
-        header.rename();
-    } catch (...) {
-        std::error_code ec;
-        fs::remove(data.target(), ec);
-        throw;
-    }
-}
-
-void writeVolumeData(AtomicFile& out, const Volume& volume, ByteOrder order, Stream stream,
+void writeVolumeData(StagedFile& out, const Volume& volume, ByteOrder order, Stream stream,
                      int level) {
     constexpr size_t kChunk = size_t(1) << 20;  // a multiple of every voxel size
     const size_t elem = voxelTypeSize(volume.type());

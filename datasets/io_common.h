@@ -1,9 +1,10 @@
 // Internal helpers shared by the NRRD and MetaImage readers and writers, the colon cache and the
-// truth JSON: header text parsing, safe data-file resolution, bounded data reading and atomic
-// file writing. Not part of the public API.
+// truth JSON: header text parsing, safe data-file resolution, bounded data reading and
+// compressed writing. Not part of the public API.
 #pragma once
 
 #include "datasets/volume_io.h"
+#include "renderer/util/atomic_file.h"
 
 #include <glm/vec3.hpp>
 
@@ -103,41 +104,9 @@ Volume readVolumeData(const fs::path& header, const DataLayout& layout, VoxelTyp
 // new first voxel).
 void flipAxes(Volume& volume, const glm::bvec3& flip);
 
-// A file written under a temporary name in the target's folder and renamed over the target by
-// commit(). Destroying it uncommitted removes the temporary file.
-class AtomicFile {
-  public:
-    explicit AtomicFile(fs::path target);
-    ~AtomicFile();
-    AtomicFile(const AtomicFile&) = delete;
-    AtomicFile& operator=(const AtomicFile&) = delete;
-
-    void write(const void* data, size_t n);
-    void write(std::string_view s) { write(s.data(), s.size()); }
-    // Flushes to disk and closes; then rename() publishes it. Split so that a header and its
-    // data file are both complete before either appears.
-    void close();
-    void rename();
-    void commit() {
-        close();
-        rename();
-    }
-    const fs::path& target() const { return target_; }
-
-  private:
-    fs::path target_;
-    fs::path temp_;
-    std::FILE* f_ = nullptr;
-    bool renamed_ = false;
-};
-
-// Publishes a detached pair: both complete on disk first, then the data file, then the header.
-// Should the header's rename fail, the data file is removed again rather than left orphaned.
-void commitPair(AtomicFile& data, AtomicFile& header);
-
 // Writes the voxels in the given byte order, raw or as a zlib (gzip=false) or gzip stream.
 enum class Stream { Raw, Zlib, Gzip };
-void writeVolumeData(AtomicFile& out, const Volume& volume, ByteOrder order, Stream stream,
+void writeVolumeData(StagedFile& out, const Volume& volume, ByteOrder order, Stream stream,
                      int level);
 
 }  // namespace leapscope::detail

@@ -249,7 +249,8 @@ Volume loadMetaImage(const fs::path& file) {
     return volume;
 }
 
-void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
+void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options,
+                   OutputSet& outputs) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
     const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
     const bool detached = !dataFile.empty();
@@ -271,18 +272,24 @@ void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveO
     header += std::string("ElementType = ") + elementTypeName(volume.type()) + "\n";
 
     const Stream stream = options.compress ? Stream::Zlib : Stream::Raw;
-    AtomicFile out(file);
-    if (!detached) {
-        out.write(header + "ElementDataFile = LOCAL\n");
-        writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
-        out.commit();
+    if (detached) {
+        checkVolumeSave(file, options);
+        // The data first: published in staging order, a header never names missing data.
+        writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
+                        options.compressionLevel);
+        outputs.stage(file).write(header + "ElementDataFile = " + dataFile.filename().string() +
+                                  "\n");
         return;
     }
-    checkVolumeSave(file, options);
-    AtomicFile data(dataFile);
-    writeVolumeData(data, volume, options.byteOrder, stream, options.compressionLevel);
-    out.write(header + "ElementDataFile = " + dataFile.filename().string() + "\n");
-    commitPair(data, out);
+    StagedFile& out = outputs.stage(file);
+    out.write(header + "ElementDataFile = LOCAL\n");
+    writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
+}
+
+void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
+    OutputSet outputs;
+    saveMetaImage(volume, file, options, outputs);
+    outputs.publish();
 }
 
 }  // namespace leapscope

@@ -377,7 +377,8 @@ void saveNrrd(const Volume& volume, const fs::path& file, bool gzip) {
     saveNrrd(volume, file, options);
 }
 
-void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
+void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options,
+              OutputSet& outputs) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
     const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
     const bool detached = !dataFile.empty();
@@ -400,19 +401,24 @@ void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOption
     header += "space origin: (" + f(o.x) + "," + f(o.y) + "," + f(o.z) + ")\n";
 
     const Stream stream = options.compress ? Stream::Gzip : Stream::Raw;
-    AtomicFile out(file);
-    if (!detached) {
-        out.write(header + "\n");
-        writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
-        out.commit();
+    if (detached) {
+        checkVolumeSave(file, options);
+        header += "data file: " + dataFile.filename().string() + "\n";
+        // The data first: published in staging order, a header never names missing data.
+        writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
+                        options.compressionLevel);
+        outputs.stage(file).write(header);
         return;
     }
-    checkVolumeSave(file, options);
-    header += "data file: " + dataFile.filename().string() + "\n";
-    AtomicFile data(dataFile);
-    writeVolumeData(data, volume, options.byteOrder, stream, options.compressionLevel);
-    out.write(header);
-    commitPair(data, out);
+    StagedFile& out = outputs.stage(file);
+    out.write(header + "\n");
+    writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
+}
+
+void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {
+    OutputSet outputs;
+    saveNrrd(volume, file, options, outputs);
+    outputs.publish();
 }
 
 }  // namespace leapscope

@@ -141,7 +141,8 @@ glm::dvec3 pointFromJson(const std::filesystem::path& file, const std::string& w
 
 }  // namespace
 
-void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& file) {
+void writeColonTruthJson(const ColonTruth& truth, StagedFile& out) {
+    const std::filesystem::path& file = out.target();
     nlohmann::json centerline = nlohmann::json::array();
     for (size_t i = 0; i < truth.centerlineMm.size(); ++i) {
         centerline.push_back(
@@ -156,9 +157,13 @@ void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& f
                           {"radius_mm", p.radiusMm}});
     }
     const nlohmann::json j = {{"centerline_mm", centerline}, {"polyps", polyps}};
-    detail::AtomicFile out(file);
     out.write(j.dump() + "\n");
-    out.commit();
+}
+
+void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& file) {
+    StagedFile out(file);
+    writeColonTruthJson(truth, out);
+    out.publish();
 }
 
 ColonTruth readColonTruthJson(const std::filesystem::path& file) {

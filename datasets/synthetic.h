@@ -8,6 +8,8 @@
 // sin/cos/atan2 could differ, and the colon rounds to whole HU.
 #pragma once
 
+#include "renderer/util/atomic_file.h"
+#include "renderer/util/progress.h"
 #include "renderer/volume.h"
 
 #include <glm/ext/vector_int3_sized.hpp>
@@ -19,11 +21,6 @@
 #include <vector>
 
 namespace leapscope {
-
-// Progress in [0, 1]. Calls are serialised (never two at once) with non-decreasing fractions and
-// end with exactly 1.0 on success, but may come from any of the generator's worker threads. The
-// callback may throw to cancel; the exception propagates out of the generator.
-using ProgressCallback = std::function<void(double fraction)>;
 
 // SplitMix64 (Steele, Lea, Flood 2014): tiny, fast, and identical everywhere.
 class SplitMix64 {
@@ -99,8 +96,10 @@ SyntheticColon generateColon(const ColonParams& params,
                              const ProgressCallback& progress = ProgressCallback());
 
 // {"centerline_mm": [[x, y, z], ...], "polyps": [{"center_mm": [x, y, z], "radius_mm": r}, ...]}
-// Writing is atomic (temporary file, then rename). Both throw VolumeFileError.
+// Writing is atomic (renderer/util/atomic_file.h); the StagedFile form writes for the caller to
+// publish. Both throw FileError.
 void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& file);
+void writeColonTruthJson(const ColonTruth& truth, StagedFile& out);
 ColonTruth readColonTruthJson(const std::filesystem::path& file);
 
 // ---- Small analytic scenes -------------------------------------------------------------------

@@ -4,9 +4,6 @@
 
 namespace leapscope {
 
-VolumeFileError::VolumeFileError(const std::filesystem::path& file, const std::string& problem)
-    : std::runtime_error(file.string() + ": " + problem), file_(file), problem_(problem) {}
-
 namespace {
 
 enum class Format { Nrrd, MetaImage };
@@ -26,12 +23,19 @@ Volume loadVolume(const std::filesystem::path& file) {
 }
 
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
-                const VolumeSaveOptions& options) {
+                const VolumeSaveOptions& options, OutputSet& outputs) {
     if (formatOf(file) == Format::Nrrd) {
-        saveNrrd(volume, file, options);
+        saveNrrd(volume, file, options, outputs);
     } else {
-        saveMetaImage(volume, file, options);
+        saveMetaImage(volume, file, options, outputs);
     }
+}
+
+void saveVolume(const Volume& volume, const std::filesystem::path& file,
+                const VolumeSaveOptions& options) {
+    OutputSet outputs;
+    saveVolume(volume, file, options, outputs);
+    outputs.publish();
 }
 
 std::filesystem::path detachedDataFile(const std::filesystem::path& file,

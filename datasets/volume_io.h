@@ -21,13 +21,17 @@
 // folder. f32 volumes are sanitized after loading (see renderer/volume.h); sanitizedVoxels() of
 // the result tells how many voxels changed.
 //
-// Saving is atomic: data goes to a temporary file in the target's folder that is renamed over
-// the target when complete, so a failed or interrupted save never leaves a partial file under
-// the target name (for detached formats the data file is renamed first, then the header).
+// Saving is atomic (renderer/util/atomic_file.h): a failed or interrupted save never leaves a
+// partial file under the target name; for detached formats the data file is renamed first, then
+// the header. The savers taking an OutputSet stage their files into it for the caller to publish
+// with the command's other outputs.
 //
-// Every failure throws VolumeFileError naming the file and the problem.
+// Every failure throws FileError naming the file and the problem: VolumeFileError, when loading,
+// for a file that is not a volume leapscope can read.
 #pragma once
 
+#include "renderer/util/atomic_file.h"
+#include "renderer/util/file_error.h"
 #include "renderer/volume.h"
 
 #include <filesystem>
@@ -36,17 +40,10 @@
 
 namespace leapscope {
 
-// what() is "<file>: <problem>".
-class VolumeFileError : public std::runtime_error {
-  public:
-    VolumeFileError(const std::filesystem::path& file, const std::string& problem);
-
-    const std::filesystem::path& file() const { return file_; }
-    const std::string& problem() const { return problem_; }
-
-  private:
-    std::filesystem::path file_;
-    std::string problem_;
+// What the volume loaders and writers throw; what() is "<file>: <problem>".
+class VolumeFileError : public FileError {
+public:
+    using FileError::FileError;
 };
 
 enum class ByteOrder { Little, Big };
@@ -67,6 +64,8 @@ Volume loadMetaImage(const std::filesystem::path& file);
 // Saves by extension as loadVolume reads it.
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options = VolumeSaveOptions());
+void saveVolume(const Volume& volume, const std::filesystem::path& file,
+                const VolumeSaveOptions& options, OutputSet& outputs);
 
 // The data file a save of `file` writes beside its header (see saveNrrd and saveMetaImage), or
 // an empty path when the data go into the header's own file.
@@ -84,10 +83,14 @@ void checkVolumeSave(const std::filesystem::path& file, const VolumeSaveOptions&
 void saveNrrd(const Volume& volume, const std::filesystem::path& file, bool gzip);
 void saveNrrd(const Volume& volume, const std::filesystem::path& file,
               const VolumeSaveOptions& options = VolumeSaveOptions());
+void saveNrrd(const Volume& volume, const std::filesystem::path& file,
+              const VolumeSaveOptions& options, OutputSet& outputs);
 
 // A .mhd target gets a detached data file beside it, NAME.raw (NAME.zraw when compressed); any
 // other extension (.mha) gets the data after the header (ElementDataFile = LOCAL).
 void saveMetaImage(const Volume& volume, const std::filesystem::path& file,
                    const VolumeSaveOptions& options = VolumeSaveOptions());
+void saveMetaImage(const Volume& volume, const std::filesystem::path& file,
+                   const VolumeSaveOptions& options, OutputSet& outputs);
 
 }  // namespace leapscope

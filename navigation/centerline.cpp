@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "navigation/json_file.h"
+#include "renderer/util/atomic_file.h"
 
 namespace leapscope {
 

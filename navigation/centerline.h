@@ -26,7 +26,7 @@
 #include <glm/vec3.hpp>
 #include <vector>
 
-#include "datasets/synthetic.h"  // ProgressCallback
+#include "renderer/util/progress.h"
 #include "navigation/lumen.h"
 #include "renderer/volume.h"
 
@@ -67,7 +67,7 @@ double polylineLengthMm(const std::vector<glm::dvec3>& points);
 
 // {"points_mm": [[x, y, z], ...]} with at least 2 points. Writing is atomic (temporary file,
 // then rename) and refuses non-finite points; reading validates every number. Both throw
-// NavigationFileError naming the file and the problem.
+// FileError naming the file and the problem.
 void writeCenterlineJson(const std::vector<glm::dvec3>& pointsMm,
                          const std::filesystem::path& file);
 std::vector<glm::dvec3> readCenterlineJson(const std::filesystem::path& file);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <stdexcept>
 
 namespace leapscope {
@@ -39,9 +40,17 @@ RecordedPath defaultFlightPath(const std::vector<glm::dvec3>& centerlineMm,
     return out;
 }
 
-RecordedPath defaultColonFlightPath(const ColonTruth& truth, DefaultPathSettings settings) {
+RecordedPath defaultColonFlightPath(const std::vector<glm::dvec3>& truthCenterlineMm,
+                                    DefaultPathSettings settings) {
     settings.direction = TravelDirection::Backward;
-    return defaultFlightPath(truth.centerlineMm, settings);
+    return defaultFlightPath(truthCenterlineMm, settings);
+}
+
+RecordedPath shippedColonPath(const std::vector<glm::dvec3>& truthCenterlineMm) {
+    const std::filesystem::path shipped =
+        std::filesystem::path(LEAPSCOPE_DATA_DIR) / "paths" / "colon-default.path.json";
+    if (std::filesystem::exists(shipped)) return readRecordedPath(shipped);
+    return defaultColonFlightPath(truthCenterlineMm);
 }
 
 }  // namespace leapscope

@@ -5,7 +5,6 @@
 #include <glm/vec3.hpp>
 #include <vector>
 
-#include "datasets/synthetic.h"
 #include "navigation/camera_path.h"
 #include "navigation/recorded_path.h"
 
@@ -29,8 +28,14 @@ RecordedPath defaultFlightPath(const std::vector<glm::dvec3>& centerlineMm,
                                const DefaultPathSettings& settings = {});
 
 // The synthetic colon's default flight: antegrade (rectum to caecum, the way a colonoscope is
-// pushed in), that is Backward along the truth centreline, which runs from the caecum.
-RecordedPath defaultColonFlightPath(const ColonTruth& truth,
+// pushed in), that is Backward along the generator's centreline (ColonTruth::centerlineMm),
+// which runs from the caecum.
+RecordedPath defaultColonFlightPath(const std::vector<glm::dvec3>& truthCenterlineMm,
                                     DefaultPathSettings settings = DefaultPathSettings());
+
+// The recorded path shipped for the built-in colon, datasets/paths/colon-default.path.json (made
+// by `leapscope make-path`), or, when that file is not there, the same path made again from the
+// built-in colon's truth centreline.
+RecordedPath shippedColonPath(const std::vector<glm::dvec3>& truthCenterlineMm);
 
 }  // namespace leapscope

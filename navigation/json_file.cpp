@@ -1,9 +1,5 @@
 #include "navigation/json_file.h"
 
-#include "renderer/image.h"  // temporaryBeside()
-
-#include <unistd.h>
-
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -14,10 +10,10 @@
 namespace leapscope::navigation_detail {
 
 void fail(const fs::path& file, std::string_view where, std::string_view problem) {
-    std::string message = file.string() + ": ";
+    std::string message;
     if (!where.empty()) message.append(where).append(": ");
     message.append(problem);
-    throw NavigationFileError(message);
+    throw FileError(file, message);
 }
 
 Json readJsonFile(const fs::path& file) {
@@ -39,31 +35,6 @@ Json readJsonFile(const fs::path& file) {
     } catch (const Json::exception& e) {
         // parse_error names the line and column; out_of_range is a number beyond double.
         fail(file, "", std::string("not valid JSON: ") + e.what());
-    }
-}
-
-void writeFileAtomic(const fs::path& file, std::string_view text) {
-    const fs::path temp = temporaryBeside(file);
-    std::FILE* f = std::fopen(temp.c_str(), "wb");
-    if (!f)
-        fail(file, "", std::string("cannot create ") + temp.string() + ": " + std::strerror(errno));
-    // fsync before rename: otherwise a crash can publish the new name with no data behind it.
-    bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    ok = std::fflush(f) == 0 && ok;
-    ok = ::fsync(::fileno(f)) == 0 && ok;
-    const int writeErrno = errno;
-    ok = std::fclose(f) == 0 && ok;
-    if (!ok) {
-        std::error_code ignored;
-        fs::remove(temp, ignored);
-        fail(file, "", std::string("cannot write: ") + std::strerror(writeErrno));
-    }
-    std::error_code ec;
-    fs::rename(temp, file, ec);
-    if (ec) {
-        std::error_code ignored;
-        fs::remove(temp, ignored);
-        fail(file, "", "cannot replace: " + ec.message());
     }
 }
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-#include "navigation/file_error.h"
+#include "renderer/util/file_error.h"
 
 namespace leapscope::navigation_detail {
 
@@ -20,15 +20,11 @@ using Json = nlohmann::json;
 // Files larger than this are refused before they are read: no path or centreline comes close.
 constexpr uintmax_t kMaxJsonBytes = uintmax_t(256) << 20;
 
-// Throws NavigationFileError "FILE: WHERE: PROBLEM" ("FILE: PROBLEM" when `where` is empty).
+// Throws FileError "FILE: WHERE: PROBLEM" ("FILE: PROBLEM" when `where` is empty).
 [[noreturn]] void fail(const fs::path& file, std::string_view where, std::string_view problem);
 
 // Parses the whole file; unreadable files, oversized files and syntax errors fail.
 Json readJsonFile(const fs::path& file);
-
-// Writes `text` to a temporary file in the target's folder, flushes it to disk and renames it
-// over the target, so readers see the old file or the new one, never a part.
-void writeFileAtomic(const fs::path& file, std::string_view text);
 
 // Typed access that fails with the key's path in the message.
 const Json& member(const fs::path& file, const Json& object, std::string_view where,

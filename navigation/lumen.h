@@ -19,7 +19,7 @@
 #include <glm/vec3.hpp>
 #include <optional>
 
-#include "datasets/synthetic.h"  // ProgressCallback
+#include "renderer/util/progress.h"
 #include "navigation/distance_field.h"
 #include "renderer/volume.h"
 

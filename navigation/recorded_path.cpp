@@ -1,6 +1,6 @@
 #include "navigation/recorded_path.h"
 
-#include "datasets/catmull_rom.h"
+#include "renderer/util/catmull_rom.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +11,7 @@
 
 #include "navigation/camera_path.h"
 #include "navigation/json_file.h"
+#include "renderer/util/atomic_file.h"
 
 namespace leapscope {
 

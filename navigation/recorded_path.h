@@ -20,7 +20,7 @@
 #include <glm/vec3.hpp>
 #include <vector>
 
-#include "navigation/file_error.h"
+#include "renderer/util/file_error.h"
 #include "renderer/camera.h"
 
 namespace leapscope {
@@ -61,7 +61,7 @@ PathPose samplePath(const RecordedPath& path, double t,
 // Writing validates like reading, so a written file always reads back; it is atomic
 // (temporary file, then rename). Reading checks every value: the format string, a known
 // version, keys, finite numbers, increasing times, unit quaternions (norm within 1e-3 of 1,
-// then normalised), fov_deg in (0, 180). Both throw NavigationFileError naming the file and the
+// then normalised), fov_deg in (0, 180). Both throw FileError naming the file and the
 // problem, e.g. "path.json: poses[3].t: times must increase".
 void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& file);
 RecordedPath readRecordedPath(const std::filesystem::path& file);

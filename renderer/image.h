@@ -10,6 +10,8 @@
 
 namespace leapscope {
 
+class StagedFile;
+
 struct Image {
     int width = 0, height = 0;
     std::vector<glm::vec4> pixels;  // row-major, y down
@@ -24,21 +26,16 @@ struct Image {
 };
 
 // Writes the image composited over `background` as 8-bit RGB, in the format the extension names
-// (PNG, JPEG, TIFF, EXR, ... whatever OpenImageIO supports). Atomic: the image goes to a
-// temporary file in the same folder and is renamed over the target only when complete.
-// Throws std::runtime_error naming the file on failure.
+// (PNG, JPEG, TIFF, EXR, ... whatever OpenImageIO supports), atomically (util/atomic_file.h).
+// Throws FileError naming the file on failure.
 void writeImage(const Image& image, const std::filesystem::path& path,
                 glm::vec3 background = glm::vec3(0.0f));
+// The same into a staged output (stage it with the target's extension as suffix), which the
+// caller publishes, for commands whose outputs are published together.
+void writeImage(const Image& image, StagedFile& out, glm::vec3 background = glm::vec3(0.0f));
 
-// A fresh name for the temporary file of an atomic save of `target`: in the same folder (so the
-// rename cannot cross file systems), hidden, unique in this process and among processes, ending
-// in `suffix` (an image writer picks its format from it). The target's name is kept as far as
-// the file system's 255-byte name limit allows, so a target of any valid name can be saved.
-std::filesystem::path temporaryBeside(const std::filesystem::path& target,
-                                      const std::string& suffix = ".tmp");
-
-// Throws writeImage()'s std::runtime_error when no writer handles the path's extension, so
-// commands that work long before they write can fail first.
+// Throws writeImage()'s FileError when no writer handles the path's extension, so commands that
+// work long before they write can fail first.
 void checkImageWriter(const std::filesystem::path& path);
 
 }  // namespace leapscope

@@ -82,4 +82,20 @@ ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
     for (int e = n - 1; e >= 0; --e) nextOpaque_[e] = rgba_[e].a > 0.0f ? e : nextOpaque_[e + 1];
 }
 
+TransferFunction transferFunctionPreset(const std::string& name) {
+    if (name == "colon") {
+        // Air (-1000 HU) clear; the air/mucosa boundary crosses -500..-200 HU and turns opaque
+        // and flesh-coloured; everything denser stays opaque.
+        return TransferFunction({{-1000, {0, 0, 0, 0}},
+                                 {-500, {0.9f, 0.6f, 0.5f, 0}},
+                                 {-200, {0.85f, 0.55f, 0.45f, 0.9f}},
+                                 {3000, {1, 1, 1, 1}}});
+    }
+    if (name == "bone") {
+        return TransferFunction({{-1000, {0, 0, 0, 0}}, {150, {0.9f, 0.85f, 0.75f, 0}},
+                                 {400, {0.95f, 0.9f, 0.8f, 0.8f}}, {3000, {1, 1, 1, 1}}});
+    }
+    throw std::invalid_argument("unknown preset '" + name + "' (choose colon or bone)");
+}
+
 }  // namespace leapscope

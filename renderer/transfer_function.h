@@ -16,6 +16,7 @@
 #include <glm/vec4.hpp>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace leapscope {
@@ -39,6 +40,10 @@ public:
 private:
     std::vector<TfPoint> points_{{0.0, glm::vec4(0.0f)}};
 };
+
+// The presets a scene or the window may name: "colon" (CT colonography: air clear, the mucosa
+// opaque and flesh-coloured) and "bone". Throws std::invalid_argument naming the choices.
+TransferFunction transferFunctionPreset(const std::string& name);
 
 // The per-frame tabulation. Entry e holds the step-corrected RGBA at value lo + e / scale.
 class ClassifiedTable {

@@ -456,7 +456,7 @@ TEST(DefaultPath, ShippedFileMatchesTheBuiltInColon) {
         std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." / ".." / "datasets" / "paths" /
         "colon-default.path.json";
     const RecordedPath file = readRecordedPath(shipped);
-    const RecordedPath made = defaultColonFlightPath(generateColon(ColonParams{}).truth);
+    const RecordedPath made = defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
     ASSERT_EQ(file.poses.size(), made.poses.size());
     for (size_t i = 0; i < file.poses.size(); ++i) {
         // JSON keeps 17 significant digits; 1e-9 mm and 1e-12 leave room for the last one.

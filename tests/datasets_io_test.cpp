@@ -399,23 +399,11 @@ TEST(DatasetsSave, AFailedSaveLeavesNothingBehind) {
     fs::create_directory(dir / "busy.nrrd");
     fs::create_directory(dir / "busy.nhdr");
     const Volume v = patternVolume(VoxelType::I16);
-    EXPECT_THROW(saveNrrd(v, dir / "busy.nrrd", false), VolumeFileError);
-    EXPECT_THROW(saveNrrd(v, dir / "busy.nhdr", false), VolumeFileError);
-    EXPECT_THROW(saveMetaImage(v, dir / "missing" / "v.mha"), VolumeFileError);
+    EXPECT_THROW(saveNrrd(v, dir / "busy.nrrd", false), FileError);
+    EXPECT_THROW(saveNrrd(v, dir / "busy.nhdr", false), FileError);
+    EXPECT_THROW(saveMetaImage(v, dir / "missing" / "v.mha"), FileError);
     EXPECT_EQ(listing(dir), (std::set<std::string>{"busy.nhdr", "busy.nrrd"}));
     EXPECT_TRUE(fs::is_empty(dir / "busy.nrrd"));
-}
-
-TEST(DatasetsSave, AnInterruptedWriteNeverReplacesTheTarget) {
-    const fs::path dir = testDir();
-    writeFile(dir / "t.txt", "old");
-    {
-        detail::AtomicFile f(dir / "t.txt");
-        f.write("partial new content");
-        // Destroyed without commit, as when an exception unwinds a save half way.
-    }
-    EXPECT_EQ(listing(dir), std::set<std::string>{"t.txt"});
-    EXPECT_EQ(fs::file_size(dir / "t.txt"), 3u);
 }
 
 TEST(DatasetsSave, ErrorsNameTheFile) {
@@ -423,7 +411,7 @@ TEST(DatasetsSave, ErrorsNameTheFile) {
     try {
         saveNrrd(patternVolume(VoxelType::U8), dir / "no" / "such" / "v.nrrd", false);
         FAIL() << "no exception";
-    } catch (const VolumeFileError& e) {
+    } catch (const FileError& e) {
         EXPECT_EQ(e.file(), dir / "no" / "such" / "v.nrrd");
         EXPECT_NE(std::string(e.what()).find((dir / "no" / "such" / "v.nrrd").string() + ": "),
                   std::string::npos)

@@ -15,7 +15,7 @@
 
 #include "datasets/synthetic.h"
 #include "navigation/centerline.h"
-#include "navigation/file_error.h"
+#include "renderer/util/file_error.h"
 #include "navigation/lumen.h"
 
 namespace leapscope {
@@ -225,7 +225,7 @@ class NavigationCenterlineJson : public ::testing::Test {
         try {
             readCenterlineJson(p);
             ADD_FAILURE() << "accepted: " << text;
-        } catch (const NavigationFileError& e) {
+        } catch (const FileError& e) {
             const std::string m = e.what();
             EXPECT_NE(m.find(p.string()), std::string::npos) << m;
             EXPECT_NE(m.find(what), std::string::npos) << m;
@@ -255,16 +255,16 @@ TEST_F(NavigationCenterlineJson, RejectsEveryMalformedFile) {
     expectRejected("{\"points_mm\": [[0,0,0], [1,\"1\",1]]}", "points_mm[1][1]: must be a number");
     expectRejected("{\"points_mm\": [[0,0,0], [1,1,1e999]]}", "not valid JSON");
     expectRejected("{\"points_mm\": [[0,0,0], [1,1,null]]}", "points_mm[1][2]: must be a number");
-    EXPECT_THROW(readCenterlineJson(dir_ / "missing.json"), NavigationFileError);
+    EXPECT_THROW(readCenterlineJson(dir_ / "missing.json"), FileError);
 }
 
 TEST_F(NavigationCenterlineJson, RefusesToWriteWhatItCouldNotRead) {
     const fs::path p = dir_ / "c.json";
-    EXPECT_THROW(writeCenterlineJson({{0, 0, 0}}, p), NavigationFileError);
-    EXPECT_THROW(writeCenterlineJson({{0, 0, 0}, {std::nan(""), 0, 0}}, p), NavigationFileError);
+    EXPECT_THROW(writeCenterlineJson({{0, 0, 0}}, p), FileError);
+    EXPECT_THROW(writeCenterlineJson({{0, 0, 0}, {std::nan(""), 0, 0}}, p), FileError);
     EXPECT_FALSE(fs::exists(p));
     EXPECT_THROW(writeCenterlineJson({{0, 0, 0}, {1, 1, 1}}, dir_ / "no" / "such" / "dir.json"),
-                 NavigationFileError);
+                 FileError);
 }
 
 }  // namespace

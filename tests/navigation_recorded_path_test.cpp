@@ -55,7 +55,7 @@ class NavigationRecordedPath : public ::testing::Test {
         try {
             readRecordedPath(p);
             ADD_FAILURE() << "accepted: " << text;
-        } catch (const NavigationFileError& e) {
+        } catch (const FileError& e) {
             const std::string m = e.what();
             EXPECT_EQ(m.rfind(p.string() + ": ", 0), 0u) << m;
             EXPECT_NE(m.find(what), std::string::npos) << "wanted \"" << what << "\" in: " << m;
@@ -228,7 +228,7 @@ TEST_F(NavigationRecordedPath, RejectsEveryProblemWithItsPlace) {
                    "poses[0].fov_deg: must be in (0, 180)");
     expectRejected(file(pose("0", "[0, 0, 0]", "[1, 0, 0, 0]", "-5")),
                    "poses[0].fov_deg: must be in (0, 180)");
-    EXPECT_THROW(readRecordedPath(dir_ / "missing.json"), NavigationFileError);
+    EXPECT_THROW(readRecordedPath(dir_ / "missing.json"), FileError);
 }
 
 TEST_F(NavigationRecordedPath, AcceptsARoundedQuaternionAndNormalisesIt) {
@@ -248,8 +248,8 @@ TEST_F(NavigationRecordedPath, WriterAndAppendRefuseInvalidPaths) {
     // A path edited by hand past appendPose still cannot reach the disk.
     path.poses.push_back(bad);
     const fs::path p = dir_ / "bad.json";
-    EXPECT_THROW(writeRecordedPath(path, p), NavigationFileError);
-    EXPECT_THROW(writeRecordedPath(RecordedPath(), p), NavigationFileError);
+    EXPECT_THROW(writeRecordedPath(path, p), FileError);
+    EXPECT_THROW(writeRecordedPath(RecordedPath(), p), FileError);
     EXPECT_FALSE(fs::exists(p));
     EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 0);
 }
@@ -259,7 +259,7 @@ TEST_F(NavigationRecordedPath, WriterAndAppendRefuseInvalidPaths) {
 TEST(NavigationDefaultPath, FliesTheColonAntegradeAtTenMillimetresPerSecond) {
     const SyntheticColon colon = generateColon({1, {128, 128, 96}, glm::dvec3(2.8)});
     const std::vector<glm::dvec3>& line = colon.truth.centerlineMm;
-    const RecordedPath path = defaultColonFlightPath(colon.truth);
+    const RecordedPath path = defaultColonFlightPath(colon.truth.centerlineMm);
     ASSERT_GE(path.poses.size(), 2u);
     double length = 0.0;
     for (size_t i = 1; i < line.size(); ++i) length += glm::length(line[i] - line[i - 1]);

@@ -2,14 +2,15 @@
 // (poll, NewFrame, panels, Render, RenderDrawData, swap), shutdown in reverse.
 #include "app/fly/fly_app.h"
 
-#include "app/bench.h"
 #include "app/commands.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
 #include "app/fly/numbered_file.h"
 #include "app/fly/overlay.h"
 #include "app/fly/render_worker.h"
+#include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/util/atomic_file.h"
 
 #define GLFW_INCLUDE_NONE
 #include <GL/gl.h>
@@ -294,7 +295,7 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
         s.playPath = readRecordedPath(opt.pathFile);
         s.havePlayPath = true;
     } else if (opt.builtInColon) {
-        s.playPath = defaultColonPath(scene);  // F6 plays the shipped path until one is recorded
+        s.playPath = shippedColonPath(scene.truth->centerlineMm);  // F6 plays the shipped path until one is recorded
         s.havePlayPath = true;
     }
 
