@@ -33,8 +33,8 @@ public:
     int width() const { return width_; }
     int height() const { return height_; }
 
-    // Stores a detector's count, saturating at kSaturated (never wrapping).
-    void storeDetector(int x, int y, int64_t count) {
+    // Stores a count (a detector's, before the fill), saturating at kSaturated (never wrapping).
+    void store(int x, int y, int64_t count) {
         counts_[index(x, y)] = count >= kSaturated ? kSaturated
                                : count <= 0         ? 0
                                                     : static_cast<uint16_t>(count);

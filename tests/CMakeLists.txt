@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 file(GLOB LEAPSCOPE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES})
 target_link_libraries(leapscope_tests PRIVATE leapscope_app_core leapscope_navigation leapscope_datasets
-  leapscope_renderer
+  leapscope_renderer leapscope_renderer_test_seams
   nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(leapscope_tests PRIVATE
   LEAPSCOPE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")

@@ -1,7 +1,7 @@
 // Property tests of the central promise: with the leap buffer on (and with the oracle) the image
 // equals the plain image bit for bit, over many adversarial random scenes. No tolerance.
 #include "renderer/raycaster.h"
-#include "renderer/testing.h"
+#include "renderer/detail/testing.h"
 #include "renderer/verify.h"
 #include "tests/test_util.h"
 
@@ -355,7 +355,8 @@ TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
 TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
     // The proof says leap rays never start in a non-empty cell, so backtracking (section 4.4)
     // never runs on real scenes (the tests above expect 0 steps). Here leap rays start three
-    // samples late on purpose (testing::leapStartBias), into a slab 20 voxels thick and opaque:
+    // samples late on purpose (their leap-buffer counts raised by 3 between the fill and the
+    // cast, testing::renderWithEditedLeapBuffer), into a slab 20 voxels thick and opaque:
     // backtracking must move each back to the last sample before the slab, which makes the
     // image equal to plain ray casting again. Every ray meets the slab's face (narrow view onto
     // its middle), so no late start can jump past the whole object.
@@ -370,9 +371,16 @@ TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
     cam.fovYDeg = 20.0;
     RenderSettings set;
     set.stepMm = 0.5;
-    struct Restore {
-        ~Restore() { testing::leapStartBias = 0; }
-    } restore;
+    const auto late3 = [](LeapBuffer& lb) {
+        for (int y = 0; y < lb.height(); ++y) {
+            for (int x = 0; x < lb.width(); ++x) {
+                const uint16_t c = lb.at(x, y);
+                if (!LeapBuffer::isDetector(x, y, lb.width(), lb.height()) && c > 0) {
+                    lb.store(x, y, c + 3);
+                }
+            }
+        }
+    };
     for (const bool shading : {false, true}) {
         set.shading = shading;
         Image none, late, onTime;
@@ -380,9 +388,7 @@ TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
         render(v, tf, cam, 24, 24, set, none);
         set.leap = LeapMode::Buffer;
         const RenderStats exact = render(v, tf, cam, 24, 24, set, onTime);
-        testing::leapStartBias = 3;
-        const RenderStats b = render(v, tf, cam, 24, 24, set, late);
-        testing::leapStartBias = 0;
+        const RenderStats b = testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late3);
         EXPECT_EQ(exact.backtrackSteps, 0);
         // A leap ray backs up at most the 3 samples it started late, fewer where its detectors'
         // dilated boxes met the slab a sample or two before the ray itself does; most move.

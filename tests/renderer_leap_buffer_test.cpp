@@ -66,7 +66,7 @@ TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
                 for (int x = 0; x < w; ++x)
                     if (LeapBuffer::isDetector(x, y, w, h)) {
                         stored[size_t(y) * w + x] = std::min(count(rng), int(LeapBuffer::kSaturated));
-                        lb.storeDetector(x, y, stored[size_t(y) * w + x]);
+                        lb.store(x, y, stored[size_t(y) * w + x]);
                     }
             // In two row ranges, as the renderer's parallel rows do.
             lb.fillRows(0, h / 2);
@@ -90,11 +90,11 @@ TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
 TEST(LeapBuffer, CountsSaturateInsteadOfWrapping) {
     LeapBuffer lb;
     lb.resize(1, 1);
-    lb.storeDetector(0, 0, 70000);
+    lb.store(0, 0, 70000);
     EXPECT_EQ(lb.at(0, 0), LeapBuffer::kSaturated);
-    lb.storeDetector(0, 0, int64_t(1) << 40);
+    lb.store(0, 0, int64_t(1) << 40);
     EXPECT_EQ(lb.at(0, 0), LeapBuffer::kSaturated);
-    lb.storeDetector(0, 0, -3);
+    lb.store(0, 0, -3);
     EXPECT_EQ(lb.at(0, 0), 0);
 }
 

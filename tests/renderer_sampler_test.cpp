@@ -1,4 +1,4 @@
-#include "renderer/sampler.h"
+#include "renderer/detail/sampler.h"
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
@@ -112,10 +112,10 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 p.z[l] = float(rng.uniform(1, std::max(1.0, n.z - 2)));
             }
         }
-        const simd::Vf v = s.sample4(p);
-        const simd::V3 g = s.centralDifference4(p);
+        const simd::Vf v = s.samplePacket(p);
+        const simd::V3 g = s.centralDifferencePacket(p);
         simd::Vf lo, hi;
-        const simd::Vf vr = s.sample4(p, lo, hi);  // the backtracking check's sample
+        const simd::Vf vr = s.samplePacket(p, lo, hi);  // the backtracking check's sample
         for (int l = 0; l < simd::kLanes; ++l) {
             const glm::vec3 q(p.x[l], p.y[l], p.z[l]);
             const float v1 = s.sample(q);
@@ -206,7 +206,7 @@ void expectSmallBoxesMatchBoxRange(const Volume& v, test::Rng& rng) {
             }
         }
         simd::Vf mn, mx;
-        s.smallBoxRange4(lo, hi, mn, mx);
+        s.smallBoxRangePacket(lo, hi, mn, mx);
         for (int l = 0; l < simd::kLanes; ++l) {
             float a, b;
             s.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
@@ -218,7 +218,7 @@ void expectSmallBoxesMatchBoxRange(const Volume& v, test::Rng& rng) {
 
 TEST(Sampler, GatheredSmallBoxRangesEqualBoxRange) {
     // The detectors test boxes of up to 2 cells per axis eight lanes at a time by gathers
-    // (smallBoxRange4, AVX2 builds, 16-bit voxels; with AVX-512 four voxels per lane and row,
+    // (smallBoxRangePacket, AVX2 builds, 16-bit voxels; with AVX-512 four voxels per lane and row,
     // which declines for packets that reach the array's last voxels: the small volumes here
     // take both ways); each lane must equal boxRange, which the test above checks against
     // brute force.

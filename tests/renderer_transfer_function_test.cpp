@@ -1,4 +1,5 @@
-#include "renderer/sampler.h"
+#include "renderer/detail/sampler.h"
+#include "renderer/detail/classified_table.h"
 #include "renderer/transfer_function.h"
 #include "tests/test_util.h"
 
@@ -64,7 +65,7 @@ TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
 // sample inside the cell has opacity exactly 0. Random cells, random transfer functions,
 // random positions, including the cell's faces and corners.
 TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
-    // The cast classifies a packet of samples at once (place4, alpha4, rgb4, by gathers with
+    // The cast classifies a packet of samples at once (placePacket, alphaPacket, rgbPacket, by gathers with
     // AVX2); each lane must give the scalar place(), alpha() and rgba(), for values inside,
     // outside and at the ends of the table, and for NaN and infinities.
     const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
@@ -80,9 +81,9 @@ TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
         for (int l = 0; l < simd::kLanes; ++l) {
             v[l] = rng.chance(0.1) ? special[rng.integer(0, 7)] : float(rng.uniform(-1500, 3500));
         }
-        const ClassifiedTable::Place4 q = t.place4(v);
-        const simd::Vf a = t.alpha4(q);
-        const simd::V3 c = t.rgb4(q);
+        const ClassifiedTable::PlacePacket q = t.placePacket(v);
+        const simd::Vf a = t.alphaPacket(q);
+        const simd::V3 c = t.rgbPacket(q);
         for (int l = 0; l < simd::kLanes; ++l) {
             const ClassifiedTable::Place p = t.place(v[l]);
             ASSERT_EQ(q.e[l], p.e) << v[l];
@@ -97,7 +98,7 @@ TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
 }
 
 TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
-    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmpty4); each
+    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmptyPacket); each
     // lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
     // and for the infinite ranges of NaN cells.
     const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
@@ -114,7 +115,7 @@ TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
             if (rng.chance(0.05)) a = b = float(rng.integer(-3, 3) * 100 - 200);  // table points
             lo[l] = a, hi[l] = b;
         }
-        const simd::Vi e = t.rangeIsEmpty4(lo, hi);
+        const simd::Vi e = t.rangeIsEmptyPacket(lo, hi);
         for (int l = 0; l < simd::kLanes; ++l) {
             ASSERT_EQ(e[l] != 0, t.rangeIsEmpty(lo[l], hi[l])) << lo[l] << " " << hi[l];
             ASSERT_TRUE(e[l] == 0 || e[l] == -1);

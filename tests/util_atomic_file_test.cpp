@@ -2,7 +2,7 @@
 #include "renderer/util/atomic_file.h"
 
 #include "renderer/util/file_error.h"
-#include "test_util.h"
+#include "tests/test_util.h"
 
 #include <gtest/gtest.h>
 

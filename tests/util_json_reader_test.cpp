@@ -3,7 +3,7 @@
 #include "renderer/util/json_reader.h"
 
 #include "renderer/util/file_error.h"
-#include "test_util.h"
+#include "tests/test_util.h"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>

@@ -7,7 +7,7 @@
 // the same voxel.
 #pragma once
 
-#include "renderer/simd.h"
+#include "renderer/detail/simd.h"
 #include "renderer/volume.h"
 
 #include <glm/vec3.hpp>
@@ -164,7 +164,7 @@ public:
     // (x[l], y[l], z[l]) bit for bit. Every lane must hold a real position (any float: cellOf
     // clamps it), since every lane reads voxels.
 
-    __attribute__((always_inline)) simd::Vi cellOf4(int a, simd::Vf x, simd::Vf& frac) const {
+    __attribute__((always_inline)) simd::Vi cellOfPacket(int a, simd::Vf x, simd::Vf& frac) const {
         using namespace simd;
         x = select(x > 0.0f, x, splat(0.0f));  // NaN goes to 0 too
         x = select(x < maxPos_[a], x, splat(maxPos_[a]));
@@ -193,9 +193,9 @@ public:
 
     // The 8 corner voxels of each lane's cell at p, in cellRange()'s order (x fastest), and the
     // fractional position in the cell.
-    __attribute__((always_inline)) void corners4(const simd::V3& p, simd::Vf v[8], simd::V3& frac) const {
+    __attribute__((always_inline)) void cornersPacket(const simd::V3& p, simd::Vf v[8], simd::V3& frac) const {
         using namespace simd;
-        const Cells c = cellsOf(cellOf4(0, p.x, frac.x), cellOf4(1, p.y, frac.y), cellOf4(2, p.z, frac.z));
+        const Cells c = cellsOf(cellOfPacket(0, p.x, frac.x), cellOfPacket(1, p.y, frac.y), cellOfPacket(2, p.z, frac.z));
         const int64_t oy = next_[1], oz = next_[2];
         xPair(c, 0, v[0], v[1]);
         xPair(c, oy, v[2], v[3]);
@@ -203,24 +203,24 @@ public:
         xPair(c, oy + oz, v[6], v[7]);
     }
 
-    __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p) const {
+    __attribute__((always_inline)) simd::Vf samplePacket(const simd::V3& p) const {
         simd::Vf v[8];
         simd::V3 frac;
-        corners4(p, v, frac);
-        return trilinear4(v, frac);
+        cornersPacket(p, v, frac);
+        return trilinearPacket(v, frac);
     }
-    // sample4(), and the range of the 8 corner values it interpolated: lane l's lo and hi equal
+    // samplePacket(), and the range of the 8 corner values it interpolated: lane l's lo and hi equal
     // cellRange(cellAt(p)) (as values; with float voxels a zero may come out with the other sign,
     // which no range test can tell apart). The backtracking check's test.
-    __attribute__((always_inline)) simd::Vf sample4(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
+    __attribute__((always_inline)) simd::Vf samplePacket(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
         simd::Vf v[8];
         simd::V3 frac;
-        corners4(p, v, frac);
+        cornersPacket(p, v, frac);
         range8(v, lo, hi);
-        return trilinear4(v, frac);
+        return trilinearPacket(v, frac);
     }
 
-    simd::V3 centralDifference4(const simd::V3& p) const {
+    simd::V3 centralDifferencePacket(const simd::V3& p) const {
         using namespace simd;
         const Vi interior = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) &
                             (p.x < maxPos_.x - 1.0f) & (p.y < maxPos_.y - 1.0f) &
@@ -236,7 +236,7 @@ public:
             return g;
         }
         Vf fx, fy, fz;
-        const Vi cx = cellOf4(0, p.x, fx), cy = cellOf4(1, p.y, fy), cz = cellOf4(2, p.z, fz);
+        const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy), cz = cellOfPacket(2, p.z, fz);
         const Cells c = cellsOf(cx, cy, cz);
         const int64_t sy = stride_[1], sz = stride_[2];
         auto lerp = [](Vf a, Vf b, Vf t) { return a + t * (b - a); };
@@ -319,7 +319,7 @@ public:
     // volume); the caller tests those with boxRange(). Like boxRange's 3 x 3 x 3 pattern, an
     // axis with 2 voxels reads one twice.
     bool gathersBoxes() const { return gather_ && next_[0] == 1 && next_[1] > 0 && next_[2] > 0; }
-    void smallBoxRange4(const simd::Vi lo[3], const simd::Vi hi[3], simd::Vf& mn, simd::Vf& mx) const {
+    void smallBoxRangePacket(const simd::Vi lo[3], const simd::Vi hi[3], simd::Vf& mn, simd::Vf& mx) const {
         using namespace simd;
 #if defined(__AVX2__)
         if constexpr (kGather) {
@@ -368,7 +368,7 @@ public:
     }
 
 private:
-    __attribute__((always_inline)) static simd::Vf trilinear4(const simd::Vf v[8], const simd::V3& frac) {
+    __attribute__((always_inline)) static simd::Vf trilinearPacket(const simd::Vf v[8], const simd::V3& frac) {
         const simd::Vf fx = frac.x, fy = frac.y, fz = frac.z;
         const simd::Vf c000 = v[0], c100 = v[1], c010 = v[2], c110 = v[3];
         const simd::Vf c001 = v[4], c101 = v[5], c011 = v[6], c111 = v[7];
@@ -455,7 +455,7 @@ private:
     }
 
 #if defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__BMI2__)
-    // smallBoxRange4() with AVX-512: each row of every lane's box (2 or 3 voxels from lo) in
+    // smallBoxRangePacket() with AVX-512: each row of every lane's box (2 or 3 voxels from lo) in
     // one 64-bit gather of four voxels instead of two 32-bit gathers of two, and 16-bit min and
     // max with the words past the row's end masked out (in-process A/B on the default colon
     // path: 7% less search time on a Zen 5 EPYC). Declines (returns false) when a lane's last

@@ -1,7 +1,7 @@
 // Float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
 //
-// The packet kernels (sampler.h sample4 / centralDifference4 / smallBoxRange4,
-// transfer_function.h place4 / rangeIsEmpty4, raycaster.cpp march / detectLanes) run kLanes
+// The packet kernels (sampler.h samplePacket / centralDifferencePacket / smallBoxRangePacket,
+// transfer_function.h placePacket / rangeIsEmptyPacket, raycaster.cpp march / detectLanes) run kLanes
 // rays side by side, one per lane. Every lane computes exactly the operations, in exactly the
 // order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
 // project builds with -ffp-contract=off (no fused multiply-add), and there is no reduction

@@ -1,0 +1,177 @@
+#include "renderer/detail/compositing.h"
+
+#include <limits>
+
+namespace leapscope::detail {
+
+namespace {
+
+// Headlight shading of kLanes samples with colours `col` at p (two-sided Blinn-Phong; with the
+// light at the eye the half vector is the view vector). Each lane's arithmetic is scalar float
+// arithmetic in a fixed order (simd.h), so a sample's colour is a function of its position,
+// direction and classified colour alone.
+template <typename T>
+simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, const simd::V3& dir,
+                const simd::V3& col) {
+    using namespace simd;
+    // Central differences of the interpolated field, one voxel either side, in index units
+    // scaled per axis to world units (up to a common factor, which the normalisation removes).
+    const V3 cd = vol.centralDifferencePacket(p);
+    const V3 g{cd.x * f.gradScale.x, cd.y * f.gradScale.y, cd.z * f.gradScale.z};
+    const Vf len2 = (g.x * g.x + g.y * g.y) + g.z * g.z;  // glm::dot's order
+    const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
+    const Vf root = simd::sqrt(len2);
+    const Vf gd = (g.x * dir.x + g.y * dir.y) + g.z * dir.z;
+    const Vf q = reinterpret_cast<Vf>(reinterpret_cast<Vi>(gd) & splat(0x7fffffff)) / root;  // |gd| / root
+    const Vf ndotl = select(ok, select(q < 1.0f, q, splat(1.0f)), splat(1.0f));  // std::min(1, q)
+    Vf spec = splat(1.0f), base = ndotl;  // ndotl^shininess by squaring, cheaper than pow
+    for (int e = f.shade.shininess; e > 0; e >>= 1) {
+        if (e & 1) spec *= base;
+        base *= base;
+    }
+    const Vf lit = f.shade.ambient + f.shade.diffuse * ndotl;
+    const Vf highlight = f.shade.specular * spec;
+    return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
+}
+
+// The backtracking of section 4.4 as a run-time check of point (4). march() tests the cell of
+// each leap ray's first sample with the corners it interpolates anyway; the lanes whose cell is
+// not empty (`failed`; the proof says there are none) back up here with the scalar cell test
+// until their first sample is in an empty cell or is the ray's first. Returns whether any did.
+template <typename T>
+bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
+               const Ray rays[], simd::Vi failed, simd::Vi& j, Counters& k) {
+    if (!simd::any(failed)) return false;
+    for (int l = 0; l < simd::kLanes; ++l) {
+        if (!failed[l]) continue;
+        const Ray& r = rays[l];
+        int32_t s = j[l];
+        do {
+            --s;
+            ++k.backtrack;
+            --k.leaped;
+        } while (s > r.jBegin && (++k.tests, !cellIsEmpty(vol, tf, r.position(s, f.dt))));
+        j[l] = s;
+    }
+    return true;
+}
+
+}  // namespace
+
+template <typename T, bool Shade>
+void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
+            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
+            const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k) {
+    using namespace simd;
+    V3 o, d, dir;
+    Vi j, jEnd;
+    for (int l = 0; l < kLanes; ++l) {
+        const Ray& r = rays[l < lanes ? l : 0];
+        o.x[l] = r.o.x, o.y[l] = r.o.y, o.z[l] = r.o.z;
+        d.x[l] = r.d.x, d.y[l] = r.d.y, d.z[l] = r.d.z;
+        dir.x[l] = r.dirWorld.x, dir.y[l] = r.dirWorld.y, dir.z[l] = r.dirWorld.z;
+        jEnd[l] = r.jEnd;
+        j[l] = l < lanes ? start[l] : r.jEnd;
+    }
+    Vi active = j < jEnd;
+    Vi checking = splat(0);
+    for (int l = 0; l < lanes; ++l) checking[l] = check[l] ? -1 : 0;
+    checking &= active;
+    V3 C{splat(0.0f), splat(0.0f), splat(0.0f)};
+    Vf A = splat(0.0f);
+    int64_t n = 0, shaded = 0;
+    // With shading, a lane whose sample is visible waits (pend) with that sample's position,
+    // opacity and colour while other lanes walk on through transparent samples, until every
+    // active lane has one waiting or kShadeWait steps have passed; then one shadePacket() serves
+    // them all. Leap rays start at different depths, so visible samples rarely line up on
+    // their own (shaded lane steps per shaded sample on the default path: 1.37 -> 1.12).
+    constexpr int kShadeWait = 2;
+    Vi pend = splat(0);
+    V3 pp{splat(0.0f), splat(0.0f), splat(0.0f)}, pcol = pp;
+    Vf pa = splat(0.0f);
+    int waited = 0;
+    auto composite = [&](Vi m, Vf a, const V3& col) {
+        const Vf w = (1.0f - A) * a;
+        C.x = select(m, C.x + w * col.x, C.x);
+        C.y = select(m, C.y + w * col.y, C.y);
+        C.z = select(m, C.z + w * col.z, C.z);
+        A = select(m, A + w, A);
+        active &= ~(m & (A >= f.ert));
+    };
+    while (any(active)) {
+        const Vi go = active & ~pend;  // lanes that take a sample this step
+        if (any(go)) {
+            const Vf t = toFloat(j) * f.dt;  // Ray::position()
+            const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
+            Vf v;
+            if (any(checking)) {  // the first step: its cells are the backtracking's test
+                Vf lo, hi;
+                v = vol.samplePacket(p, lo, hi);
+                k.tests += count(checking);
+                if (backtrack(vol, tf, f, rays, checking & ~tf.rangeIsEmptyPacket(lo, hi), j, k)) {
+                    checking = splat(0);
+                    continue;  // nothing composited yet: take the first step again
+                }
+                checking = splat(0);
+            } else {
+                v = vol.samplePacket(p);
+            }
+            n += count(go);
+            const ClassifiedTable::PlacePacket q = tf.placePacket(v);
+            const Vf a = tf.alphaPacket(q);
+            const Vi vis = go & (a > 0.0f);  // transparent samples change nothing
+            if (any(vis)) {
+                const V3 col = tf.rgbPacket(q);  // used in the visible lanes only
+                if constexpr (Shade) {
+                    pend |= vis;
+                    pp = {select(vis, p.x, pp.x), select(vis, p.y, pp.y), select(vis, p.z, pp.z)};
+                    pcol = {select(vis, col.x, pcol.x), select(vis, col.y, pcol.y),
+                            select(vis, col.z, pcol.z)};
+                    pa = select(vis, a, pa);
+                } else {
+                    composite(vis, a, col);
+                }
+            }
+            // Every lane but the pending ones steps, finished lanes too (their samples are
+            // never used): so the next sample's position depends on no loaded value, only on
+            // the branches above, and the processor can start its loads early.
+            j -= ~pend;  // masks are -1
+            active &= j < jEnd;
+        }
+        if constexpr (Shade) {
+            if (any(pend) && (bits(pend) == bits(active) || waited++ >= kShadeWait)) {
+                // Lanes without a waiting sample borrow the first waiting lane's position, so
+                // every lane reads voxels where a visible sample does.
+                const int lead = __builtin_ctz(bits(pend));
+                const V3 ps{select(pend, pp.x, splat(pp.x[lead])), select(pend, pp.y, splat(pp.y[lead])),
+                            select(pend, pp.z, splat(pp.z[lead]))};
+                composite(pend, pa, shadePacket(vol, f, ps, dir, pcol));
+                shaded += count(pend);
+                j -= pend;
+                active &= j < jEnd;
+                pend = splat(0);
+                waited = 0;
+            }
+        }
+    }
+    for (int l = 0; l < lanes; ++l) out[l] = glm::vec4(C.x[l], C.y[l], C.z[l], A[l]);
+    k.samples += n;
+    k.gradient += 6 * shaded;
+}
+
+// march() for every voxel type, with and without shading (raycaster.cpp dispatches to them).
+#define LEAPSCOPE_MARCH(T, SHADE)                                                               \
+    template void march<T, SHADE>(const VolumeView<T>&, const ClassifiedTable&, const Frame&, \
+                                  const Ray[], const int32_t[], const bool[], int, glm::vec4[], \
+                                  Counters&);
+LEAPSCOPE_MARCH(uint8_t, false)
+LEAPSCOPE_MARCH(uint8_t, true)
+LEAPSCOPE_MARCH(uint16_t, false)
+LEAPSCOPE_MARCH(uint16_t, true)
+LEAPSCOPE_MARCH(int16_t, false)
+LEAPSCOPE_MARCH(int16_t, true)
+LEAPSCOPE_MARCH(float, false)
+LEAPSCOPE_MARCH(float, true)
+#undef LEAPSCOPE_MARCH
+
+}  // namespace leapscope::detail

@@ -1,0 +1,43 @@
+// Front-to-back compositing: the kernel every leap mode renders with, kLanes rays at a time,
+// with headlight shading and the run-time check of the leap guarantee (raycaster.cpp, "Why
+// leaping is exact", point (4)).
+#pragma once
+
+#include "renderer/detail/classified_table.h"
+#include "renderer/detail/counters.h"
+#include "renderer/detail/ray_setup.h"
+#include "renderer/detail/sampler.h"
+#include "renderer/detail/simd.h"
+
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include <cstdint>
+
+namespace leapscope::detail {
+
+// Whether the cell of index-space position p is empty under the table (point (1)).
+template <typename T>
+bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm::vec3& p) {
+    float lo, hi;
+    vol.cellRange(vol.cellAt(p), lo, hi);
+    return tf.rangeIsEmpty(lo, hi);
+}
+
+// The packet kernel: kLanes rays side by side (simd.h). Lane l composites samples [start[l], rays[l].jEnd) of its ray; lanes from `lanes`
+// on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
+// a ray stops once its opacity reaches the early-termination threshold. Each lane computes
+// what a scalar loop over its own ray would, in the same order, so a pixel depends only on its
+// ray and its first sample, never on the rays sharing its packet or on when its samples are
+// taken. The packet steps while any lane is active.
+//
+// check[l]: lane l is a leap ray whose first sample must be proved to lie in an empty cell
+// before anything is composited (the backtracking of the paper's section 4.4; by the proof it
+// never moves a ray, and RenderStats::backtrackSteps counts it if it does). Instantiated for
+// every voxel type, with and without shading (compositing.cpp).
+template <typename T, bool Shade>
+void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
+           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
+           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k);
+
+}  // namespace leapscope::detail
