@@ -51,7 +51,8 @@ void CameraFrame::ray(int x, int y, glm::dvec3& origin, glm::dvec3& direction) c
     rayThrough(x + 0.5, y + 0.5, origin, direction);
 }
 
-void CameraFrame::rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const {
+void CameraFrame::rayThrough(double px, double py, glm::dvec3& origin,
+                             glm::dvec3& direction) const {
     const double u = px - 0.5 * width_;
     const double v = 0.5 * height_ - py;
     if (projection_ == Projection::Perspective) {

@@ -20,13 +20,13 @@ struct Camera {
     glm::dvec3 eye{0.0, 0.0, -100.0};
     glm::dvec3 lookAt{0.0, 0.0, 0.0};
     glm::dvec3 up{0.0, 1.0, 0.0};
-    double fovYDeg = 60.0;        // perspective: vertical field of view, (0, 180)
-    double orthoHeightMm = 100.0; // orthographic: height of the image in mm
+    double fovYDeg = 60.0;         // perspective: vertical field of view, (0, 180)
+    double orthoHeightMm = 100.0;  // orthographic: height of the image in mm
 };
 
 // A camera made concrete for one image size: an orthonormal basis and the ray of every pixel.
 class CameraFrame {
-public:
+  public:
     // Throws std::invalid_argument for a degenerate camera (eye == lookAt, up parallel to the
     // view direction, non-finite values, field of view outside (0, 180), non-positive sizes).
     CameraFrame(const Camera& camera, int width, int height);
@@ -50,7 +50,7 @@ public:
     // Ray through image position (px, py) in pixel units (pixel (x, y) is (x + 0.5, y + 0.5)).
     void rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const;
 
-private:
+  private:
     Projection projection_;
     int width_, height_;
     glm::dvec3 eye_, forward_, right_, up_;

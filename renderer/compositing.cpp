@@ -11,8 +11,8 @@ namespace {
 // arithmetic in a fixed order (simd.h), so a sample's colour is a function of its position,
 // direction and classified colour alone.
 template <typename T>
-simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p, const simd::V3& dir,
-                const simd::V3& col) {
+simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p,
+                     const simd::V3& dir, const simd::V3& col) {
     using namespace simd;
     // Central differences of the interpolated field, one voxel either side, in index units
     // scaled per axis to world units (up to a common factor, which the normalisation removes).
@@ -22,7 +22,8 @@ simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p
     const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
     const Vf root = simd::sqrt(len2);
     const Vf gd = (g.x * dir.x + g.y * dir.y) + g.z * dir.z;
-    const Vf q = reinterpret_cast<Vf>(reinterpret_cast<Vi>(gd) & splat(0x7fffffff)) / root;  // |gd| / root
+    const Vf q =
+        reinterpret_cast<Vf>(reinterpret_cast<Vi>(gd) & splat(0x7fffffff)) / root;  // |gd| / root
     const Vf ndotl = select(ok, select(q < 1.0f, q, splat(1.0f)), splat(1.0f));  // std::min(1, q)
     Vf spec = splat(1.0f), base = ndotl;  // ndotl^shininess by squaring, cheaper than pow
     for (int e = f.shade.shininess; e > 0; e >>= 1) {
@@ -60,8 +61,8 @@ bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame&
 
 template <typename T, bool Shade>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
-            const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k) {
+           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
+           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k) {
     using namespace simd;
     V3 o, d, dir;
     Vi j, jEnd;
@@ -143,7 +144,8 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                 // Lanes without a waiting sample borrow the first waiting lane's position, so
                 // every lane reads voxels where a visible sample does.
                 const int lead = __builtin_ctz(bits(pend));
-                const V3 ps{select(pend, pp.x, splat(pp.x[lead])), select(pend, pp.y, splat(pp.y[lead])),
+                const V3 ps{select(pend, pp.x, splat(pp.x[lead])),
+                            select(pend, pp.y, splat(pp.y[lead])),
                             select(pend, pp.z, splat(pp.z[lead]))};
                 composite(pend, pa, shadePacket(vol, f, ps, dir, pcol));
                 shaded += count(pend);
@@ -161,7 +163,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
 
 // march() for every voxel type, with and without shading (raycaster.cpp dispatches to them).
 #define LEAPSCOPE_MARCH(T, SHADE)                                                               \
-    template void march<T, SHADE>(const VolumeView<T>&, const ClassifiedTable&, const Frame&, \
+    template void march<T, SHADE>(const VolumeView<T>&, const ClassifiedTable&, const Frame&,   \
                                   const Ray[], const int32_t[], const bool[], int, glm::vec4[], \
                                   Counters&);
 LEAPSCOPE_MARCH(uint8_t, false)

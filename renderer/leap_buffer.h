@@ -19,7 +19,7 @@
 namespace leapscope {
 
 class LeapBuffer {
-public:
+  public:
     static constexpr uint16_t kSaturated = 0xFFFF;  // "at least 65535 samples"
 
     // Zig-zag 1-in-4 lattice (every other row, every other column, alternate rows shifted by
@@ -36,8 +36,8 @@ public:
     // Stores a count (a detector's, before the fill), saturating at kSaturated (never wrapping).
     void store(int x, int y, int64_t count) {
         counts_[index(x, y)] = count >= kSaturated ? kSaturated
-                               : count <= 0         ? 0
-                                                    : static_cast<uint16_t>(count);
+                               : count <= 0        ? 0
+                                                   : static_cast<uint16_t>(count);
     }
     uint16_t at(int x, int y) const { return counts_[index(x, y)]; }
 
@@ -45,7 +45,7 @@ public:
     // Reads only detector pixels, so rows can be filled in parallel.
     void fillRows(int y0, int y1);
 
-private:
+  private:
     size_t index(int x, int y) const { return static_cast<size_t>(y) * width_ + x; }
     int width_ = 0, height_ = 0;
     std::vector<uint16_t> counts_;

@@ -24,8 +24,8 @@ constexpr int kBlockLookAhead = 12;
 // sample j[l] of the ray with index-space origin o[l] and direction d[l], and its box is
 // computed with boxAt()'s float operations in boxAt()'s order, so lane by lane it is the same.
 template <typename T, Projection P>
-void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d, simd::Vi j, float dt,
-            glm::vec3 slope, glm::vec3 bias, simd::Vi lo[3], simd::Vi hi[3]) {
+void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d, simd::Vi j,
+                 float dt, glm::vec3 slope, glm::vec3 bias, simd::Vi lo[3], simd::Vi hi[3]) {
     using namespace simd;
     const Vf t = toFloat(j) * dt;  // Ray::position()
     const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
@@ -58,8 +58,8 @@ void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d,
 // number of tests changes.
 template <typename T, Projection P>
 int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, const Ray& r,
-               int32_t j0, int32_t j1, int32_t jLimit, glm::vec3 slope, glm::vec3 bias,
-               Counters& k, int32_t ahead) {
+               int32_t j0, int32_t j1, int32_t jLimit, glm::vec3 slope, glm::vec3 bias, Counters& k,
+               int32_t ahead) {
     const int32_t jStop = std::min(j1, jLimit);
     auto boxAt = [&](int32_t j) {
         const glm::vec3 p = r.position(j, dt);
@@ -182,14 +182,16 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
         const Vi need = active & ~inside;
         Vi found = splat(0);  // lanes whose count is this sample
         if (any(need)) {
-            const Vi small = gathers ? ((hi[0] - lo[0]) <= 1) & ((hi[1] - lo[1]) <= 1) & ((hi[2] - lo[2]) <= 1)
-                                     : splat(0);
+            const Vi small =
+                gathers ? ((hi[0] - lo[0]) <= 1) & ((hi[1] - lo[1]) <= 1) & ((hi[2] - lo[2]) <= 1)
+                        : splat(0);
             Vf mn = splat(0.0f), mx = splat(0.0f);
             if (any(need & small)) vol.smallBoxRangePacket(lo, hi, mn, mx);
             for (unsigned m = bits(need & ~small); m != 0; m &= m - 1) {
                 const int l = __builtin_ctz(m);
                 float a, b;
-                vol.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
+                vol.boxRange(
+                    CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
                 mn[l] = a;
                 mx[l] = b;
             }
@@ -220,11 +222,18 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
 // The detector pixels of a rectangle in row order, their rays set up kRayW at a time: what
 // detectLanes() takes its rays from.
 class DetectorQueue {
-public:
+  public:
     DetectorQueue(const Frame& f, const LeapSetup& s, int width, int height, int xBegin, int xEnd,
                   int yBegin, int yEnd)
-        : f_(f), s_(s), w_(width), h_(height), xBegin_(xBegin), xEnd_(xEnd), yEnd_(yEnd),
-          x_(xBegin), y_(yBegin) {}
+        : f_(f),
+          s_(s),
+          w_(width),
+          h_(height),
+          xBegin_(xBegin),
+          xEnd_(xEnd),
+          yEnd_(yEnd),
+          x_(xBegin),
+          y_(yBegin) {}
 
     // The next detector pixel (x, y), its ray and the range [j0, j1) it tests; false when there
     // are no more.
@@ -239,7 +248,7 @@ public:
         return true;
     }
 
-private:
+  private:
     // The next kRayW detector pixels (fewer at the end), and their rays.
     bool refill() {
         n_ = i_ = 0;
@@ -267,11 +276,18 @@ private:
 // The search of one tile after another, on one thread.
 template <typename T, Projection P>
 class TileSearch {
-public:
+  public:
     TileSearch(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                const LeapSetup& s, LeapScratch& scratch, Counters& k)
-        : vol_(vol), tf_(tf), f_(f), s_(s), scratch_(scratch), k_(k),
-          w_(scratch.lb.width()), h_(scratch.lb.height()), bw_((w_ + kBlock - 1) / kBlock) {}
+        : vol_(vol),
+          tf_(tf),
+          f_(f),
+          s_(s),
+          scratch_(scratch),
+          k_(k),
+          w_(scratch.lb.width()),
+          h_(scratch.lb.height()),
+          bw_((w_ + kBlock - 1) / kBlock) {}
 
     // Tile (cx, cy): its block rays, coarsest first, each level starting where its parent
     // stopped; then its detector rays, which search on from where their finest block stopped.
@@ -281,7 +297,7 @@ public:
                   std::min(h_, (cy + 1) * kSearchTile));
     }
 
-private:
+  private:
     // Cell (cx, cy) of level n, whose parent proved [start, count) empty for the cell's
     // detectors (start = kMaxSampleIndex: nothing); then its children, or at level 0 the proved
     // range stored for the block's detectors.
@@ -398,8 +414,8 @@ FrameExtent frameExtent(const Frame& f, const Volume& vol) {
 // pixel's angle per mm of depth, up to the depth where it reaches the allowed dilation; in
 // orthographic projection one pixel pitch at every depth, the paper's equation 4. False, with
 // the reason, when even the first step is past the allowed dilation.
-bool setUpDetectors(const Frame& f, const RenderSettings& s, const FrameExtent& e,
-                    glm::dvec3& bias, glm::dvec3& slope, LeapSetup& setup, std::string& note) {
+bool setUpDetectors(const Frame& f, const RenderSettings& s, const FrameExtent& e, glm::dvec3& bias,
+                    glm::dvec3& slope, LeapSetup& setup, std::string& note) {
     bias = e.rounding;
     slope = glm::dvec3(0.0);
     if (f.cam.projection() == Projection::Perspective) {
@@ -454,17 +470,17 @@ void setUpBlockLevels(const Frame& f, const RenderSettings& s, const FrameExtent
         if (persp) {
             const double biasMax = std::max({bBias.x, bBias.y, bBias.z});
             bSlope = slope * blockPx;
-            const double tCapB = (blockMax - biasMax) * e.muMin * f.cam.focalPixels() /
-                                 (blockPx * (1.0 + 1e-6));
-            L.jCap = static_cast<int32_t>(
-                std::clamp(std::floor(tCapB / f.dtD), -1.0, double(finerCap)));
+            const double tCapB =
+                (blockMax - biasMax) * e.muMin * f.cam.focalPixels() / (blockPx * (1.0 + 1e-6));
+            L.jCap =
+                static_cast<int32_t>(std::clamp(std::floor(tCapB / f.dtD), -1.0, double(finerCap)));
             L.on = finerOn && L.jCap >= 4;
             tReachBlock = std::min(e.tMax, (L.jCap + 1) * f.dtD);
         } else {
             // bias already holds the detector's one pixel pitch: add the distance to the centre.
             for (int a = 0; a < 3; ++a) {
-                bBias[a] = 2.0 * bias[a] +
-                           (blockPx - 1.0) * (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
+                bBias[a] =
+                    2.0 * bias[a] + (blockPx - 1.0) * (1.0 + 1e-6) * f.cam.pixelMm() / f.spacing[a];
             }
             L.on = finerOn && blockPx * f.cam.pixelMm() / e.muMin <= blockMax;
             L.jCap = kMaxSampleIndex - 1;
@@ -559,9 +575,9 @@ void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const
 }
 
 // searchEmptySpace() for every voxel type and both projections.
-#define LEAPSCOPE_SEARCH(T, P)                                                                   \
-    template void searchEmptySpace<T, P>(const VolumeView<T>&, const ClassifiedTable&,         \
-                                         const Frame&, const LeapSetup&, LeapScratch&,         \
+#define LEAPSCOPE_SEARCH(T, P)                                                         \
+    template void searchEmptySpace<T, P>(const VolumeView<T>&, const ClassifiedTable&, \
+                                         const Frame&, const LeapSetup&, LeapScratch&, \
                                          RenderStats&);
 LEAPSCOPE_SEARCH(uint8_t, Projection::Perspective)
 LEAPSCOPE_SEARCH(uint8_t, Projection::Orthographic)

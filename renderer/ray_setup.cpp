@@ -117,7 +117,8 @@ Vd sqrtD(Vd v) {
 #endif
 }
 Vd ceilD(Vd v) {
-    for (int l = 0; l < kRayW; ++l) v[l] = std::ceil(v[l]);  // vroundpd with -march: exact either way
+    for (int l = 0; l < kRayW; ++l)
+        v[l] = std::ceil(v[l]);  // vroundpd with -march: exact either way
     return v;
 }
 Vd floorD(Vd v) {
@@ -144,11 +145,12 @@ RayBatch setUpRays(const Frame& f, const int x[kRayW], const int y[kRayW]) {
         Vd w[3];
         for (int a = 0; a < 3; ++a) w[a] = (Ff[a] + R[a] * u) + U[a] * v;
         const Vd len2 = (w[0] * w[0] + w[1] * w[1]) + w[2] * w[2];  // glm::dot
-        const Vd inv = 1.0 / sqrtD(len2);                            // glm::inversesqrt
+        const Vd inv = 1.0 / sqrtD(len2);                           // glm::inversesqrt
         for (int a = 0; a < 3; ++a) o[a] = splatD(E[a]), r.d[a] = w[a] * inv;
     } else {
         const double pitch = cam.pixelMm();
-        for (int a = 0; a < 3; ++a) o[a] = E[a] + (R[a] * u + U[a] * v) * pitch, r.d[a] = splatD(F[a]);
+        for (int a = 0; a < 3; ++a)
+            o[a] = E[a] + (R[a] * u + U[a] * v) * pitch, r.d[a] = splatD(F[a]);
     }
     for (int a = 0; a < 3; ++a) {
         r.ov[a] = (o[a] - f.origin[a]) * f.invSpacing[a];
@@ -194,7 +196,8 @@ Ray laneRay(const RayBatch& r, int l) {
 
 #ifndef NDEBUG
 bool sameRay(const Ray& a, const Ray& b) {
-    return a.o == b.o && a.d == b.d && a.dirWorld == b.dirWorld && a.jBegin == b.jBegin && a.jEnd == b.jEnd;
+    return a.o == b.o && a.d == b.d && a.dirWorld == b.dirWorld && a.jBegin == b.jBegin &&
+           a.jEnd == b.jEnd;
 }
 #endif
 

@@ -94,9 +94,12 @@ namespace leapscope {
 #ifndef LEAPSCOPE_TEST_SEAMS
 const char* leapModeName(LeapMode mode) {
     switch (mode) {
-        case LeapMode::None: return "none";
-        case LeapMode::Buffer: return "buffer";
-        case LeapMode::Oracle: return "oracle";
+        case LeapMode::None:
+            return "none";
+        case LeapMode::Buffer:
+            return "buffer";
+        case LeapMode::Oracle:
+            return "oracle";
     }
     return "?";
 }
@@ -143,7 +146,7 @@ struct KeepLeapBuffer {
 // One frame, specialised once per frame on the voxel type, the projection and shading.
 template <typename T, Projection P, bool Shade>
 class FrameRenderer {
-public:
+  public:
     FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
                   const RenderSettings& s, Image& img)
         : vol_(v), tf_(tf), f_(f), s_(s), img_(img) {}
@@ -207,12 +210,13 @@ public:
         st.leapRays = int64_t(img_.width) * img_.height - st.detectorRays;
     }
 
-private:
+  private:
     // Section 3.2: every leap pixel takes the minimum of its adjacent detectors' counts.
     void fill(LeapBuffer& lb) {
         const int rowsPerTask = std::max(1, s_.tileSize);
-        tbb::parallel_for(tbb::blocked_range<int>(0, img_.height, rowsPerTask),
-                          [&](const tbb::blocked_range<int>& b) { lb.fillRows(b.begin(), b.end()); });
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, img_.height, rowsPerTask),
+            [&](const tbb::blocked_range<int>& b) { lb.fillRows(b.begin(), b.end()); });
     }
 
     // Detector rays start at their own count (every sample before it is in an empty cell);
@@ -222,9 +226,9 @@ private:
         const int w = img_.width, h = img_.height;
         const LeapBuffer& lb = scratch.lb;
         const std::vector<int32_t>& detectorCount = scratch.detectorCount;
-        const int32_t limitCount = std::min<int32_t>(
-            setup.jCap >= kMaxSampleIndex ? kMaxSampleIndex : setup.jCap + 1,
-            LeapBuffer::kSaturated);
+        const int32_t limitCount =
+            std::min<int32_t>(setup.jCap >= kMaxSampleIndex ? kMaxSampleIndex : setup.jCap + 1,
+                              LeapBuffer::kSaturated);
         runPackets(st, [&](int x, int y, const Ray& r, Counters& k, bool& check) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             if (LeapBuffer::isDetector(x, y, w, h)) {
@@ -255,7 +259,8 @@ private:
                           [&](const tbb::blocked_range2d<int>& b) {
                               Counters& k = local.local();
                               for (int y = b.rows().begin(); y < b.rows().end(); y += kPacketH) {
-                                  for (int x = b.cols().begin(); x < b.cols().end(); x += kPacketW) {
+                                  for (int x = b.cols().begin(); x < b.cols().end();
+                                       x += kPacketW) {
                                       castPacket(x, y, b, start, k);
                                   }
                               }
@@ -339,9 +344,15 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
         using T = std::remove_pointer_t<decltype(tag)>;
         auto go = [&](auto renderer) {
             switch (st.leap) {
-                case LeapMode::None: renderer.plain(st); break;
-                case LeapMode::Oracle: renderer.oracle(st); break;
-                case LeapMode::Buffer: renderer.buffer(setup, st, edit); break;
+                case LeapMode::None:
+                    renderer.plain(st);
+                    break;
+                case LeapMode::Oracle:
+                    renderer.oracle(st);
+                    break;
+                case LeapMode::Buffer:
+                    renderer.buffer(setup, st, edit);
+                    break;
             }
         };
         // Specialise the kernels once per frame on projection and shading.
@@ -353,7 +364,8 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
         } else if (settings.shading) {
             go(FrameRenderer<T, Projection::Orthographic, true>(volume, table, f, settings, image));
         } else {
-            go(FrameRenderer<T, Projection::Orthographic, false>(volume, table, f, settings, image));
+            go(FrameRenderer<T, Projection::Orthographic, false>(volume, table, f, settings,
+                                                                 image));
         }
     });
     if (st.leap == LeapMode::Buffer && st.raysLimited > 0) {

@@ -42,7 +42,7 @@ struct RenderSettings {
     double stepMm = 0.5;           // sample spacing along every ray (mm), > 0
     double referenceStepMm = 1.0;  // the step the transfer function's opacities are given for
     LeapMode leap = LeapMode::Buffer;
-    bool shading = true;           // gradient shading; off costs nothing per sample
+    bool shading = true;  // gradient shading; off costs nothing per sample
     Shading shade;
     float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)
     // Largest dilation (in voxels of the finest axis) of a detector's empty-space test. With
@@ -55,28 +55,28 @@ struct RenderSettings {
 
 // Everything a frame did. Counts are exact and do not depend on the thread count.
 struct RenderStats {
-    LeapMode leap = LeapMode::None;    // the mode that actually ran
-    int64_t rays = 0;                  // pixels
-    int64_t detectorRays = 0;          // Buffer: rays cast from detector pixels
-    int64_t leapRays = 0;              // Buffer: rays cast from leap-buffer pixels
-    int64_t blockRays = 0;             // Buffer: coarse detectors, one per 8x8, 16x16 and
-                                       // 32x32 pixels (the levels that are on)
-    int64_t raysInVolume = 0;          // rays that have at least one sample in the volume
-    int64_t samplesInterpolated = 0;   // trilinear samples classified (not counting gradients)
-    int64_t gradientSamples = 0;       // trilinear samples taken for shading (6 per shaded sample)
-    int64_t emptyCellTests = 0;        // empty-cell / empty-box tests
-    int64_t samplesLeaped = 0;         // samples leap (or oracle) rays started past
+    LeapMode leap = LeapMode::None;   // the mode that actually ran
+    int64_t rays = 0;                 // pixels
+    int64_t detectorRays = 0;         // Buffer: rays cast from detector pixels
+    int64_t leapRays = 0;             // Buffer: rays cast from leap-buffer pixels
+    int64_t blockRays = 0;            // Buffer: coarse detectors, one per 8x8, 16x16 and
+                                      // 32x32 pixels (the levels that are on)
+    int64_t raysInVolume = 0;         // rays that have at least one sample in the volume
+    int64_t samplesInterpolated = 0;  // trilinear samples classified (not counting gradients)
+    int64_t gradientSamples = 0;      // trilinear samples taken for shading (6 per shaded sample)
+    int64_t emptyCellTests = 0;       // empty-cell / empty-box tests
+    int64_t samplesLeaped = 0;        // samples leap (or oracle) rays started past
     int64_t samplesSkippedByDetectors = 0;  // samples detector rays proved empty by tests
-    int64_t raysLimited = 0;           // leap rays whose leap was cut by the depth bound or
-                                       // by the 16-bit saturation
-    int64_t backtrackSteps = 0;        // samples leap rays backtracked (0 when the proof holds)
-    double detectMs = 0.0;             // Buffer: block and detector rays' empty-space search
-    double fillMs = 0.0;               // Buffer: filling the leap buffer
-    double castMs = 0.0;               // compositing every ray (detector rays included)
-    double totalMs = 0.0;              // the timed frame
-    double oraclePrepassMs = 0.0;      // Oracle: the untimed brute-force search
-    double leapDepthLimitMm = 0.0;     // Buffer: deepest leap allowed (inf when unlimited)
-    std::string leapNote;              // why leaping was limited or dropped, empty when it was not
+    int64_t raysLimited = 0;                // leap rays whose leap was cut by the depth bound or
+                                            // by the 16-bit saturation
+    int64_t backtrackSteps = 0;     // samples leap rays backtracked (0 when the proof holds)
+    double detectMs = 0.0;          // Buffer: block and detector rays' empty-space search
+    double fillMs = 0.0;            // Buffer: filling the leap buffer
+    double castMs = 0.0;            // compositing every ray (detector rays included)
+    double totalMs = 0.0;           // the timed frame
+    double oraclePrepassMs = 0.0;   // Oracle: the untimed brute-force search
+    double leapDepthLimitMm = 0.0;  // Buffer: deepest leap allowed (inf when unlimited)
+    std::string leapNote;           // why leaping was limited or dropped, empty when it was not
 
     double samplesPerRay() const { return rays ? double(samplesInterpolated) / rays : 0.0; }
 };

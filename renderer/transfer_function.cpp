@@ -50,8 +50,10 @@ TransferFunction transferFunctionPreset(const std::string& name) {
                                  {3000, {1, 1, 1, 1}}});
     }
     if (name == "bone") {
-        return TransferFunction({{-1000, {0, 0, 0, 0}}, {150, {0.9f, 0.85f, 0.75f, 0}},
-                                 {400, {0.95f, 0.9f, 0.8f, 0.8f}}, {3000, {1, 1, 1, 1}}});
+        return TransferFunction({{-1000, {0, 0, 0, 0}},
+                                 {150, {0.9f, 0.85f, 0.75f, 0}},
+                                 {400, {0.95f, 0.9f, 0.8f, 0.8f}},
+                                 {3000, {1, 1, 1, 1}}});
     }
     throw std::invalid_argument("unknown preset '" + name + "' (choose colon or bone)");
 }

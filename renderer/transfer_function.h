@@ -18,12 +18,12 @@
 namespace leapscope {
 
 struct TfPoint {
-    double value = 0.0;          // scalar value, in the volume's units (HU for CT)
-    glm::vec4 rgba{0.0f};        // colour and opacity, each 0..1
+    double value = 0.0;    // scalar value, in the volume's units (HU for CT)
+    glm::vec4 rgba{0.0f};  // colour and opacity, each 0..1
 };
 
 class TransferFunction {
-public:
+  public:
     TransferFunction() = default;
     // Throws std::invalid_argument when there is no point, values are not finite or not
     // non-decreasing, or a component is outside 0..1.
@@ -33,7 +33,7 @@ public:
     // The exact piecewise-linear function (constant beyond the first and last points).
     glm::vec4 evaluate(double value) const;
 
-private:
+  private:
     std::vector<TfPoint> points_{{0.0, glm::vec4(0.0f)}};
 };
 

@@ -15,12 +15,12 @@
 namespace leapscope {
 
 struct VerifyResult {
-    int64_t pixels = 0;             // pixels compared
-    int64_t differingPixels = 0;    // pixels with any channel not bit-identical
-    float maxDifference = 0.0f;     // largest absolute channel difference
-    int firstX = -1, firstY = -1;   // first differing pixel in row-major order (-1: none)
-    double rmsError = 0.0;          // over all channels
-    double psnr = 0.0;              // dB (infinite when identical)
+    int64_t pixels = 0;            // pixels compared
+    int64_t differingPixels = 0;   // pixels with any channel not bit-identical
+    float maxDifference = 0.0f;    // largest absolute channel difference
+    int firstX = -1, firstY = -1;  // first differing pixel in row-major order (-1: none)
+    double rmsError = 0.0;         // over all channels
+    double psnr = 0.0;             // dB (infinite when identical)
 
     bool pass() const { return differingPixels == 0; }
 };

@@ -11,20 +11,28 @@ namespace leapscope {
 
 const char* voxelTypeName(VoxelType type) {
     switch (type) {
-        case VoxelType::U8: return "u8";
-        case VoxelType::U16: return "u16";
-        case VoxelType::I16: return "i16";
-        case VoxelType::F32: return "f32";
+        case VoxelType::U8:
+            return "u8";
+        case VoxelType::U16:
+            return "u16";
+        case VoxelType::I16:
+            return "i16";
+        case VoxelType::F32:
+            return "f32";
     }
     return "?";
 }
 
 size_t voxelTypeSize(VoxelType type) {
     switch (type) {
-        case VoxelType::U8: return 1;
-        case VoxelType::U16: return 2;
-        case VoxelType::I16: return 2;
-        case VoxelType::F32: return 4;
+        case VoxelType::U8:
+            return 1;
+        case VoxelType::U16:
+            return 2;
+        case VoxelType::I16:
+            return 2;
+        case VoxelType::F32:
+            return 4;
     }
     return 1;
 }
@@ -101,9 +109,12 @@ int64_t Volume::sanitize() {
     for (int64_t i = 0; i < n; ++i) {
         const float x = v[i];
         float y = x;
-        if (std::isnan(x)) y = -kMaxVoxelMagnitude;
-        else if (x > kMaxVoxelMagnitude) y = kMaxVoxelMagnitude;
-        else if (x < -kMaxVoxelMagnitude) y = -kMaxVoxelMagnitude;
+        if (std::isnan(x))
+            y = -kMaxVoxelMagnitude;
+        else if (x > kMaxVoxelMagnitude)
+            y = kMaxVoxelMagnitude;
+        else if (x < -kMaxVoxelMagnitude)
+            y = -kMaxVoxelMagnitude;
         if (!(y == x)) {
             v[i] = y;
             ++changed;

@@ -45,13 +45,25 @@ constexpr float kMaxVoxelMagnitude = 1e18f;
 
 template <typename T>
 struct VoxelTypeOf;
-template <> struct VoxelTypeOf<uint8_t> { static constexpr VoxelType value = VoxelType::U8; };
-template <> struct VoxelTypeOf<uint16_t> { static constexpr VoxelType value = VoxelType::U16; };
-template <> struct VoxelTypeOf<int16_t> { static constexpr VoxelType value = VoxelType::I16; };
-template <> struct VoxelTypeOf<float> { static constexpr VoxelType value = VoxelType::F32; };
+template <>
+struct VoxelTypeOf<uint8_t> {
+    static constexpr VoxelType value = VoxelType::U8;
+};
+template <>
+struct VoxelTypeOf<uint16_t> {
+    static constexpr VoxelType value = VoxelType::U16;
+};
+template <>
+struct VoxelTypeOf<int16_t> {
+    static constexpr VoxelType value = VoxelType::I16;
+};
+template <>
+struct VoxelTypeOf<float> {
+    static constexpr VoxelType value = VoxelType::F32;
+};
 
 class Volume {
-public:
+  public:
     Volume() = default;
 
     // Allocates a zero-filled volume. Throws std::invalid_argument on a non-positive size, an
@@ -96,16 +108,15 @@ public:
     int64_t sanitize();
     int64_t sanitizedVoxels() const { return sanitized_; }
 
-    // World-space (mm) bounds of the voxels' extent: origin - spacing/2 .. origin + (n-1/2)*spacing.
+    // World-space (mm) bounds of the voxels' extent: origin - spacing/2 .. origin +
+    // (n-1/2)*spacing.
     glm::dvec3 boundsMinMm() const { return origin_ - 0.5 * spacing_; }
-    glm::dvec3 boundsMaxMm() const {
-        return origin_ + (glm::dvec3(dims_) - 0.5) * spacing_;
-    }
+    glm::dvec3 boundsMaxMm() const { return origin_ + (glm::dvec3(dims_) - 0.5) * spacing_; }
 
     // Smallest and largest voxel value (computed on demand).
     void valueRange(double& lo, double& hi) const;
 
-private:
+  private:
     void checkType(VoxelType t) const;
 
     VoxelType type_ = VoxelType::U8;
@@ -121,10 +132,14 @@ private:
 template <typename F>
 decltype(auto) dispatchVoxelType(VoxelType type, F&& f) {
     switch (type) {
-        case VoxelType::U8: return f(static_cast<uint8_t*>(nullptr));
-        case VoxelType::U16: return f(static_cast<uint16_t*>(nullptr));
-        case VoxelType::I16: return f(static_cast<int16_t*>(nullptr));
-        case VoxelType::F32: break;
+        case VoxelType::U8:
+            return f(static_cast<uint8_t*>(nullptr));
+        case VoxelType::U16:
+            return f(static_cast<uint16_t*>(nullptr));
+        case VoxelType::I16:
+            return f(static_cast<int16_t*>(nullptr));
+        case VoxelType::F32:
+            break;
     }
     return f(static_cast<float*>(nullptr));
 }

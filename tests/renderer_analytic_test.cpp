@@ -98,7 +98,8 @@ double rms(const Image& a, const Image& b) { return compareImages(a, b).rmsError
 
 TEST(RaycasterAnalytic, HalvingTheStepConvergesOnceOpacityIsCorrected) {
     const Volume v = softBall();
-    const TransferFunction tf({{0.0, {1, 1, 1, 0}}, {0.3, {1, 0.8f, 0.6f, 0.05f}}, {1.0, {1, 1, 1, 0.3f}}});
+    const TransferFunction tf(
+        {{0.0, {1, 1, 1, 0}}, {0.3, {1, 0.8f, 0.6f, 0.05f}}, {1.0, {1, 1, 1, 0.3f}}});
     Camera c;
     c.eye = {11.5, 11.5, -25};
     c.lookAt = {11.5, 11.5, 11.5};

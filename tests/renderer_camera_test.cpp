@@ -54,7 +54,8 @@ TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
     for (int64_t k = 0; k < 16; ++k)
         for (int64_t j = 0; j < 18; ++j)
             for (int64_t i = 0; i < 20; ++i) v.setValue(i, j, k, rng.chance(0.05) ? 500 : -1000);
-    const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {0, {0, 0, 0, 0}}, {500, {1, 0.6f, 0.4f, 0.7f}}});
+    const TransferFunction tf(
+        {{-1000, {0, 0, 0, 0}}, {0, {0, 0, 0, 0}}, {500, {1, 0.6f, 0.4f, 0.7f}}});
     Camera c;
     c.eye = {8, 7, -15};
     c.lookAt = {8, 8, 8};

@@ -1,7 +1,7 @@
 // Property tests of the central promise: with the leap buffer on (and with the oracle) the image
 // equals the plain image bit for bit, over many adversarial random scenes. No tolerance.
-#include "renderer/raycaster.h"
 #include "renderer/detail/testing.h"
+#include "renderer/raycaster.h"
 #include "renderer/verify.h"
 #include "tests/test_util.h"
 
@@ -29,7 +29,9 @@ struct Scene {
 };
 
 // Value written for "object" voxels and the background, per type.
-double objectValue(VoxelType t) { return t == VoxelType::I16 ? 1200.0 : t == VoxelType::F32 ? 0.8 : 200.0; }
+double objectValue(VoxelType t) {
+    return t == VoxelType::I16 ? 1200.0 : t == VoxelType::F32 ? 0.8 : 200.0;
+}
 double backgroundValue(VoxelType t) { return t == VoxelType::I16 ? -1000.0 : 0.0; }
 
 Volume randomVolume(Rng& rng, std::string& what) {
@@ -43,7 +45,8 @@ Volume randomVolume(Rng& rng, std::string& what) {
     }
     glm::dvec3 spacing;
     for (int a = 0; a < 3; ++a) spacing[a] = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 3.0);
-    if (rng.chance(0.2)) spacing[rng.integer(0, 2)] *= 10.0 / (spacing.x + spacing.y + spacing.z) * 3;
+    if (rng.chance(0.2))
+        spacing[rng.integer(0, 2)] *= 10.0 / (spacing.x + spacing.y + spacing.z) * 3;
     const glm::dvec3 origin(rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-20, 20));
     Volume v(type, dims, spacing, origin);
     const double bg = backgroundValue(type), obj = objectValue(type);
@@ -120,7 +123,8 @@ Volume randomVolume(Rng& rng, std::string& what) {
         default: {  // sparse salt
             const int n = rng.integer(2, 12);
             for (int q = 0; q < n; ++q) {
-                v.setValue(randIndex(0), randIndex(1), randIndex(2), bg + (obj - bg) * rng.uniform());
+                v.setValue(randIndex(0), randIndex(1), randIndex(2),
+                           bg + (obj - bg) * rng.uniform());
             }
             what = "sparse salt";
             break;
@@ -150,8 +154,11 @@ TransferFunction randomTf(Rng& rng, VoxelType type, std::string& what) {
     if (kind == 0) {  // a narrow opacity band somewhere between background and object
         const double c = bg + (obj - bg) * rng.uniform(0.05, 0.95);
         const double w = (obj - bg) * rng.uniform(0.0005, 0.02);
-        pts = {{bg, colour(0)}, {c - w, colour(0)}, {c, colour(float(rng.uniform(0.2, 1.0)))},
-               {c + w, colour(0)}, {obj, colour(0)}};
+        pts = {{bg, colour(0)},
+               {c - w, colour(0)},
+               {c, colour(float(rng.uniform(0.2, 1.0)))},
+               {c + w, colour(0)},
+               {obj, colour(0)}};
         what = "narrow band";
     } else if (kind == 1) {  // a ramp to full opacity, sometimes exactly 1
         const double c = bg + (obj - bg) * rng.uniform(0.1, 0.9);
@@ -182,7 +189,8 @@ Camera randomCamera(Rng& rng, const Volume& v) {
     c.projection = rng.chance(0.7) ? Projection::Perspective : Projection::Orthographic;
     const double u = rng.uniform();
     auto inside = [&] {
-        return glm::dvec3(rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y), rng.uniform(lo.z, hi.z));
+        return glm::dvec3(rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y),
+                          rng.uniform(lo.z, hi.z));
     };
     if (u < 0.35) {
         c.eye = inside();
@@ -256,7 +264,8 @@ Scene randomScene(uint64_t seed, bool realistic = false) {
         s.height = rng.integer(96, 160);
         s.camera.fovYDeg = rng.uniform(30.0, 90.0);
     }
-    const double muMin = std::min({s.volume.spacing().x, s.volume.spacing().y, s.volume.spacing().z});
+    const double muMin =
+        std::min({s.volume.spacing().x, s.volume.spacing().y, s.volume.spacing().z});
     const double steps[] = {0.05, 4.0, rng.uniform(0.05, 4.0), rng.uniform(0.2, 1.0)};
     s.settings.stepMm = steps[rng.integer(0, 3)] * muMin;
     s.settings.referenceStepMm = muMin * rng.uniform(0.5, 2.0);
@@ -264,7 +273,8 @@ Scene randomScene(uint64_t seed, bool realistic = false) {
     s.settings.earlyTermination = rng.chance(0.3) ? 1.0f : 0.99f;
     s.settings.tileSize = rng.integer(1, 9);
     s.settings.maxDilationVoxels = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 4.0);
-    s.what = vwhat + ", " + twhat + " tf, " + test::describe(s.camera, s.width, s.height, s.settings);
+    s.what =
+        vwhat + ", " + twhat + " tf, " + test::describe(s.camera, s.width, s.height, s.settings);
     return s;
 }
 
@@ -296,8 +306,8 @@ void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
     const VerifyResult vb = compareImages(buf, none);
     const VerifyResult vo = compareImages(orc, none);
     ASSERT_TRUE(vb.pass()) << "seed " << seed << ": buffer differs in " << vb.differingPixels
-                           << " pixels, first at (" << vb.firstX << ", " << vb.firstY
-                           << "), max " << vb.maxDifference << "; " << s.what;
+                           << " pixels, first at (" << vb.firstX << ", " << vb.firstY << "), max "
+                           << vb.maxDifference << "; " << s.what;
     ASSERT_TRUE(vo.pass()) << "seed " << seed << ": oracle differs in " << vo.differingPixels
                            << " pixels; " << s.what;
     ASSERT_FALSE(hasNaN(none)) << "seed " << seed << ": " << s.what;
@@ -308,7 +318,8 @@ void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
     out.leapedRays += b.samplesInterpolated < a.samplesInterpolated;
     out.samplesSaved += a.samplesInterpolated - b.samplesInterpolated;
     int64_t cells = 0;  // one block ray per cell of each level
-    for (int size : {8, 16, 32}) cells += int64_t((s.width + size - 1) / size) * ((s.height + size - 1) / size);
+    for (int size : {8, 16, 32})
+        cells += int64_t((s.width + size - 1) / size) * ((s.height + size - 1) / size);
     out.allBlockLevels += b.blockRays == cells;
     EXPECT_LE(o.samplesInterpolated, b.samplesInterpolated) << "the oracle is the ideal";
 }
@@ -331,7 +342,8 @@ TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
     EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
     EXPECT_GT(out.samplesSaved, 0);
     std::printf("shard %d: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
-                shard, int(out.leapedRays), int(out.limited), int(out.dropped), int(out.allBlockLevels));
+                shard, int(out.leapedRays), int(out.limited), int(out.dropped),
+                int(out.allBlockLevels));
     RecordProperty("dropped", int(out.dropped));
     RecordProperty("limited", int(out.limited));
 }
@@ -364,7 +376,8 @@ TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
     for (int64_t k = 0; k < 24; ++k)
         for (int64_t j = 0; j < 24; ++j)
             for (int64_t i = 14; i < 34; ++i) v.setValue(i, j, k, 200.0);
-    const TransferFunction tf({{100.0, glm::vec4(0.0f)}, {150.0, glm::vec4(0.9f, 0.6f, 0.5f, 1.0f)}});
+    const TransferFunction tf(
+        {{100.0, glm::vec4(0.0f)}, {150.0, glm::vec4(0.9f, 0.6f, 0.5f, 1.0f)}});
     Camera cam;
     cam.eye = {-30.0, 11.7, 12.2};
     cam.lookAt = {20.0, 11.9, 11.6};
@@ -388,7 +401,8 @@ TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
         render(v, tf, cam, 24, 24, set, none);
         set.leap = LeapMode::Buffer;
         const RenderStats exact = render(v, tf, cam, 24, 24, set, onTime);
-        const RenderStats b = testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late3);
+        const RenderStats b =
+            testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late3);
         EXPECT_EQ(exact.backtrackSteps, 0);
         // A leap ray backs up at most the 3 samples it started late, fewer where its detectors'
         // dilated boxes met the slab a sample or two before the ray itself does; most move.

@@ -65,7 +65,8 @@ TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x)
                     if (LeapBuffer::isDetector(x, y, w, h)) {
-                        stored[size_t(y) * w + x] = std::min(count(rng), int(LeapBuffer::kSaturated));
+                        stored[size_t(y) * w + x] =
+                            std::min(count(rng), int(LeapBuffer::kSaturated));
                         lb.store(x, y, stored[size_t(y) * w + x]);
                     }
             // In two row ranges, as the renderer's parallel rows do.
@@ -79,7 +80,8 @@ TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
                     } else {
                         const int nb[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
                         for (const auto& q : nb)
-                            if (LeapBuffer::isDetector(q[0], q[1], w, h)) m = std::min(m, stored[size_t(q[1]) * w + q[0]]);
+                            if (LeapBuffer::isDetector(q[0], q[1], w, h))
+                                m = std::min(m, stored[size_t(q[1]) * w + q[0]]);
                     }
                     EXPECT_EQ(lb.at(x, y), m) << x << "," << y << " in " << w << "x" << h;
                 }

@@ -29,8 +29,10 @@ TEST(Sampler, TrilinearReproducesVoxelsAndClampsToTheEdge) {
                 // Exact where the fraction is 0; on the upper border voxel the fraction is 1
                 // and a + 1 * (b - a) may round by an ulp, so compare to 4 ulps there.
                 const bool upper = i == 4 || j == 3 || k == 2;
-                if (upper) EXPECT_FLOAT_EQ(s.sample(glm::vec3(i, j, k)), float(v.value(i, j, k)));
-                else EXPECT_EQ(s.sample(glm::vec3(i, j, k)), float(v.value(i, j, k)));
+                if (upper)
+                    EXPECT_FLOAT_EQ(s.sample(glm::vec3(i, j, k)), float(v.value(i, j, k)));
+                else
+                    EXPECT_EQ(s.sample(glm::vec3(i, j, k)), float(v.value(i, j, k)));
             }
     // Outside [0, n-1] the border voxel repeats (the volume's outer half voxel).
     EXPECT_EQ(s.sample(glm::vec3(-0.5f, 0, 0)), float(v.value(0, 0, 0)));
@@ -61,7 +63,8 @@ TEST(Sampler, FastCentralDifferenceAgreesWithSixFullSamples) {
     for (int t = 0; t < 20000; ++t) {
         const glm::vec3 p(rng.uniform(-0.5, 8.5), rng.uniform(-0.5, 7.5), rng.uniform(-0.5, 6.5));
         const glm::vec3 g = s.centralDifference(p);
-        EXPECT_NEAR(g.x, s.sample(p + ex) - s.sample(p - ex), 1e-4) << p.x << " " << p.y << " " << p.z;
+        EXPECT_NEAR(g.x, s.sample(p + ex) - s.sample(p - ex), 1e-4)
+            << p.x << " " << p.y << " " << p.z;
         EXPECT_NEAR(g.y, s.sample(p + ey) - s.sample(p - ey), 1e-4);
         EXPECT_NEAR(g.z, s.sample(p + ez) - s.sample(p - ez), 1e-4);
     }
@@ -96,19 +99,25 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
     const glm::dvec3 n(vol.dims());
     auto coordinate = [&](int a) -> float {
         switch (rng.integer(0, 9)) {
-            case 0: return float(rng.integer(-1, int(n[a])));              // on a voxel plane
-            case 1: return std::nanf("");
-            case 2: return float(rng.uniform(-3, n[a] + 2));               // well outside
-            default: return float(rng.uniform(-0.5, n[a] - 0.5));
+            case 0:
+                return float(rng.integer(-1, int(n[a])));  // on a voxel plane
+            case 1:
+                return std::nanf("");
+            case 2:
+                return float(rng.uniform(-3, n[a] + 2));  // well outside
+            default:
+                return float(rng.uniform(-0.5, n[a] - 0.5));
         }
     };
     for (int t = 0; t < 4000; ++t) {
         simd::V3 p;
-        for (int l = 0; l < simd::kLanes; ++l) p.x[l] = coordinate(0), p.y[l] = coordinate(1), p.z[l] = coordinate(2);
+        for (int l = 0; l < simd::kLanes; ++l)
+            p.x[l] = coordinate(0), p.y[l] = coordinate(1), p.z[l] = coordinate(2);
         // Half the packets keep every lane inside, so the all-interior gradient path runs too.
         if (t % 2) {
             for (int l = 0; l < simd::kLanes; ++l) {
-                p.x[l] = float(rng.uniform(1, std::max(1.0, n.x - 2))), p.y[l] = float(rng.uniform(1, std::max(1.0, n.y - 2)));
+                p.x[l] = float(rng.uniform(1, std::max(1.0, n.x - 2))),
+                p.y[l] = float(rng.uniform(1, std::max(1.0, n.y - 2)));
                 p.z[l] = float(rng.uniform(1, std::max(1.0, n.z - 2)));
             }
         }
@@ -121,10 +130,15 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
             const float v1 = s.sample(q);
             const glm::vec3 g1 = s.centralDifference(q);
             // Compare bits (NaN == NaN is false, and -0 == +0 hides a sign).
-            auto bits = [](float x) { uint32_t b; std::memcpy(&b, &x, 4); return b; };
+            auto bits = [](float x) {
+                uint32_t b;
+                std::memcpy(&b, &x, 4);
+                return b;
+            };
             ASSERT_EQ(bits(v[l]), bits(v1)) << "sample at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(vr[l]), bits(v1));
-            ASSERT_EQ(bits(g.x[l]), bits(g1.x)) << "gradient at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(g.x[l]), bits(g1.x))
+                << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
             ASSERT_EQ(bits(g.z[l]), bits(g1.z));
             float lo1, hi1;  // equal as values: a min of +0 and -0 may keep either sign
@@ -172,8 +186,8 @@ TEST(Sampler, BoxRangeIsTheExactMinAndMaxOfItsVoxels) {
                 b.lo[a] = std::min(p, q);
                 b.hi[a] = std::max(p, q);
             }
-            if (t == 0) b = {{0, 0, 0}, cells - 1};                 // the whole volume
-            if (t == 1) b = {cells - 1, cells - 1};                 // the last cell
+            if (t == 0) b = {{0, 0, 0}, cells - 1};  // the whole volume
+            if (t == 1) b = {cells - 1, cells - 1};  // the last cell
             double lo = INFINITY, hi = -INFINITY;
             for (int64_t k = b.lo.z; k <= std::min<int64_t>(b.hi.z + 1, dims.z - 1); ++k)
                 for (int64_t j = b.lo.y; j <= std::min<int64_t>(b.hi.y + 1, dims.y - 1); ++j)
@@ -209,7 +223,8 @@ void expectSmallBoxesMatchBoxRange(const Volume& v, test::Rng& rng) {
         s.smallBoxRangePacket(lo, hi, mn, mx);
         for (int l = 0; l < simd::kLanes; ++l) {
             float a, b;
-            s.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a, b);
+            s.boxRange(CellBox{{lo[0][l], lo[1][l], lo[2][l]}, {hi[0][l], hi[1][l], hi[2][l]}}, a,
+                       b);
             ASSERT_EQ(mn[l], a) << "lane " << l;
             ASSERT_EQ(mx[l], b) << "lane " << l;
         }

@@ -13,10 +13,14 @@ TEST(Raycaster, SphereRendersAndLeapsExactly) {
     for (int k = 0; k < 32; ++k)
         for (int j = 0; j < 32; ++j)
             for (int i = 0; i < 32; ++i) {
-                const double r = std::sqrt((i - 15.5) * (i - 15.5) + (j - 15.5) * (j - 15.5) + (k - 15.5) * (k - 15.5));
+                const double r = std::sqrt((i - 15.5) * (i - 15.5) + (j - 15.5) * (j - 15.5) +
+                                           (k - 15.5) * (k - 15.5));
                 v.setValue(i, j, k, r < 10 ? 200 : 0);
             }
-    TransferFunction tf({{0, {0, 0, 0, 0}}, {100, {0, 0, 0, 0}}, {150, {1, 0.8f, 0.6f, 0.8f}}, {255, {1, 1, 1, 1}}});
+    TransferFunction tf({{0, {0, 0, 0, 0}},
+                         {100, {0, 0, 0, 0}},
+                         {150, {1, 0.8f, 0.6f, 0.8f}},
+                         {255, {1, 1, 1, 1}}});
     Camera cam;
     cam.eye = {15.5, 15.5, -40};
     cam.lookAt = {15.5, 15.5, 15.5};

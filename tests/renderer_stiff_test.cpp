@@ -35,7 +35,9 @@ Volume ball(glm::i64vec3 dims, glm::dvec3 c, double r, glm::dvec3 spacing = glm:
     return v;
 }
 
-const TransferFunction kRamp({{0, {0, 0, 0, 0}}, {100, {0, 0, 0, 0}}, {200, {1, 0.7f, 0.5f, 0.8f}}});
+const TransferFunction kRamp({{0, {0, 0, 0, 0}},
+                              {100, {0, 0, 0, 0}},
+                              {200, {1, 0.7f, 0.5f, 0.8f}}});
 const TransferFunction kOpaque({{99, {1, 1, 1, 0}}, {100, {1, 0.5f, 0.2f, 1}}});
 
 Camera perspective(glm::dvec3 eye, glm::dvec3 at, double fov = 60, glm::dvec3 up = {0, 1, 0}) {
@@ -64,90 +66,113 @@ std::vector<StiffCase> stiffCases() {
         return c;
     };
     const auto ball16 = [] { return ball({16, 16, 16}, {7.5, 7.5, 7.5}, 4); };
-    add(make("RaysParallelToAnAxis", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}), 32, 32));
+    add(make("RaysParallelToAnAxis", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}), 32,
+             32));
     {
-        StiffCase c = make("OrthographicAlongAnAxis", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}));
+        StiffCase c = make("OrthographicAlongAnAxis", ball16, kRamp,
+                           perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}));
         c.camera.projection = Projection::Orthographic;
         c.camera.orthoHeightMm = 12;
         add(c);
     }
     add(make("EyeExactlyOnAFace", ball16, kRamp, perspective({7.5, 7.5, -0.5}, {7.5, 7.5, 10})));
     add(make("EyeExactlyOnAnEdge", ball16, kRamp, perspective({-0.5, -0.5, 7.5}, {7.5, 7.5, 7.5})));
-    add(make("EyeExactlyOnACorner", ball16, kRamp, perspective({-0.5, -0.5, -0.5}, {7.5, 7.5, 7.5})));
-    add(make("EyeExactlyOnAVoxelPlane", ball16, kRamp, perspective({3.0, 2.0, 0.0}, {7.5, 7.5, 7.5})));
+    add(make("EyeExactlyOnACorner", ball16, kRamp,
+             perspective({-0.5, -0.5, -0.5}, {7.5, 7.5, 7.5})));
+    add(make("EyeExactlyOnAVoxelPlane", ball16, kRamp,
+             perspective({3.0, 2.0, 0.0}, {7.5, 7.5, 7.5})));
     add(make("GrazingRaysAlongAFace", ball16, kRamp,
-         perspective({-0.5, 7.5, -20}, {-0.5, 7.5, 0}, 30)));
+             perspective({-0.5, 7.5, -20}, {-0.5, 7.5, 0}, 30)));
     {
         // Step chosen so samples land exactly on the upper border z = 15.5.
         StiffCase c = make("SamplesExactlyOnTheUpperBorder", ball16, kRamp,
-                    perspective({7.5, 7.5, -0.5}, {7.5, 7.5, 10}));
+                           perspective({7.5, 7.5, -0.5}, {7.5, 7.5, 10}));
         c.settings.stepMm = 0.5;
         c.camera.projection = Projection::Orthographic;
         c.camera.orthoHeightMm = 10;
         add(c);
     }
-    add(make("OnePixelImage", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}), 1, 1, false));
-    add(make("OneBy4096Image", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}), 1, 4096, false));
-    add(make("FieldOfView1Degree", ball16, kRamp, perspective({7.5, 7.5, -200}, {7.5, 7.5, 7.5}, 1)));
-    add(make("FieldOfView170Degrees", ball16, kRamp, perspective({7.5, 7.5, 1}, {7.5, 7.5, 7.5}, 170), 64, 64, false));
+    add(make("OnePixelImage", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}), 1, 1,
+             false));
+    add(make("OneBy4096Image", ball16, kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}), 1,
+             4096, false));
+    add(make("FieldOfView1Degree", ball16, kRamp,
+             perspective({7.5, 7.5, -200}, {7.5, 7.5, 7.5}, 1)));
+    add(make("FieldOfView170Degrees", ball16, kRamp,
+             perspective({7.5, 7.5, 1}, {7.5, 7.5, 7.5}, 170), 64, 64, false));
     {
-        StiffCase c = make("Step005Voxels", ball16, kRamp, perspective({7.5, 7.5, -10}, {7.5, 7.5, 7.5}));
+        StiffCase c =
+            make("Step005Voxels", ball16, kRamp, perspective({7.5, 7.5, -10}, {7.5, 7.5, 7.5}));
         c.settings.stepMm = 0.05;
         add(c);
     }
     {
-        StiffCase c = make("Step4Voxels", ball16, kRamp, perspective({7.5, 7.5, -10}, {7.5, 7.5, 7.5}));
+        StiffCase c =
+            make("Step4Voxels", ball16, kRamp, perspective({7.5, 7.5, -10}, {7.5, 7.5, 7.5}));
         c.settings.stepMm = 4.0;
         add(c);
     }
     {
-        StiffCase c = make("Anisotropy1To10",
-                    [] { return ball({16, 16, 16}, {7.5, 7.5, 7.5}, 4, {0.5, 0.5, 5.0}); }, kRamp,
-                    perspective({3.75, 3.75, -10}, {3.75, 3.75, 37.5}, 40), 128, 128);
+        StiffCase c = make(
+            "Anisotropy1To10",
+            [] {
+                return ball({16, 16, 16}, {7.5, 7.5, 7.5}, 4, {0.5, 0.5, 5.0});
+            },
+            kRamp, perspective({3.75, 3.75, -10}, {3.75, 3.75, 37.5}, 40), 128, 128);
         c.settings.stepMm = 0.25;
         add(c);
     }
-    add(make("OneVoxelThickVolume", [] { return ball({16, 16, 1}, {7.5, 7.5, 0}, 5); }, kRamp,
-         perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}, 50)));
-    add(make("TwoVoxelThickVolume", [] { return ball({16, 2, 16}, {7.5, 0.5, 7.5}, 5); }, kRamp,
-         perspective({7.5, -20, 7.5}, {7.5, 0, 7.5}, 50, {0, 0, 1})));
+    add(make(
+        "OneVoxelThickVolume",
+        [] {
+            return ball({16, 16, 1}, {7.5, 7.5, 0}, 5);
+        },
+        kRamp, perspective({7.5, 7.5, -20}, {7.5, 7.5, 0}, 50)));
+    add(make(
+        "TwoVoxelThickVolume",
+        [] {
+            return ball({16, 2, 16}, {7.5, 0.5, 7.5}, 5);
+        },
+        kRamp, perspective({7.5, -20, 7.5}, {7.5, 0, 7.5}, 50, {0, 0, 1})));
     add(make("OpacityExactlyOne", ball16, kOpaque, perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5})));
     {
         // f32 ball with NaN and +-Inf voxels, sanitized as a loader does.
-        StiffCase c = make("NaNAndInfVoxels",
-                    [] {
-                        Volume v(VoxelType::F32, {16, 16, 16});
-                        for (int64_t k = 0; k < 16; ++k)
-                            for (int64_t j = 0; j < 16; ++j)
-                                for (int64_t i = 0; i < 16; ++i) {
-                                    const double d = glm::length(glm::dvec3(i, j, k) - glm::dvec3(7.5));
-                                    v.setValue(i, j, k, d < 5 ? 1.0 : 0.0);
-                                }
-                        float* d = v.data<float>();
-                        d[v.index(7, 7, 2)] = std::numeric_limits<float>::quiet_NaN();
-                        d[v.index(8, 7, 12)] = std::numeric_limits<float>::infinity();
-                        d[v.index(7, 9, 7)] = -std::numeric_limits<float>::infinity();
-                        d[v.index(3, 3, 3)] = std::numeric_limits<float>::infinity();
-                        v.sanitize();
-                        return v;
-                    },
-                    TransferFunction({{0.0, {0, 0, 0, 0}}, {0.5, {0, 0, 0, 0}}, {1.0, {1, 1, 1, 0.9f}}}),
-                    perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}));
+        StiffCase c = make(
+            "NaNAndInfVoxels",
+            [] {
+                Volume v(VoxelType::F32, {16, 16, 16});
+                for (int64_t k = 0; k < 16; ++k)
+                    for (int64_t j = 0; j < 16; ++j)
+                        for (int64_t i = 0; i < 16; ++i) {
+                            const double d = glm::length(glm::dvec3(i, j, k) - glm::dvec3(7.5));
+                            v.setValue(i, j, k, d < 5 ? 1.0 : 0.0);
+                        }
+                float* d = v.data<float>();
+                d[v.index(7, 7, 2)] = std::numeric_limits<float>::quiet_NaN();
+                d[v.index(8, 7, 12)] = std::numeric_limits<float>::infinity();
+                d[v.index(7, 9, 7)] = -std::numeric_limits<float>::infinity();
+                d[v.index(3, 3, 3)] = std::numeric_limits<float>::infinity();
+                v.sanitize();
+                return v;
+            },
+            TransferFunction({{0.0, {0, 0, 0, 0}}, {0.5, {0, 0, 0, 0}}, {1.0, {1, 1, 1, 0.9f}}}),
+            perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}));
         add(c);
     }
     {
         // Review counterexample: a NaN voxel that nobody sanitized, and a transfer function
         // opaque at its low end (where NaN samples classify) but clear at the data's value.
-        StiffCase c = make("UnsanitizedNaNVoxel",
-                           [] {
-                               Volume v(VoxelType::F32, {16, 16, 16});
-                               float* d = v.data<float>();
-                               for (int64_t i = 0; i < v.voxelCount(); ++i) d[i] = 100.0f;
-                               d[v.index(8, 8, 8)] = std::numeric_limits<float>::quiet_NaN();
-                               return v;
-                           },
-                           TransferFunction({{0.0, {1, 0, 0, 1}}, {10.0, {1, 1, 1, 0}}, {200.0, {1, 1, 1, 0}}}),
-                           perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}, 40), 64, 64);
+        StiffCase c = make(
+            "UnsanitizedNaNVoxel",
+            [] {
+                Volume v(VoxelType::F32, {16, 16, 16});
+                float* d = v.data<float>();
+                for (int64_t i = 0; i < v.voxelCount(); ++i) d[i] = 100.0f;
+                d[v.index(8, 8, 8)] = std::numeric_limits<float>::quiet_NaN();
+                return v;
+            },
+            TransferFunction({{0.0, {1, 0, 0, 1}}, {10.0, {1, 1, 1, 0}}, {200.0, {1, 1, 1, 0}}}),
+            perspective({7.5, 7.5, -20}, {7.5, 7.5, 7.5}, 40), 64, 64);
         add(c);
     }
     return cs;

@@ -1,5 +1,5 @@
-#include "renderer/detail/sampler.h"
 #include "renderer/detail/classified_table.h"
+#include "renderer/detail/sampler.h"
 #include "renderer/transfer_function.h"
 #include "tests/test_util.h"
 
@@ -31,7 +31,8 @@ TEST(TransferFunction, RejectsBadPointsWithTheirIndex) {
     EXPECT_THROW(TransferFunction({{0, {0, 0, 0, 1.5f}}}), std::invalid_argument);
     EXPECT_THROW(TransferFunction({{std::nan(""), {0, 0, 0, 0}}}), std::invalid_argument);
     // Finite, but the classified table's float range (and its width) would overflow.
-    EXPECT_THROW(TransferFunction({{-1e308, {0, 0, 0, 0}}, {1e308, {1, 1, 1, 1}}}), std::invalid_argument);
+    EXPECT_THROW(TransferFunction({{-1e308, {0, 0, 0, 0}}, {1e308, {1, 1, 1, 1}}}),
+                 std::invalid_argument);
 }
 
 TEST(ClassifiedTable, OpacityCorrectionKeepsZeroAndOneExact) {
@@ -46,16 +47,22 @@ TEST(ClassifiedTable, OpacityCorrectionKeepsZeroAndOneExact) {
 
 TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
     // A band 1 HU wide in a domain 4000 wide: the table sizes itself to resolve it.
-    const TransferFunction tf({{-1000, {1, 1, 1, 0}}, {500, {1, 1, 1, 0}}, {500.5, {1, 1, 1, 1}},
-                               {501, {1, 1, 1, 0}}, {3000, {1, 1, 1, 0}}});
+    const TransferFunction tf({{-1000, {1, 1, 1, 0}},
+                               {500, {1, 1, 1, 0}},
+                               {500.5, {1, 1, 1, 1}},
+                               {501, {1, 1, 1, 0}},
+                               {3000, {1, 1, 1, 0}}});
     const ClassifiedTable t(tf, 1.0);
     EXPECT_GT(t.alpha(500.5f), 0.9f);
     EXPECT_EQ(t.alpha(400.0f), 0.0f);
     EXPECT_FALSE(t.rangeIsEmpty(499.0f, 502.0f));
     EXPECT_TRUE(t.rangeIsEmpty(-1000.0f, 499.0f));
     // Past the 65536-entry cap a band is attenuated, but never lost to the empty test.
-    const TransferFunction thin({{-1000, {1, 1, 1, 0}}, {500, {1, 1, 1, 0}},
-                                 {500.005, {1, 1, 1, 1}}, {500.01, {1, 1, 1, 0}}, {3000, {1, 1, 1, 0}}});
+    const TransferFunction thin({{-1000, {1, 1, 1, 0}},
+                                 {500, {1, 1, 1, 0}},
+                                 {500.005, {1, 1, 1, 1}},
+                                 {500.01, {1, 1, 1, 0}},
+                                 {3000, {1, 1, 1, 0}}});
     const ClassifiedTable u(thin, 1.0);
     EXPECT_GT(u.alpha(500.005f), 0.0f);
     EXPECT_FALSE(u.rangeIsEmpty(500.0f, 500.01f));
@@ -65,17 +72,28 @@ TEST(ClassifiedTable, NarrowOpacityBandSurvivesTabulation) {
 // sample inside the cell has opacity exactly 0. Random cells, random transfer functions,
 // random positions, including the cell's faces and corners.
 TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
-    // The cast classifies a packet of samples at once (placePacket, alphaPacket, rgbPacket, by gathers with
-    // AVX2); each lane must give the scalar place(), alpha() and rgba(), for values inside,
-    // outside and at the ends of the table, and for NaN and infinities.
-    const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
-                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}}, {3000, {1, 1, 1, 1}}});
+    // The cast classifies a packet of samples at once (placePacket, alphaPacket, rgbPacket, by
+    // gathers with AVX2); each lane must give the scalar place(), alpha() and rgba(), for values
+    // inside, outside and at the ends of the table, and for NaN and infinities.
+    const TransferFunction tf({{-1000, {0, 0, 0, 0}},
+                               {-500, {0.9f, 0.6f, 0.5f, 0}},
+                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}},
+                               {3000, {1, 1, 1, 1}}});
     const ClassifiedTable t(tf, 0.35);
     test::Rng rng(21);
-    const float special[] = {-1000.0f, 3000.0f, -500.0f, std::nanf(""),
-                             std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
-                             -1e30f, 1e30f};
-    auto bits = [](float x) { uint32_t b; std::memcpy(&b, &x, 4); return b; };
+    const float special[] = {-1000.0f,
+                             3000.0f,
+                             -500.0f,
+                             std::nanf(""),
+                             std::numeric_limits<float>::infinity(),
+                             -std::numeric_limits<float>::infinity(),
+                             -1e30f,
+                             1e30f};
+    auto bits = [](float x) {
+        uint32_t b;
+        std::memcpy(&b, &x, 4);
+        return b;
+    };
     for (int trial = 0; trial < 20000; ++trial) {
         simd::Vf v;
         for (int l = 0; l < simd::kLanes; ++l) {
@@ -98,11 +116,13 @@ TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
 }
 
 TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
-    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmptyPacket); each
-    // lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
+    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmptyPacket);
+    // each lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
     // and for the infinite ranges of NaN cells.
-    const TransferFunction tf({{-1000, {0, 0, 0, 0}}, {-500, {0.9f, 0.6f, 0.5f, 0}},
-                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}}, {100, {1, 1, 1, 0}}});
+    const TransferFunction tf({{-1000, {0, 0, 0, 0}},
+                               {-500, {0.9f, 0.6f, 0.5f, 0}},
+                               {-200, {0.85f, 0.55f, 0.45f, 0.9f}},
+                               {100, {1, 1, 1, 0}}});
     const ClassifiedTable t(tf, 0.35);
     test::Rng rng(22);
     const float inf = std::numeric_limits<float>::infinity();
@@ -110,7 +130,8 @@ TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
     for (int trial = 0; trial < 20000; ++trial) {
         simd::Vf lo, hi;
         for (int l = 0; l < simd::kLanes; ++l) {
-            float a = float(rng.uniform(-1500, 500)), b = a + float(rng.uniform(0, rng.chance(0.5) ? 20 : 800));
+            float a = float(rng.uniform(-1500, 500)),
+                  b = a + float(rng.uniform(0, rng.chance(0.5) ? 20 : 800));
             if (rng.chance(0.05)) a = -inf, b = inf;
             if (rng.chance(0.05)) a = b = float(rng.integer(-3, 3) * 100 - 200);  // table points
             lo[l] = a, hi[l] = b;
@@ -133,7 +154,8 @@ TEST(ClassifiedTable, EmptyRangeTestIsConservativeForTrilinearSamples) {
     for (int trial = 0; trial < 2000; ++trial) {
         Volume v(VoxelType::F32, {2, 2, 2});
         const double scale = std::pow(10.0, rng.uniform(-3, 6));
-        for (int i = 0; i < 8; ++i) v.setValue(i & 1, (i >> 1) & 1, i >> 2, rng.uniform(-1, 1) * scale);
+        for (int i = 0; i < 8; ++i)
+            v.setValue(i & 1, (i >> 1) & 1, i >> 2, rng.uniform(-1, 1) * scale);
         std::vector<TfPoint> pts;
         double x = -scale;
         for (int i = 0; i < rng.integer(2, 6); ++i) {
@@ -151,8 +173,8 @@ TEST(ClassifiedTable, EmptyRangeTestIsConservativeForTrilinearSamples) {
             glm::vec3 p(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
             if (s < 8) p = glm::vec3(s & 1, (s >> 1) & 1, s >> 2);
             const float val = view.sample(p);
-            ASSERT_EQ(t.alpha(val), 0.0f) << "trial " << trial << " value " << val << " range ["
-                                          << lo << ", " << hi << "]";
+            ASSERT_EQ(t.alpha(val), 0.0f)
+                << "trial " << trial << " value " << val << " range [" << lo << ", " << hi << "]";
             ASSERT_EQ(t.lookup(val).a, 0.0f);
         }
     }

@@ -7,15 +7,16 @@
 #include "renderer/volume.h"
 
 #include <gtest/gtest.h>
+
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <cctype>
-#include <csignal>
 #include <cmath>
+#include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <cstdint>
 #include <sstream>
 #include <string>
 
@@ -23,7 +24,7 @@ namespace leapscope::test {
 
 // splitmix64: tiny, fast, and the same on every platform (std distributions are not).
 class Rng {
-public:
+  public:
     explicit Rng(uint64_t seed) : s_(seed) {}
     uint64_t next() {
         uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
@@ -36,7 +37,7 @@ public:
     int integer(int lo, int hi) { return lo + static_cast<int>(next() % uint64_t(hi - lo + 1)); }
     bool chance(double p) { return uniform() < p; }
 
-private:
+  private:
     uint64_t s_;
 };
 
@@ -64,7 +65,7 @@ inline void writeFile(const std::filesystem::path& path, const std::string& byte
 // binds root too), so that tests can make a write fail the way a full disk does: write() returns
 // EFBIG instead of raising SIGXFSZ, which is ignored meanwhile.
 class FileSizeLimit {
-public:
+  public:
     explicit FileSizeLimit(rlim_t bytes) {
         oldHandler_ = std::signal(SIGXFSZ, SIG_IGN);
         getrlimit(RLIMIT_FSIZE, &old_);
@@ -78,7 +79,7 @@ public:
     FileSizeLimit(const FileSizeLimit&) = delete;
     FileSizeLimit& operator=(const FileSizeLimit&) = delete;
 
-private:
+  private:
     rlimit old_{};
     void (*oldHandler_)(int) = nullptr;
 };

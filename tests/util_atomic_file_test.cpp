@@ -1,6 +1,5 @@
 // The one atomic save: the target is the old file or the new one, whole; nothing is left behind.
 #include "renderer/util/atomic_file.h"
-
 #include "renderer/util/file_error.h"
 #include "tests/test_util.h"
 

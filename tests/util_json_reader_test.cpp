@@ -1,11 +1,11 @@
 // The one strict JSON reader: every file refuses the same mistakes the same way, naming the file
 // and the key.
-#include "renderer/util/json_reader.h"
-
 #include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
+
 #include <sys/stat.h>
 
 namespace leapscope {
@@ -35,18 +35,19 @@ void nothing(const JsonValue&) {}
 TEST(JsonReader, ReadsValuesWithinTheirBounds) {
     const std::string text = R"({"a": 1.5, "n": 7, "b": true, "s": "x", "v": [1, 2, 3],
                                  "o": {"k": [10, 20]}})";
-    EXPECT_EQ(problemWith(text, [](const JsonValue& r) {
-                  r.expectKeys({"a", "n", "b", "s", "v", "o"});
-                  EXPECT_EQ(r["a"].number(0, 2), 1.5);
-                  EXPECT_EQ(r["n"].integer(0, 10), 7);
-                  EXPECT_TRUE(r["b"].boolean());
-                  EXPECT_EQ(r["s"].string(), "x");
-                  EXPECT_EQ(r["v"].vec3(), glm::dvec3(1, 2, 3));
-                  EXPECT_EQ(r["o"]["k"].size(), 2u);
-                  EXPECT_EQ(r["o"]["k"][1].number(), 20.0);
-                  EXPECT_EQ(r["o"]["k"][1].where(), "o.k[1]");
-                  EXPECT_FALSE(r.has("z"));
-              }),
+    EXPECT_EQ(problemWith(text,
+                          [](const JsonValue& r) {
+                              r.expectKeys({"a", "n", "b", "s", "v", "o"});
+                              EXPECT_EQ(r["a"].number(0, 2), 1.5);
+                              EXPECT_EQ(r["n"].integer(0, 10), 7);
+                              EXPECT_TRUE(r["b"].boolean());
+                              EXPECT_EQ(r["s"].string(), "x");
+                              EXPECT_EQ(r["v"].vec3(), glm::dvec3(1, 2, 3));
+                              EXPECT_EQ(r["o"]["k"].size(), 2u);
+                              EXPECT_EQ(r["o"]["k"][1].number(), 20.0);
+                              EXPECT_EQ(r["o"]["k"][1].where(), "o.k[1]");
+                              EXPECT_FALSE(r.has("z"));
+                          }),
               "");
 }
 
@@ -91,7 +92,8 @@ TEST(JsonReader, EveryMistakeNamesItsKey) {
         {R"({"t": "1"})", "t: must be a number"},
         {R"({"t": 11})", "t: must be in [0, 10], got 11"},
         {R"({"t": 1, "n": 2.5})", "n: must be an integer"},
-        {R"({"t": 1, "n": 18446744073709551615})", "n: must be in [0, 10], got 18446744073709551615"},
+        {R"({"t": 1, "n": 18446744073709551615})",
+         "n: must be in [0, 10], got 18446744073709551615"},
         {R"({"t": 1, "n": -3})", "n: must be in [0, 10], got -3"},
         {R"({"t": 1, "o": {"k": 1}})", "o.k: must be true or false"},
         {R"({"t": 1, "v": [1, 2]})", "v: must be an array of 3 numbers"},
@@ -100,8 +102,8 @@ TEST(JsonReader, EveryMistakeNamesItsKey) {
     };
     // The message starts with the expected text (the parser's own explanation may follow).
     for (const Case& c : cases) {
-        EXPECT_EQ(problemWith(c.text, read).rfind(c.expected, 0), 0u) << c.text << " -> "
-                                                                       << problemWith(c.text, read);
+        EXPECT_EQ(problemWith(c.text, read).rfind(c.expected, 0), 0u)
+            << c.text << " -> " << problemWith(c.text, read);
     }
     EXPECT_EQ(problemWith("[1, 2]", [](const JsonValue& r) { r[2]; }), "has no element 2");
     EXPECT_EQ(problemWith("{}", [](const JsonValue& r) { r.size(); }), "must be an array");

@@ -15,7 +15,7 @@ namespace leapscope {
 
 // Entry e holds the step-corrected RGBA at value lo + e / scale.
 class ClassifiedTable {
-public:
+  public:
     // dtOverRef = step / reference step (opacity correction exponent), > 0.
     ClassifiedTable(const TransferFunction& tf, double dtOverRef);
 
@@ -128,7 +128,7 @@ public:
     static constexpr float kTrilinearRelError = 4e-6f;
     static constexpr float kTrilinearAbsError = 1e-30f;
 
-private:
+  private:
     std::vector<glm::vec4> rgba_;
     std::vector<int32_t> nextOpaque_;  // smallest entry index >= e with alpha > 0, or size()
     float lo_ = 0.0f, scale_ = 1.0f, maxPos_ = 0.0f;

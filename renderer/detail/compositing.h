@@ -24,12 +24,12 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
     return tf.rangeIsEmpty(lo, hi);
 }
 
-// The packet kernel: kLanes rays side by side (simd.h). Lane l composites samples [start[l], rays[l].jEnd) of its ray; lanes from `lanes`
-// on idle. Transparent samples (opacity 0) are skipped, so starting past them changes nothing;
-// a ray stops once its opacity reaches the early-termination threshold. Each lane computes
-// what a scalar loop over its own ray would, in the same order, so a pixel depends only on its
-// ray and its first sample, never on the rays sharing its packet or on when its samples are
-// taken. The packet steps while any lane is active.
+// The packet kernel: kLanes rays side by side (simd.h). Lane l composites samples [start[l],
+// rays[l].jEnd) of its ray; lanes from `lanes` on idle. Transparent samples (opacity 0) are
+// skipped, so starting past them changes nothing; a ray stops once its opacity reaches the
+// early-termination threshold. Each lane computes what a scalar loop over its own ray would, in the
+// same order, so a pixel depends only on its ray and its first sample, never on the rays sharing
+// its packet or on when its samples are taken. The packet steps while any lane is active.
 //
 // check[l]: lane l is a leap ray whose first sample must be proved to lie in an empty cell
 // before anything is composited (the backtracking of the paper's section 4.4; by the proof it

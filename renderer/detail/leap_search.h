@@ -36,10 +36,10 @@ constexpr int kSearchTile = kBlock << (kBlockLevels - 1);
 
 // The dilation of one level of block rays.
 struct BlockLevel {
-    bool on = false;                    // a level is on only if the finer ones are
-    glm::vec3 slope{0.0f}, bias{0.0f};  // as LeapSetup's, for the level's boxes
+    bool on = false;                      // a level is on only if the finer ones are
+    glm::vec3 slope{0.0f}, bias{0.0f};    // as LeapSetup's, for the level's boxes
     glm::dvec3 growLo{0.0}, growHi{0.0};  // the box its rays test in
-    int32_t jCap = 0;                   // last index it may prove empty
+    int32_t jCap = 0;                     // last index it may prove empty
 };
 
 // How far the detectors' tests are dilated, point (3), and how deep they may go, point (5).
@@ -62,20 +62,20 @@ bool setUpLeaping(const Frame& f, const Volume& volume, const RenderSettings& s,
 struct LeapScratch {
     LeapBuffer lb;
     std::vector<int32_t> blockStart, blockCount;  // per finest block: its ray's proved range
-    std::vector<int32_t> detectorCount;  // per pixel, written and read for detectors only
+    std::vector<int32_t> detectorCount;           // per pixel, written and read for detectors only
 };
 
 // The calling thread's scratch for one frame; a fresh one if that thread is already inside a
 // frame (a render() called from a task of another render()'s parallel loop).
 class ScratchLease {
-public:
+  public:
     ScratchLease();
     ~ScratchLease();
     ScratchLease(const ScratchLease&) = delete;
     ScratchLease& operator=(const ScratchLease&) = delete;
     LeapScratch& get();
 
-private:
+  private:
     std::unique_ptr<LeapScratch> own_;
 };
 

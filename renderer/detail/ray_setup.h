@@ -86,7 +86,7 @@ struct Frame {
                       const glm::dvec3& growHi, Ray out[kRayW], int32_t j0[kRayW],
                       int32_t j1[kRayW]) const;
 
-private:
+  private:
     void setUp(double px, double py, Ray& r, glm::dvec3& ov, glm::dvec3& dv) const;
 };
 

@@ -73,13 +73,14 @@ inline bool pairGathersByDefault() {
 
 template <typename T>
 class VolumeView {
-public:
+  public:
     // gather: let the packet kernels index voxels by 32-bit indices and load them with AVX2
     // gathers, which they do for 16-bit volumes of fewer than 2^31 voxels (tests turn it off to
     // reach the per-lane pointer path that larger volumes take). pairGathers: whether samples
     // and gradients gather too, or load each lane's voxel pair on its own (the default depends
     // on the processor, see pairGathersByDefault()).
-    explicit VolumeView(const Volume& v, bool gather = true, bool pairGathers = pairGathersByDefault())
+    explicit VolumeView(const Volume& v, bool gather = true,
+                        bool pairGathers = pairGathersByDefault())
         : data_(v.data<T>()), count_(v.voxelCount()) {
         const glm::i64vec3 n = v.dims();
         stride_ = {1, n.x, n.x * n.y};
@@ -129,9 +130,8 @@ public:
     glm::vec3 centralDifference(const glm::vec3& p) const {
         float fx, fy, fz;
         const int cx = cellOf(0, p.x, fx), cy = cellOf(1, p.y, fy), cz = cellOf(2, p.z, fz);
-        const bool interior = p.x >= 1.0f && p.y >= 1.0f && p.z >= 1.0f &&
-                              p.x < maxPos_.x - 1.0f && p.y < maxPos_.y - 1.0f &&
-                              p.z < maxPos_.z - 1.0f;
+        const bool interior = p.x >= 1.0f && p.y >= 1.0f && p.z >= 1.0f && p.x < maxPos_.x - 1.0f &&
+                              p.y < maxPos_.y - 1.0f && p.z < maxPos_.z - 1.0f;
         if (!interior) {
             const glm::vec3 ex(1, 0, 0), ey(0, 1, 0), ez(0, 0, 1);
             return {sample(p + ex) - sample(p - ex), sample(p + ey) - sample(p - ey),
@@ -182,7 +182,8 @@ public:
     __attribute__((always_inline)) Cells cellsOf(simd::Vi cx, simd::Vi cy, simd::Vi cz) const {
         Cells c;
         if (gather_) {
-            c.index = cx + static_cast<int32_t>(stride_[1]) * cy + static_cast<int32_t>(stride_[2]) * cz;
+            c.index =
+                cx + static_cast<int32_t>(stride_[1]) * cy + static_cast<int32_t>(stride_[2]) * cz;
         } else {
             for (int l = 0; l < simd::kLanes; ++l) {
                 c.ptr[l] = data_ + (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
@@ -193,9 +194,11 @@ public:
 
     // The 8 corner voxels of each lane's cell at p, in cellRange()'s order (x fastest), and the
     // fractional position in the cell.
-    __attribute__((always_inline)) void cornersPacket(const simd::V3& p, simd::Vf v[8], simd::V3& frac) const {
+    __attribute__((always_inline)) void cornersPacket(const simd::V3& p, simd::Vf v[8],
+                                                      simd::V3& frac) const {
         using namespace simd;
-        const Cells c = cellsOf(cellOfPacket(0, p.x, frac.x), cellOfPacket(1, p.y, frac.y), cellOfPacket(2, p.z, frac.z));
+        const Cells c = cellsOf(cellOfPacket(0, p.x, frac.x), cellOfPacket(1, p.y, frac.y),
+                                cellOfPacket(2, p.z, frac.z));
         const int64_t oy = next_[1], oz = next_[2];
         xPair(c, 0, v[0], v[1]);
         xPair(c, oy, v[2], v[3]);
@@ -209,10 +212,11 @@ public:
         cornersPacket(p, v, frac);
         return trilinearPacket(v, frac);
     }
-    // samplePacket(), and the range of the 8 corner values it interpolated: lane l's lo and hi equal
-    // cellRange(cellAt(p)) (as values; with float voxels a zero may come out with the other sign,
-    // which no range test can tell apart). The backtracking check's test.
-    __attribute__((always_inline)) simd::Vf samplePacket(const simd::V3& p, simd::Vf& lo, simd::Vf& hi) const {
+    // samplePacket(), and the range of the 8 corner values it interpolated: lane l's lo and hi
+    // equal cellRange(cellAt(p)) (as values; with float voxels a zero may come out with the other
+    // sign, which no range test can tell apart). The backtracking check's test.
+    __attribute__((always_inline)) simd::Vf samplePacket(const simd::V3& p, simd::Vf& lo,
+                                                         simd::Vf& hi) const {
         simd::Vf v[8];
         simd::V3 frac;
         cornersPacket(p, v, frac);
@@ -236,7 +240,8 @@ public:
             return g;
         }
         Vf fx, fy, fz;
-        const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy), cz = cellOfPacket(2, p.z, fz);
+        const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy),
+                 cz = cellOfPacket(2, p.z, fz);
         const Cells c = cellsOf(cx, cy, cz);
         const int64_t sy = stride_[1], sz = stride_[2];
         auto lerp = [](Vf a, Vf b, Vf t) { return a + t * (b - a); };
@@ -319,7 +324,8 @@ public:
     // volume); the caller tests those with boxRange(). Like boxRange's 3 x 3 x 3 pattern, an
     // axis with 2 voxels reads one twice.
     bool gathersBoxes() const { return gather_ && next_[0] == 1 && next_[1] > 0 && next_[2] > 0; }
-    void smallBoxRangePacket(const simd::Vi lo[3], const simd::Vi hi[3], simd::Vf& mn, simd::Vf& mx) const {
+    void smallBoxRangePacket(const simd::Vi lo[3], const simd::Vi hi[3], simd::Vf& mn,
+                             simd::Vf& mx) const {
         using namespace simd;
 #if defined(__AVX2__)
         if constexpr (kGather) {
@@ -328,7 +334,8 @@ public:
                 v1[a] = hi[a] + 1;
                 vm[a] = (lo[a] + v1[a] + 1) >> 1;
             }
-            const int32_t sy = static_cast<int32_t>(stride_[1]), sz = static_cast<int32_t>(stride_[2]);
+            const int32_t sy = static_cast<int32_t>(stride_[1]),
+                          sz = static_cast<int32_t>(stride_[2]);
             const Vi ys[3] = {lo[1] * sy, vm[1] * sy, v1[1] * sy};
             const Vi zs[3] = {lo[2] * sz, vm[2] * sz, v1[2] * sz};
 #if defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__BMI2__)
@@ -361,14 +368,16 @@ public:
     void cellRange(const glm::ivec3& cell, float& lo, float& hi) const {
         const T* c = data_ + (cell.x + stride_[1] * cell.y + stride_[2] * cell.z);
         const int64_t ox = next_[0], oy = next_[1], oz = next_[2];
-        const T v[8] = {c[0], c[ox], c[oy], c[ox + oy], c[oz], c[ox + oz], c[oy + oz], c[ox + oy + oz]};
+        const T v[8] = {c[0],  c[ox],      c[oy],      c[ox + oy],
+                        c[oz], c[ox + oz], c[oy + oz], c[ox + oy + oz]};
         RangeAccumulator<T> r(v[0]);
         for (int i = 1; i < 8; ++i) r.add(v[i]);
         r.result(lo, hi);
     }
 
-private:
-    __attribute__((always_inline)) static simd::Vf trilinearPacket(const simd::Vf v[8], const simd::V3& frac) {
+  private:
+    __attribute__((always_inline)) static simd::Vf trilinearPacket(const simd::Vf v[8],
+                                                                   const simd::V3& frac) {
         const simd::Vf fx = frac.x, fy = frac.y, fz = frac.z;
         const simd::Vf c000 = v[0], c100 = v[1], c010 = v[2], c110 = v[3];
         const simd::Vf c001 = v[4], c101 = v[5], c011 = v[6], c111 = v[7];
@@ -378,7 +387,8 @@ private:
         return y0 + fz * (y1 - y0);
     }
     // Range of 8 corner values, with RangeAccumulator's NaN rule for float voxels.
-    __attribute__((always_inline)) static void range8(const simd::Vf v[8], simd::Vf& lo, simd::Vf& hi) {
+    __attribute__((always_inline)) static void range8(const simd::Vf v[8], simd::Vf& lo,
+                                                      simd::Vf& hi) {
         using namespace simd;
         lo = hi = v[0];
         for (int i = 1; i < 8; ++i) {
@@ -428,8 +438,9 @@ private:
         std::memcpy(&b, tb, sizeof b);
     }
 
-    static constexpr bool k16 = (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>) &&
-                                __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
+    static constexpr bool k16 =
+        (std::is_same_v<T, int16_t> || std::is_same_v<T, uint16_t>)&&__BYTE_ORDER__ ==
+        __ORDER_LITTLE_ENDIAN__;
 #if defined(__AVX2__)
     static constexpr bool kGather = k16;
 #else
@@ -466,8 +477,8 @@ private:
         static_assert(kLanes == 8 && sizeof(T) == 2);
         if (any(ys[2] + zs[2] + lo[0] > static_cast<int32_t>(count_ - 4))) return false;
         // Words 0 and 1 of every lane's four, word 2 where the row has three voxels.
-        const __mmask8 three = _mm256_cmpeq_epi32_mask(reinterpret_cast<__m256i>(v1[0] - lo[0]),
-                                                       _mm256_set1_epi32(2));
+        const __mmask8 three =
+            _mm256_cmpeq_epi32_mask(reinterpret_cast<__m256i>(v1[0] - lo[0]), _mm256_set1_epi32(2));
         const __mmask32 keep = 0x33333333u | _pdep_u32(three, 0x44444444u);
         constexpr bool kSigned = std::is_signed_v<T>;
         __m512i lo16 = _mm512_set1_epi16(kSigned ? int16_t(32767) : int16_t(-1));
@@ -529,7 +540,7 @@ private:
     bool boxRange16(const CellBox& b, int x1, int y1, int z1, float& lo, float& hi) const {
 #if defined(__SSE2__)
         if constexpr (kSimdRange) {
-            const int64_t len = int64_t(x1) - b.lo.x + 1;  // voxels per row, >= 1
+            const int64_t len = int64_t(x1) - b.lo.x + 1;               // voxels per row, >= 1
             const int64_t full = (len - 1) / 8, tail = len - 8 * full;  // tail in 1..8
             const int64_t lastRow = x1 + stride_[1] * y1 + stride_[2] * z1;
             alignas(16) static const int16_t kOnes[16] = {-1, -1, -1, -1, -1, -1, -1, -1,
@@ -540,13 +551,16 @@ private:
             if (len <= 4 && lastRow + (4 - len) < count_) {
                 // Short rows (the detectors' usual 2 to 4 voxels): two rows per register, each
                 // read as 4 voxels.
-                const __m128i k4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - len));
+                const __m128i k4 =
+                    _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - len));
                 const __m128i keep = _mm_unpacklo_epi64(k4, k4);
-                const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
+                const __m128i fillMin = _mm_andnot_si128(keep, top),
+                              fillMax = _mm_andnot_si128(keep, bottom);
                 auto two = [&](const T* a, const T* c) __attribute__((always_inline)) {
                     const __m128i lo64 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
                     const __m128i hi64 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(c));
-                    const __m128i v = _mm_and_si128(_mm_xor_si128(_mm_unpacklo_epi64(lo64, hi64), flip), keep);
+                    const __m128i v =
+                        _mm_and_si128(_mm_xor_si128(_mm_unpacklo_epi64(lo64, hi64), flip), keep);
                     mn = _mm_min_epi16(mn, _mm_or_si128(v, fillMin));
                     mx = _mm_max_epi16(mx, _mm_or_si128(v, fillMax));
                 };
@@ -567,8 +581,10 @@ private:
                 return true;
             }
             if (lastRow + (8 - tail) >= count_) return false;
-            const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - tail));
-            const __m128i fillMin = _mm_andnot_si128(keep, top), fillMax = _mm_andnot_si128(keep, bottom);
+            const __m128i keep =
+                _mm_loadu_si128(reinterpret_cast<const __m128i*>(kOnes + 8 - tail));
+            const __m128i fillMin = _mm_andnot_si128(keep, top),
+                          fillMax = _mm_andnot_si128(keep, bottom);
             for (int z = b.lo.z; z <= z1; ++z) {
                 for (int y = b.lo.y; y <= y1; ++y) {
                     const T* row = data_ + b.lo.x + stride_[1] * y + stride_[2] * z;
@@ -579,7 +595,9 @@ private:
                         mx = _mm_max_epi16(mx, v);
                     }
                     const __m128i v = _mm_and_si128(
-                        _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 8 * full)), flip),
+                        _mm_xor_si128(
+                            _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 8 * full)),
+                            flip),
                         keep);
                     mn = _mm_min_epi16(mn, _mm_or_si128(v, fillMin));
                     mx = _mm_max_epi16(mx, _mm_or_si128(v, fillMax));

@@ -1,9 +1,9 @@
 // Float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
 //
 // The packet kernels (sampler.h samplePacket / centralDifferencePacket / smallBoxRangePacket,
-// transfer_function.h placePacket / rangeIsEmptyPacket, raycaster.cpp march / detectLanes) run kLanes
-// rays side by side, one per lane. Every lane computes exactly the operations, in exactly the
-// order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
+// transfer_function.h placePacket / rangeIsEmptyPacket, raycaster.cpp march / detectLanes) run
+// kLanes rays side by side, one per lane. Every lane computes exactly the operations, in exactly
+// the order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
 // project builds with -ffp-contract=off (no fused multiply-add), and there is no reduction
 // across lanes. So a lane's result is bit-identical to the scalar result and does not depend on
 // which rays share its packet; the sampler and transfer-function tests check it.
@@ -34,7 +34,8 @@ constexpr int kLanes = 8;
 constexpr int kLanes = 4;
 #endif
 typedef float Vf __attribute__((vector_size(4 * kLanes)));
-typedef int32_t Vi __attribute__((vector_size(4 * kLanes)));  // also the lane masks: -1 true, 0 false
+typedef int32_t Vi
+    __attribute__((vector_size(4 * kLanes)));  // also the lane masks: -1 true, 0 false
 typedef uint32_t Vu __attribute__((vector_size(4 * kLanes)));
 
 inline Vf splat(float x) {
@@ -111,7 +112,8 @@ inline auto gather(const E* base, Vi index, int stride = 1) {
     if constexpr (std::is_floating_point_v<E>) {
         return reinterpret_cast<R>(_mm256_i32gather_ps(base, i, 4));
     } else {
-        return reinterpret_cast<R>(_mm256_i32gather_epi32(reinterpret_cast<const int*>(base), i, 4));
+        return reinterpret_cast<R>(
+            _mm256_i32gather_epi32(reinterpret_cast<const int*>(base), i, 4));
     }
 #else
     R r;

@@ -60,7 +60,8 @@ void checkWritable(const fs::path& target) {
     const fs::path probe = temporaryBeside(target);
     const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
     if (fd < 0) {
-        throw FileError(target, "cannot write in folder '" + dir.string() + "': " + errnoText(errno));
+        throw FileError(target,
+                        "cannot write in folder '" + dir.string() + "': " + errnoText(errno));
     }
     ::close(fd);
     fs::remove(probe, ec);

@@ -38,7 +38,7 @@ void checkWritable(const std::filesystem::path& target);
 // One output being written under its temporary name. publish() makes it the target; destroyed
 // unpublished, it removes the temporary file and leaves the target untouched.
 class StagedFile {
-public:
+  public:
     // Creates the temporary file (exclusively: never one someone else is writing).
     explicit StagedFile(std::filesystem::path target, const std::string& suffix = ".tmp");
     ~StagedFile();
@@ -59,7 +59,7 @@ public:
     void publish();
     bool published() const { return published_; }
 
-private:
+  private:
     std::filesystem::path target_, temp_;
     int fd_ = -1;
     bool published_ = false;
@@ -75,11 +75,11 @@ void writeFileAtomic(const std::filesystem::path& file, std::string_view content
 // after others succeeded (a folder appearing at a target meanwhile), the targets the set had
 // created anew are removed again; those it replaced stay replaced.
 class OutputSet {
-public:
+  public:
     StagedFile& stage(const std::filesystem::path& target, const std::string& suffix = ".tmp");
     void publish();
 
-private:
+  private:
     std::vector<std::unique_ptr<StagedFile>> files_;
 };
 

@@ -10,7 +10,7 @@
 namespace leapscope {
 
 class FileError : public std::runtime_error {
-public:
+  public:
     FileError(const std::filesystem::path& file, const std::string& problem)
         : std::runtime_error(file.string() + ": " + problem), file_(file), problem_(problem) {}
 
@@ -18,7 +18,7 @@ public:
     // The message without the file name (the key path, when there is one, and the problem).
     const std::string& problem() const { return problem_; }
 
-private:
+  private:
     std::filesystem::path file_;
     std::string problem_;
 };

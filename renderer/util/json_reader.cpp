@@ -36,7 +36,8 @@ std::string rangeText(N lo, N hi) {
 }  // namespace
 
 void JsonValue::failAt(const std::string& where, std::string_view problem) const {
-    throw FileError(*file_, where.empty() ? std::string(problem) : where + ": " + std::string(problem));
+    throw FileError(*file_,
+                    where.empty() ? std::string(problem) : where + ": " + std::string(problem));
 }
 
 void JsonValue::fail(std::string_view problem) const { failAt(where_, problem); }

@@ -32,7 +32,7 @@ namespace leapscope {
 // One value of a JsonFile, with the key path that leads to it. Cheap to copy; valid while its
 // JsonFile lives.
 class JsonValue {
-public:
+  public:
     // "poses[2].t"; empty for the root.
     const std::string& where() const { return where_; }
     // Throws FileError "FILE: WHERE: problem" ("FILE: problem" at the root).
@@ -45,7 +45,7 @@ public:
 
     // Objects. expectKeys() fails unless this is an object whose keys are all in `allowed`.
     void expectKeys(std::initializer_list<const char*> allowed) const;
-    bool has(const char* key) const;  // fails unless this is an object
+    bool has(const char* key) const;              // fails unless this is an object
     JsonValue operator[](const char* key) const;  // fails when the key is missing
 
     // Arrays: size() fails unless this is an array.
@@ -64,7 +64,7 @@ public:
     glm::dvec3 vec3(double lo = std::numeric_limits<double>::lowest(),
                     double hi = std::numeric_limits<double>::max()) const;
 
-private:
+  private:
     friend class JsonFile;
     JsonValue(const nlohmann::json& j, const std::filesystem::path& file, std::string where)
         : j_(&j), file_(&file), where_(std::move(where)) {}
@@ -76,7 +76,7 @@ private:
 };
 
 class JsonFile {
-public:
+  public:
     // No file leapscope reads comes close; a larger one is refused before it is read.
     static constexpr uintmax_t kDefaultMaxBytes = uintmax_t(256) << 20;
 
@@ -91,7 +91,7 @@ public:
     const std::filesystem::path& path() const { return file_; }
     JsonValue root() const;
 
-private:
+  private:
     std::filesystem::path file_;
     std::unique_ptr<nlohmann::json> doc_;
 };
