@@ -1,7 +1,7 @@
 # Synthetic volumes and volume-file loaders.
 add_library(leapscope_datasets STATIC
   volume_io.cpp
-  io_common.cpp
+  detail/io_common.cpp
   nrrd.cpp
   metaimage.cpp
   synthetic.cpp

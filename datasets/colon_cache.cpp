@@ -1,7 +1,8 @@
 #include "datasets/colon_cache.h"
 
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 #include "datasets/volume_io.h"
+#include "renderer/util/file_error.h"
 
 #include <cstdlib>
 #include <optional>
@@ -116,8 +117,9 @@ SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback
                 if (progress) progress(1.0);
                 return colon;
             }
-        } catch (const VolumeFileError&) {
-            // Damaged or foreign files under our name: replace them below.
+        } catch (const FileError&) {
+            // Damaged or foreign files under our name (a volume the loader refuses, a truth file
+            // the JSON reader refuses): replace them below.
         }
     }
     SyntheticColon colon = generate(params, progress);

@@ -22,8 +22,8 @@ std::string colonCacheName(const ColonParams& params);
 std::filesystem::path colonTruthPath(const std::filesystem::path& nrrd);
 
 // The cached NRRD's path, generating and saving the colon first when it is not cached yet.
-// Progress covers generation and saving; a cache hit reports 1.0 at once. Throws
-// VolumeFileError when the folder or the files cannot be written.
+// Progress covers generation and saving; a cache hit reports 1.0 at once. Throws FileError
+// naming the folder or the file when they cannot be written (VolumeFileError for the folder).
 std::filesystem::path cachedColon(const ColonParams& params,
                                   const ProgressCallback& progress = ProgressCallback());
 

@@ -1,6 +1,6 @@
 // MetaImage reading and writing (ITK's MetaIO text header, "Key = Value" lines ending with
 // ElementDataFile), the subset described in volume_io.h.
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 
 #include <cmath>
 #include <map>

@@ -1,6 +1,6 @@
 // NRRD reading and writing (http://teem.sourceforge.net/nrrd/format.html), the subset described
 // in volume_io.h.
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 
 #include <cmath>
 #include <cstdio>

@@ -1,16 +1,16 @@
 // Small analytic scenes and the colon truth JSON. The colon generator is in colon.cpp.
 #include "datasets/synthetic.h"
 
-#include "datasets/io_common.h"
+#include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 #include <stdexcept>
+#include <string>
 
 namespace leapscope {
 
@@ -118,25 +118,12 @@ Volume makeMarschnerLobb(const MarschnerLobbParams& params) {
 
 namespace {
 
-nlohmann::json pointJson(const std::filesystem::path& file, const std::string& what,
+nlohmann::json pointJson(const std::filesystem::path& file, const std::string& where,
                          const glm::dvec3& p) {
     for (int a = 0; a < 3; ++a) {
-        if (!std::isfinite(p[a])) detail::fail(file, what + " is not finite");
+        if (!std::isfinite(p[a])) throw FileError(file, where + " is not finite");
     }
     return nlohmann::json::array({p.x, p.y, p.z});
-}
-
-glm::dvec3 pointFromJson(const std::filesystem::path& file, const std::string& what,
-                         const nlohmann::json& j) {
-    if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() ||
-        !j[2].is_number()) {
-        detail::fail(file, what + " is not an array of 3 numbers");
-    }
-    const glm::dvec3 p(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
-    for (int a = 0; a < 3; ++a) {
-        if (!std::isfinite(p[a])) detail::fail(file, what + " is not finite");
-    }
-    return p;
 }
 
 }  // namespace
@@ -151,9 +138,9 @@ void writeColonTruthJson(const ColonTruth& truth, StagedFile& out) {
     nlohmann::json polyps = nlohmann::json::array();
     for (size_t i = 0; i < truth.polyps.size(); ++i) {
         const auto& p = truth.polyps[i];
-        const std::string what = "polyps[" + std::to_string(i) + "]";
-        if (!std::isfinite(p.radiusMm)) detail::fail(file, what + ".radius_mm is not finite");
-        polyps.push_back({{"center_mm", pointJson(file, what + ".center_mm", p.centerMm)},
+        const std::string where = "polyps[" + std::to_string(i) + "]";
+        if (!std::isfinite(p.radiusMm)) throw FileError(file, where + ".radius_mm is not finite");
+        polyps.push_back({{"center_mm", pointJson(file, where + ".center_mm", p.centerMm)},
                           {"radius_mm", p.radiusMm}});
     }
     const nlohmann::json j = {{"centerline_mm", centerline}, {"polyps", polyps}};
@@ -167,40 +154,23 @@ void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& f
 }
 
 ColonTruth readColonTruthJson(const std::filesystem::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) detail::fail(file, "cannot be opened");
-    std::ostringstream text;
-    text << in.rdbuf();
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(text.str());
-    } catch (const nlohmann::json::parse_error& e) {
-        detail::fail(file, std::string("not valid JSON: ") + e.what());
-    }
-    if (!j.is_object() || !j.contains("centerline_mm") || !j["centerline_mm"].is_array()) {
-        detail::fail(file, "needs an array 'centerline_mm'");
-    }
-    if (!j.contains("polyps") || !j["polyps"].is_array()) {
-        detail::fail(file, "needs an array 'polyps'");
-    }
+    const JsonFile json(file);
+    const JsonValue root = json.root();
+    root.expectKeys({"centerline_mm", "polyps"});
+    const JsonValue centerline = root["centerline_mm"];
+    const JsonValue polyps = root["polyps"];
+    const size_t pointCount = centerline.size(), polypCount = polyps.size();  // both arrays
     ColonTruth truth;
-    const auto& c = j["centerline_mm"];
-    for (size_t i = 0; i < c.size(); ++i) {
-        truth.centerlineMm.push_back(
-            pointFromJson(file, "centerline_mm[" + std::to_string(i) + "]", c[i]));
-    }
-    const auto& p = j["polyps"];
-    for (size_t i = 0; i < p.size(); ++i) {
-        const std::string what = "polyps[" + std::to_string(i) + "]";
-        if (!p[i].is_object() || !p[i].contains("center_mm") || !p[i].contains("radius_mm") ||
-            !p[i]["radius_mm"].is_number()) {
-            detail::fail(file, what + " needs 'center_mm' and a number 'radius_mm'");
-        }
-        const double r = p[i]["radius_mm"].get<double>();
-        if (!std::isfinite(r) || r <= 0.0) {
-            detail::fail(file, what + ".radius_mm must be finite and positive");
-        }
-        truth.polyps.push_back({pointFromJson(file, what + ".center_mm", p[i]["center_mm"]), r});
+    truth.centerlineMm.reserve(pointCount);
+    for (size_t i = 0; i < pointCount; ++i) truth.centerlineMm.push_back(centerline[i].vec3());
+    truth.polyps.reserve(polypCount);
+    for (size_t i = 0; i < polypCount; ++i) {
+        const JsonValue p = polyps[i];
+        p.expectKeys({"center_mm", "radius_mm"});
+        const JsonValue radius = p["radius_mm"];
+        const double r = radius.number();
+        if (!(r > 0.0)) radius.fail("must be finite and positive");
+        truth.polyps.push_back({p["center_mm"].vec3(), r});
     }
     return truth;
 }

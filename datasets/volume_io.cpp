@@ -1,6 +1,6 @@
 #include "datasets/volume_io.h"
 
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 
 namespace leapscope {
 

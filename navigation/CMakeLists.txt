@@ -6,7 +6,6 @@ add_library(leapscope_navigation STATIC
   default_path.cpp
   distance_field.cpp
   flight.cpp
-  json_file.cpp
   lumen.cpp
   recorded_path.cpp
 )

@@ -4,13 +4,15 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <queue>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
-#include "navigation/json_file.h"
 #include "renderer/util/atomic_file.h"
+#include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
 
 namespace leapscope {
 
@@ -290,15 +292,17 @@ PolylineDeviation deviationFromPolyline(const std::vector<glm::dvec3>& points,
 }
 
 void writeCenterlineJson(const std::vector<glm::dvec3>& points, const std::filesystem::path& file) {
-    using namespace navigation_detail;
-    if (points.size() < 2) fail(file, "points_mm", "a centreline needs at least 2 points");
+    if (points.size() < 2) throw FileError(file, "points_mm: a centreline needs at least 2 points");
+    // nlohmann's dump: the shortest text that reads back as the same double.
+    const auto number = [](double v) { return nlohmann::json(v).dump(); };
     std::string text = "{\n  \"points_mm\": [\n";
     for (size_t i = 0; i < points.size(); ++i) {
         const glm::dvec3& p = points[i];
         if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) {
-            fail(file, indexed("points_mm", i), "cannot write a non-finite point");
+            throw FileError(file, "points_mm[" + std::to_string(i) +
+                                      "]: cannot write a non-finite point");
         }
-        text += "    [" + Json(p.x).dump() + ", " + Json(p.y).dump() + ", " + Json(p.z).dump() +
+        text += "    [" + number(p.x) + ", " + number(p.y) + ", " + number(p.z) +
                 (i + 1 < points.size() ? "],\n" : "]\n");
     }
     text += "  ]\n}\n";
@@ -306,16 +310,14 @@ void writeCenterlineJson(const std::vector<glm::dvec3>& points, const std::files
 }
 
 std::vector<glm::dvec3> readCenterlineJson(const std::filesystem::path& file) {
-    using namespace navigation_detail;
-    const Json root = readJsonFile(file);
-    checkObject(file, root, "", {"points_mm"});
-    const Json& list = array(file, member(file, root, "", "points_mm"), "points_mm");
-    if (list.size() < 2) fail(file, "points_mm", "a centreline needs at least 2 points");
+    const JsonFile json(file);
+    const JsonValue root = json.root();
+    root.expectKeys({"points_mm"});
+    const JsonValue list = root["points_mm"];
+    if (list.size() < 2) list.fail("a centreline needs at least 2 points");
     std::vector<glm::dvec3> points;
     points.reserve(list.size());
-    for (size_t i = 0; i < list.size(); ++i) {
-        points.push_back(vec3(file, list[i], indexed("points_mm", i)));
-    }
+    for (size_t i = 0; i < list.size(); ++i) points.push_back(list[i].vec3());
     return points;
 }
 

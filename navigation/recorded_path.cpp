@@ -1,23 +1,23 @@
 #include "navigation/recorded_path.h"
 
-#include "renderer/util/catmull_rom.h"
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <glm/geometric.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "navigation/camera_path.h"
-#include "navigation/json_file.h"
 #include "renderer/util/atomic_file.h"
+#include "renderer/util/catmull_rom.h"
+#include "renderer/util/json_reader.h"
 
 namespace leapscope {
 
 namespace {
-
-using namespace navigation_detail;
 
 // A quaternion this close to unit length is taken as a rounded unit quaternion.
 constexpr double kUnitTolerance = 1e-3;
@@ -53,7 +53,39 @@ std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
     return std::nullopt;
 }
 
-std::string poseKey(size_t i, const std::string& key) { return dotted(indexed("poses", i), key); }
+std::string poseKey(size_t i, const std::string& key) {
+    return "poses[" + std::to_string(i) + "]." + key;
+}
+
+// The shortest text that reads back as the same double.
+std::string number(double v) { return nlohmann::json(v).dump(); }
+
+void checkFormat(const JsonValue& root) {
+    root.expectKeys({"format", "version", "poses"});
+    const JsonValue format = root["format"];
+    if (!format.isString() || format.string() != "leapscope-path") {
+        format.fail("must be \"leapscope-path\"");
+    }
+    const JsonValue version = root["version"];
+    const int64_t v = version.integer(INT64_MIN, INT64_MAX);
+    if (v != kRecordedPathVersion) {
+        version.fail("version " + std::to_string(v) +
+                     " is not supported (this build reads version " +
+                     std::to_string(kRecordedPathVersion) + ")");
+    }
+}
+
+PathPose readPose(const JsonValue& j) {
+    j.expectKeys({"t", "position", "orientation", "fov_deg"});
+    PathPose p;
+    p.t = j["t"].number();
+    p.position = j["position"].vec3();
+    double q[4];
+    j["orientation"].numbers(q, 4);
+    p.orientation = glm::dquat(q[0], q[1], q[2], q[3]);
+    p.fovDeg = j["fov_deg"].number();
+    return p;
+}
 
 }  // namespace
 
@@ -128,57 +160,38 @@ PathPose samplePath(const RecordedPath& path, double t, PathInterpolation interp
 }
 
 void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& file) {
-    if (path.poses.empty()) fail(file, "poses", "a path needs at least one pose");
+    if (path.poses.empty()) throw FileError(file, "poses: a path needs at least one pose");
     std::string text = "{\n  \"format\": \"leapscope-path\",\n  \"version\": " +
                        std::to_string(kRecordedPathVersion) + ",\n  \"poses\": [\n";
-    const auto num = [](double v) { return Json(v).dump(); };
     for (size_t i = 0; i < path.poses.size(); ++i) {
         const PathPose& p = path.poses[i];
         if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
-            fail(file, poseKey(i, problem->key), "cannot write: " + problem->message);
+            throw FileError(file, poseKey(i, problem->key) + ": cannot write: " + problem->message);
         }
         const glm::dquat& q = p.orientation;
-        text += "    {\"t\": " + num(p.t) + ", \"position\": [" + num(p.position.x) + ", " +
-                num(p.position.y) + ", " + num(p.position.z) + "], \"orientation\": [" + num(q.w) +
-                ", " + num(q.x) + ", " + num(q.y) + ", " + num(q.z) +
-                "], \"fov_deg\": " + num(p.fovDeg) + (i + 1 < path.poses.size() ? "},\n" : "}\n");
+        text += "    {\"t\": " + number(p.t) + ", \"position\": [" + number(p.position.x) + ", " +
+                number(p.position.y) + ", " + number(p.position.z) + "], \"orientation\": [" +
+                number(q.w) + ", " + number(q.x) + ", " + number(q.y) + ", " + number(q.z) +
+                "], \"fov_deg\": " + number(p.fovDeg) +
+                (i + 1 < path.poses.size() ? "},\n" : "}\n");
     }
     text += "  ]\n}\n";
     writeFileAtomic(file, text);
 }
 
 RecordedPath readRecordedPath(const std::filesystem::path& file) {
-    const Json root = readJsonFile(file);
-    checkObject(file, root, "", {"format", "version", "poses"});
-    const Json& format = member(file, root, "", "format");
-    if (!format.is_string() || format.get<std::string>() != "leapscope-path") {
-        fail(file, "format", "must be \"leapscope-path\"");
-    }
-    const Json& version = member(file, root, "", "version");
-    if (!version.is_number_integer()) fail(file, "version", "must be an integer");
-    if (version.get<int64_t>() != kRecordedPathVersion) {
-        fail(file, "version",
-             "version " + version.dump() + " is not supported (this build reads version " +
-                 std::to_string(kRecordedPathVersion) + ")");
-    }
-    const Json& poses = array(file, member(file, root, "", "poses"), "poses");
-    if (poses.empty()) fail(file, "poses", "a path needs at least one pose");
+    const JsonFile json(file);
+    const JsonValue root = json.root();
+    checkFormat(root);
+    const JsonValue poses = root["poses"];
+    if (poses.size() == 0) poses.fail("a path needs at least one pose");
 
     RecordedPath path;
     path.poses.reserve(poses.size());
     for (size_t i = 0; i < poses.size(); ++i) {
-        const std::string where = indexed("poses", i);
-        const Json& j = poses[i];
-        checkObject(file, j, where, {"t", "position", "orientation", "fov_deg"});
-        PathPose p;
-        p.t = finiteNumber(file, member(file, j, where, "t"), poseKey(i, "t"));
-        p.position = vec3(file, member(file, j, where, "position"), poseKey(i, "position"));
-        double q[4];
-        numbers(file, member(file, j, where, "orientation"), poseKey(i, "orientation"), q, 4);
-        p.orientation = glm::dquat(q[0], q[1], q[2], q[3]);
-        p.fovDeg = finiteNumber(file, member(file, j, where, "fov_deg"), poseKey(i, "fov_deg"));
+        PathPose p = readPose(poses[i]);
         if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
-            fail(file, poseKey(i, problem->key), problem->message);
+            poses[i][problem->key.c_str()].fail(problem->message);
         }
         p.orientation = glm::normalize(p.orientation);
         path.poses.push_back(p);

@@ -59,10 +59,11 @@ PathPose samplePath(const RecordedPath& path, double t,
                     PathInterpolation interpolation = PathInterpolation::CatmullRom);
 
 // Writing validates like reading, so a written file always reads back; it is atomic
-// (temporary file, then rename). Reading checks every value: the format string, a known
-// version, keys, finite numbers, increasing times, unit quaternions (norm within 1e-3 of 1,
-// then normalised), fov_deg in (0, 180). Both throw FileError naming the file and the
-// problem, e.g. "path.json: poses[3].t: times must increase".
+// (temporary file, then rename). Reading (renderer/util/json_reader.h) checks every value: the
+// format string, a known version, keys (no unknown key, none given twice), finite numbers,
+// increasing times, unit quaternions (norm within 1e-3 of 1, then normalised), fov_deg in
+// (0, 180). Both throw FileError naming the file and the problem, e.g.
+// "path.json: poses[3].t: times must increase".
 void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& file);
 RecordedPath readRecordedPath(const std::filesystem::path& file);
 

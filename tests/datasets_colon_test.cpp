@@ -345,20 +345,37 @@ TEST(DatasetsColonTruth, RejectsMalformedFilesNamingTheFileAndTheProblem) {
         try {
             readColonTruthJson(file);
             ADD_FAILURE() << "accepted " << text;
-        } catch (const VolumeFileError& e) {
+        } catch (const FileError& e) {
             EXPECT_EQ(std::string(e.what()).rfind(file.string() + ": ", 0), 0u) << e.what();
             EXPECT_NE(std::string(e.what()).find(problem), std::string::npos) << e.what();
         }
     };
     expectRejected("{", "not valid JSON");
-    expectRejected(R"({"polyps": []})", "needs an array 'centerline_mm'");
+    expectRejected(R"({"polyps": []})", "missing key \"centerline_mm\"");
+    expectRejected(R"({"centerline_mm": {}, "polyps": []})", "centerline_mm: must be an array");
     expectRejected(R"({"centerline_mm": [[1, 2]], "polyps": []})",
-                   "centerline_mm[0] is not an array of 3 numbers");
+                   "centerline_mm[0]: must be an array of 3 numbers");
+    expectRejected(R"({"centerline_mm": [[1, 2, "3"]], "polyps": []})",
+                   "centerline_mm[0][2]: must be a number");
     expectRejected(R"({"centerline_mm": [], "polyps": [{"center_mm": [1, 2, 3]}]})",
-                   "polyps[0] needs 'center_mm' and a number 'radius_mm'");
+                   "polyps[0]: missing key \"radius_mm\"");
+    expectRejected(R"({"centerline_mm": [], "polyps": [{"radius_mm": 2}]})",
+                   "polyps[0]: missing key \"center_mm\"");
     expectRejected(
         R"({"centerline_mm": [], "polyps": [{"center_mm": [1, 2, 3], "radius_mm": -1}]})",
-        "polyps[0].radius_mm must be finite and positive");
+        "polyps[0].radius_mm: must be finite and positive");
+    expectRejected(
+        R"({"centerline_mm": [], "polyps": [{"center_mm": [1, 2, 3], "radius_mm": "2"}]})",
+        "polyps[0].radius_mm: must be a number");
+    // The one strict reader: no unknown key, no key given twice (JSON's last-wins would hide
+    // the first).
+    expectRejected(R"({"centerline_mm": [], "polyps": [], "seed": 1})",
+                   "unknown key \"seed\" (expected one of: centerline_mm, polyps)");
+    expectRejected(R"({"centerline_mm": [[0, 0, 0]], "centerline_mm": [], "polyps": []})",
+                   "key \"centerline_mm\" appears twice in one object");
+    expectRejected(
+        R"({"centerline_mm": [], "polyps": [{"center_mm": [1, 2, 3], "radius_mm": 2, "radius_mm": 3}]})",
+        "key \"radius_mm\" appears twice in one object");
 }
 
 // ---- Cache -----------------------------------------------------------------------------------
@@ -437,6 +454,22 @@ TEST(DatasetsColonCache, ReplacesADamagedCachedFile) {
     const SyntheticColon colon = loadCachedColon(params);
     EXPECT_TRUE(sameBytes(colon.volume, generateColon(params).volume));
     EXPECT_TRUE(sameBytes(loadVolume(nrrd), colon.volume));
+}
+
+TEST(DatasetsColonCache, ReplacesADamagedCachedTruthFile) {
+    const fs::path dir = testDir();
+    ScopedEnv env("LEAPSCOPE_CACHE_DIR", dir.c_str());
+    const ColonParams params{6, {96, 96, 72}, glm::dvec3(2.5)};
+    const fs::path truth = colonTruthPath(cachedColon(params));
+    const ColonTruth fresh = generateColon(params).truth;
+    for (const std::string& damage : {std::string("{\"centerline_mm\": ["),
+                                     std::string(R"({"centerline_mm": [], "polyps": [], "polyps": []})")}) {
+        std::ofstream(truth) << damage;
+        EXPECT_THROW(readColonTruthJson(truth), FileError);
+        const SyntheticColon colon = loadCachedColon(params);
+        EXPECT_EQ(colon.truth.centerlineMm, fresh.centerlineMm);
+        EXPECT_EQ(readColonTruthJson(truth).centerlineMm, fresh.centerlineMm);  // rewritten
+    }
 }
 
 // A cache that cannot be written (no folder can be made there, or a file stands where the

@@ -1,7 +1,7 @@
 // Volume files that must load: round trips through every format and layout, hand-made files in
 // the variants other writers produce, VTK's files, and atomic saving. Rejections are in
 // datasets_io_rejects_test.cpp.
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 #include "datasets/volume_io.h"
 
 #include <gtest/gtest.h>

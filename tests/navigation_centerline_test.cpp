@@ -258,6 +258,11 @@ TEST_F(NavigationCenterlineJson, RejectsEveryMalformedFile) {
     EXPECT_THROW(readCenterlineJson(dir_ / "missing.json"), FileError);
 }
 
+TEST_F(NavigationCenterlineJson, RefusesAKeyGivenTwice) {
+    expectRejected("{\"points_mm\": [[0,0,0], [1,1,1]], \"points_mm\": [[0,0,0], [2,2,2]]}",
+                   "key \"points_mm\" appears twice in one object");
+}
+
 TEST_F(NavigationCenterlineJson, RefusesToWriteWhatItCouldNotRead) {
     const fs::path p = dir_ / "c.json";
     EXPECT_THROW(writeCenterlineJson({{0, 0, 0}}, p), FileError);

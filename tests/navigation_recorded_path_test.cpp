@@ -231,6 +231,16 @@ TEST_F(NavigationRecordedPath, RejectsEveryProblemWithItsPlace) {
     EXPECT_THROW(readRecordedPath(dir_ / "missing.json"), FileError);
 }
 
+TEST_F(NavigationRecordedPath, RefusesAKeyGivenTwice) {
+    // JSON's last-wins would read these as valid files and hide the first value.
+    expectRejected(file("{\"t\": 0, \"position\": [0, 0, 0], \"t\": 1, \"orientation\": "
+                        "[1, 0, 0, 0], \"fov_deg\": 70}"),
+                   "key \"t\" appears twice in one object");
+    expectRejected(file(pose("0"), "\"format\": \"leapscope-path\", \"version\": 2, "
+                                   "\"version\": 1"),
+                   "key \"version\" appears twice in one object");
+}
+
 TEST_F(NavigationRecordedPath, AcceptsARoundedQuaternionAndNormalisesIt) {
     // Six significant digits, as a hand-written or spreadsheet file would have.
     const fs::path p = write(file(pose("0", "[0, 0, 0]", "[0.707107, 0, 0.707107, 0]")));

@@ -1,4 +1,4 @@
-#include "datasets/io_common.h"
+#include "datasets/detail/io_common.h"
 
 #include <unistd.h>
 #include <zlib.h>

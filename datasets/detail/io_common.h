@@ -1,5 +1,6 @@
-// Internal helpers shared by the NRRD and MetaImage readers and writers, the colon cache and the
-// truth JSON: header text parsing, safe data-file resolution, bounded data reading and
+// Internal to leapscope_datasets (datasets/detail/: included only by the module's own .cpp files
+// and its tests): helpers shared by the NRRD and MetaImage readers and writers and the colon
+// cache's file names. Header text parsing, safe data-file resolution, bounded data reading and
 // compressed writing. Not part of the public API.
 #pragma once
 
