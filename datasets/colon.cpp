@@ -97,23 +97,35 @@ struct Folds {
     std::vector<double> at[3];  // fold positions (arc length, mm) per sector between taeniae
 };
 
-// Control points placed in the volume, spline evaluation, and resampling by arc length.
-Course buildCourse(const ColonParams& params, SplitMix64& rng) {
+// The control points placed in the volume's inner box, jittered by the seed.
+struct Controls {
+    glm::dvec3 lo;  // the inner box's corner (mm); the same margin at the far side
+    std::vector<glm::dvec3> point;
+    std::vector<double> radiusMm, haustra;
+};
+
+Controls placeControls(const ColonParams& params, SplitMix64& rng) {
     const glm::dvec3 extent = (glm::dvec3(params.dims) - 1.0) * params.spacing;
-    glm::dvec3 lo, size;
+    Controls c;
+    glm::dvec3 size;
     for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(kMaxRadiusMm + kColonWallMm + kPadMm, 0.22 * extent[a]);
-        size[a] = extent[a] - 2.0 * lo[a];
+        c.lo[a] = std::min(kMaxRadiusMm + kColonWallMm + kPadMm, 0.22 * extent[a]);
+        size[a] = extent[a] - 2.0 * c.lo[a];
     }
-    std::vector<glm::dvec3> cp;
-    std::vector<double> cr, ch;
-    for (const ControlPoint& c : kCourse) {
-        glm::dvec3 p = c.p;
+    for (const ControlPoint& cp : kCourse) {
+        glm::dvec3 p = cp.p;
         for (int a = 0; a < 3; ++a) p[a] = std::clamp(p[a] + rng.uniform(-0.02, 0.02), 0.0, 1.0);
-        cp.push_back(lo + p * size);
-        cr.push_back(c.radiusMm * rng.uniform(0.92, 1.08));
-        ch.push_back(c.haustra);
+        c.point.push_back(c.lo + p * size);
+        c.radiusMm.push_back(cp.radiusMm * rng.uniform(0.92, 1.08));
+        c.haustra.push_back(cp.haustra);
     }
+    return c;
+}
+
+// Samples every ~kSampleMm of arc length along the spline through the control points, with
+// their radius (unscaled) and haustra weight.
+Course sampleCourse(const Controls& controls, SplitMix64& rng) {
+    const std::vector<glm::dvec3>& cp = controls.point;
     const auto controlAt = [&](int i) {
         if (i < 0) return 2.0 * cp[0] - cp[1];
         if (i >= kControlCount) return 2.0 * cp[kControlCount - 1] - cp[kControlCount - 2];
@@ -121,8 +133,8 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
     };
     const auto evalAt = [&](double u) {  // u in [0, kControlCount - 1]
         const int s = std::min(int(u), kControlCount - 2);
-        return centripetalCatmullRom(controlAt(s - 1), controlAt(s), controlAt(s + 1), controlAt(s + 2),
-                          u - s);
+        return centripetalCatmullRom(controlAt(s - 1), controlAt(s), controlAt(s + 1),
+                                     controlAt(s + 2), u - s);
     };
 
     // Arc length table over the spline parameter, then samples at equal arc length.
@@ -139,6 +151,8 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
     const int n = std::max(2, int(std::lround(total / kSampleMm)) + 1);
     Course course;
     course.step = total / (n - 1);
+    const std::vector<double>& cr = controls.radiusMm;
+    const std::vector<double>& ch = controls.haustra;
     const double phase1 = rng.uniform(0.0, 2.0 * kPi), phase2 = rng.uniform(0.0, 2.0 * kPi);
     for (int i = 0; i < n; ++i) {
         const double s = i * course.step;
@@ -157,8 +171,13 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
                        kMaxRadiusMm));
         course.haustra.push_back(ch[size_t(c)] * (1 - w) + ch[size_t(c + 1)] * w);
     }
+    return course;
+}
 
-    // Rotation-minimising frames by double reflection (Wang et al. 2008).
+// Rotation-minimising frames (normal, binormal) along the samples, by double reflection (Wang
+// et al. 2008).
+void addFrames(Course& course) {
+    const int n = int(course.point.size());
     std::vector<glm::dvec3> tangent(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) {
         tangent[size_t(i)] = normalize(course.point[size_t(std::min(i + 1, n - 1))] -
@@ -179,9 +198,13 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
         const double c2 = dot(v2, v2);
         r = normalize(c2 > 1e-20 ? rL - (2.0 / c2) * dot(v2, rL) * v2 : rL);
     }
+}
 
-    // One radius scale for the whole colon: the largest (at most 1) that keeps the wall inside
-    // the box and every pair of parts that are far apart along the course from touching.
+// One radius scale for the whole colon: the largest (at most 1) that keeps the wall inside the
+// box (whose inner margin is `lo`) and every pair of parts that are far apart along the course
+// from touching. Scales the radii by it.
+void fitRadii(Course& course, const glm::dvec3& lo) {
+    const int n = int(course.point.size());
     const double rMax = *std::max_element(course.radius.begin(), course.radius.end());
     double scale = 1.0;
     for (int a = 0; a < 3; ++a) scale = std::min(scale, (lo[a] - kColonWallMm - kPadMm) / rMax);
@@ -198,6 +221,15 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
     }
     course.scale = scale;
     for (double& x : course.radius) x *= scale;
+}
+
+// The course: control points placed in the volume, the spline through them resampled by arc
+// length, its frames, and the radii scaled to fit.
+Course buildCourse(const ColonParams& params, SplitMix64& rng) {
+    const Controls controls = placeControls(params, rng);
+    Course course = sampleCourse(controls, rng);
+    addFrames(course);
+    fitRadii(course, controls.lo);
     return course;
 }
 

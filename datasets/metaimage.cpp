@@ -94,15 +94,12 @@ glm::dvec3 parseVec3(const fs::path& file, const char* key, const std::string& v
     return {v[0], v[1], v[2]};
 }
 
-}  // namespace
-
-Volume loadMetaImage(const fs::path& file) {
-    const HeaderText h = readHeaderText(file);
-    LineCursor cursor(h.text);
+// The header's fields up to ElementDataFile, MetaImage's last field. Leaves `cursor` on the line
+// after it, where attached data start.
+Fields readFields(const fs::path& file, const HeaderText& h, LineCursor& cursor) {
     std::string_view line;
     Fields fields;
     bool sawDataFile = false;
-    // ElementDataFile is the last field; attached data start on the next line.
     while (!sawDataFile && cursor.next(line, h.wholeFile)) {
         if (trim(line).empty()) continue;
         const size_t eq = line.find('=');
@@ -129,7 +126,16 @@ Volume loadMetaImage(const fs::path& file) {
                            "move it before ElementDataFile");
         }
     }
+    return fields;
+}
 
+// The voxel grid: a 3-D image of one binary channel, its sizes and its element type.
+struct Grid {
+    glm::i64vec3 dims{0};
+    VoxelType type = VoxelType::U8;
+};
+
+Grid parseGrid(const fs::path& file, const Fields& fields) {
     if (const std::string* ot = fields.find("ObjectType"); ot && toLower(*ot) != "image") {
         fail(file, "ObjectType " + quoteForMessage(*ot) +
                        " is not supported (leapscope reads "
@@ -139,14 +145,14 @@ Volume loadMetaImage(const fs::path& file) {
     if (parseInt(file, "NDims", ndims) != 3) {
         fail(file, "NDims " + ndims + " is not supported (leapscope reads 3-D volumes)");
     }
+    Grid grid;
     const std::string& dimText = fields.require(file, "DimSize");
     const auto dimWords = splitWords(dimText);
     if (dimWords.size() != 3) fail(file, "DimSize " + dimText + " needs 3 values");
-    glm::i64vec3 dims;
-    for (int a = 0; a < 3; ++a) dims[a] = parseInt(file, "DimSize", dimWords[a]);
-    checkSizes(file, "DimSize", dims);
-    const VoxelType type = parseElementType(file, fields.require(file, "ElementType"));
-    checkedByteCount(file, dims, type);
+    for (int a = 0; a < 3; ++a) grid.dims[a] = parseInt(file, "DimSize", dimWords[a]);
+    checkSizes(file, "DimSize", grid.dims);
+    grid.type = parseElementType(file, fields.require(file, "ElementType"));
+    checkedByteCount(file, grid.dims, grid.type);
     if (const std::string* ch = fields.find("ElementNumberOfChannels")) {
         if (parseInt(file, "ElementNumberOfChannels", *ch) != 1) {
             fail(file, "ElementNumberOfChannels " + *ch +
@@ -159,45 +165,61 @@ Volume loadMetaImage(const fs::path& file) {
             fail(file, "BinaryData = False (ASCII voxels) is not supported");
         }
     }
+    return grid;
+}
 
-    // Geometry. TransformMatrix may only flip axes: Volume is axis-aligned.
-    const char* spacingKey = "ElementSpacing";
-    glm::dvec3 spacing(1.0);
+struct Geometry {
+    glm::dvec3 spacing{1.0};
+    glm::dvec3 origin{0.0};
+    glm::bvec3 flip{false};
+};
+
+// Spacing, origin and reversed axes. TransformMatrix may only flip axes: Volume is axis-aligned.
+Geometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i64vec3& dims) {
+    Geometry g;
     // ElementSize (a voxel's extent) stands in for a missing ElementSpacing; with both, the
     // spacing is the spacing (they differ legitimately when voxels leave gaps).
+    const char* spacingKey = "ElementSpacing";
     const std::string* s = fields.find("ElementSpacing");
     if (!s && (s = fields.find("ElementSize"))) spacingKey = "ElementSize";
-    if (s) spacing = parseVec3(file, spacingKey, *s);
-    checkSpacing(file, spacingKey, spacing);
-    glm::dvec3 origin(0.0);
+    if (s) g.spacing = parseVec3(file, spacingKey, *s);
+    checkSpacing(file, spacingKey, g.spacing);
+
     const char* originKey = "Offset";
     if (const std::string* o = fields.findAny(file, {"Offset", "Origin", "Position"}, &originKey)) {
-        origin = parseVec3(file, originKey, *o);
+        g.origin = parseVec3(file, originKey, *o);
         for (int a = 0; a < 3; ++a) {
-            if (!std::isfinite(origin[a])) fail(file, std::string(originKey) + " is not finite");
-        }
-    }
-    glm::bvec3 flip(false);
-    const char* matrixKey = "TransformMatrix";
-    if (const std::string* m =
-            fields.findAny(file, {"TransformMatrix", "Rotation", "Orientation"}, &matrixKey)) {
-        const auto v = parseDoubles(file, matrixKey, *m, 9);
-        for (int r = 0; r < 3; ++r) {
-            for (int c = 0; c < 3; ++c) {
-                const double x = v[size_t(3 * r + c)];
-                const bool ok = r == c ? std::abs(std::abs(x) - 1.0) <= 1e-6 : std::abs(x) <= 1e-6;
-                if (!ok) {
-                    fail(file, std::string(matrixKey) + " " + *m +
-                                   " is a rotation; leapscope "
-                                   "reads axis-aligned volumes only");
-                }
+            if (!std::isfinite(g.origin[a])) {
+                fail(file, std::string(originKey) + " is not finite");
             }
-            flip[r] = v[size_t(4 * r)] < 0.0;
-            if (flip[r]) origin[r] -= double(dims[r] - 1) * spacing[r];
         }
     }
 
-    // Data layout.
+    const char* matrixKey = "TransformMatrix";
+    const std::string* m =
+        fields.findAny(file, {"TransformMatrix", "Rotation", "Orientation"}, &matrixKey);
+    if (!m) return g;
+    const auto v = parseDoubles(file, matrixKey, *m, 9);
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            const double x = v[size_t(3 * r + c)];
+            const bool ok = r == c ? std::abs(std::abs(x) - 1.0) <= 1e-6 : std::abs(x) <= 1e-6;
+            if (!ok) {
+                fail(file, std::string(matrixKey) + " " + *m +
+                               " is a rotation; leapscope "
+                               "reads axis-aligned volumes only");
+            }
+        }
+        // A backwards axis is read reversed: the first stored voxel becomes the last.
+        g.flip[r] = v[size_t(4 * r)] < 0.0;
+        if (g.flip[r]) g.origin[r] -= double(dims[r] - 1) * g.spacing[r];
+    }
+    return g;
+}
+
+// Byte order, compression and where the data are: after the header (from `headerEnd`, for
+// ElementDataFile = LOCAL) or in the one data file named.
+DataLayout parseLayout(const fs::path& file, const Fields& fields, uint64_t headerEnd) {
     DataLayout layout;
     const bool msb = [&] {
         const char* key = "BinaryDataByteOrderMSB";
@@ -214,38 +236,50 @@ Volume loadMetaImage(const fs::path& file) {
         if (n < 0) fail(file, "CompressedDataSize " + *cs + " must not be negative");
         layout.compressedSize = uint64_t(n);
     }
+
     const std::string& dataFile = fields.require(file, "ElementDataFile");
-    const auto words = splitWords(dataFile);
     if (toLower(dataFile) == "local") {
         layout.file = file;
-        layout.offset = cursor.offset();
-    } else {
-        if (!words.empty() && toLower(words[0]) == "list") {
-            fail(file, "ElementDataFile LIST is not supported (leapscope reads one data file)");
-        }
-        if (words.size() > 1 && words[0].find('%') != std::string_view::npos) {
-            fail(file, "ElementDataFile patterns like " + quoteForMessage(dataFile) +
-                           " are not supported (leapscope reads one data file)");
-        }
-        layout.file = resolveDataFile(file, dataFile);
-        layout.attached = false;
-        // HeaderSize skips a foreign header in the data file; -1 means "the data are the last
-        // bytes", which only has a meaning for raw data.
-        if (const std::string* hs = fields.find("HeaderSize")) {
-            const int64_t n = parseInt(file, "HeaderSize", *hs);
-            if (n < -1) fail(file, "HeaderSize " + *hs + " must be -1 or more");
-            if (n == -1 && layout.compressed) {
-                fail(file, "HeaderSize = -1 needs uncompressed data");
-            }
-            if (n == -1)
-                layout.fromEnd = true;
-            else
-                layout.offset = uint64_t(n);
+        layout.offset = headerEnd;
+        return layout;
+    }
+    const auto words = splitWords(dataFile);
+    if (!words.empty() && toLower(words[0]) == "list") {
+        fail(file, "ElementDataFile LIST is not supported (leapscope reads one data file)");
+    }
+    if (words.size() > 1 && words[0].find('%') != std::string_view::npos) {
+        fail(file, "ElementDataFile patterns like " + quoteForMessage(dataFile) +
+                       " are not supported (leapscope reads one data file)");
+    }
+    layout.file = resolveDataFile(file, dataFile);
+    layout.attached = false;
+    // HeaderSize skips a foreign header in the data file; -1 means "the data are the last
+    // bytes", which only has a meaning for raw data.
+    if (const std::string* hs = fields.find("HeaderSize")) {
+        const int64_t n = parseInt(file, "HeaderSize", *hs);
+        if (n < -1) fail(file, "HeaderSize " + *hs + " must be -1 or more");
+        if (n == -1 && layout.compressed) fail(file, "HeaderSize = -1 needs uncompressed data");
+        if (n == -1) {
+            layout.fromEnd = true;
+        } else {
+            layout.offset = uint64_t(n);
         }
     }
+    return layout;
+}
 
-    Volume volume = readVolumeData(file, layout, type, dims, spacing, origin);
-    if (flip.x || flip.y || flip.z) flipAxes(volume, flip);
+}  // namespace
+
+Volume loadMetaImage(const fs::path& file) {
+    const HeaderText h = readHeaderText(file);
+    LineCursor cursor(h.text);
+    const Fields fields = readFields(file, h, cursor);
+    const Grid grid = parseGrid(file, fields);
+    const Geometry g = parseGeometry(file, fields, grid.dims);
+    const DataLayout layout = parseLayout(file, fields, cursor.offset());
+    // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
+    Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);
+    if (g.flip.x || g.flip.y || g.flip.z) flipAxes(volume, g.flip);
     return volume;
 }
 

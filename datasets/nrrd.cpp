@@ -241,11 +241,9 @@ Geometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i6
     return g;
 }
 
-}  // namespace
-
-Volume loadNrrd(const fs::path& file) {
-    const HeaderText h = readHeaderText(file);
-    LineCursor cursor(h.text);
+// The magic line, then the fields up to the blank line that separates an attached header from
+// its data. Leaves `cursor` after that blank line, where attached data start.
+Fields readFields(const fs::path& file, const HeaderText& h, LineCursor& cursor) {
     std::string_view line;
     if (!cursor.next(line, h.wholeFile) || line.size() != 8 || line.substr(0, 7) != "NRRD000" ||
         line[7] < '1' || line[7] > '5') {
@@ -253,8 +251,6 @@ Volume loadNrrd(const fs::path& file) {
                        quoteForMessage(line.substr(0, std::min<size_t>(line.size(), 40))) +
                        ", expected NRRD0001 to NRRD0005");
     }
-
-    // Fields up to the blank line that separates an attached header from its data.
     Fields fields;
     bool blankLine = false;
     while (cursor.next(line, h.wholeFile)) {
@@ -278,19 +274,27 @@ Volume loadNrrd(const fs::path& file) {
             const std::string_view key = line.substr(0, colon),
                                    value = trim(line.substr(colon + 2));
             fields.add(file, key, value);
-            // "data file: LIST" is followed by file names, not fields; refused below.
+            // "data file: LIST" is followed by file names, not fields; refused in locateData.
             const auto words = splitWords(value);
             if (fields.find("datafile") && !words.empty() && toLower(words[0]) == "list") break;
         }
     }
-    const std::string* dataFile = fields.find("datafile");
-    if (!blankLine && !dataFile) {
+    if (!blankLine && !fields.find("datafile")) {
         if (!h.wholeFile) fail(file, "the header does not end within the first 1 MiB");
         fail(file, "the header has no blank line before the data and no 'data file' field");
     }
+    return fields;
+}
 
-    // Element type, dimension and sizes.
-    const VoxelType type = parseType(file, fields.require(file, "type", "type"));
+// Element type, dimension and sizes.
+struct Grid {
+    glm::i64vec3 dims{0};
+    VoxelType type = VoxelType::U8;
+};
+
+Grid parseGrid(const fs::path& file, const Fields& fields) {
+    Grid grid;
+    grid.type = parseType(file, fields.require(file, "type", "type"));
     const std::string& dimension = fields.require(file, "dimension", "dimension");
     if (parseInt(file, "dimension", trim(dimension)) != 3) {
         fail(file, "dimension " + dimension + " is not supported (leapscope reads 3-D volumes)");
@@ -298,13 +302,15 @@ Volume loadNrrd(const fs::path& file) {
     const std::string& sizesText = fields.require(file, "sizes", "sizes");
     const auto sizeWords = splitWords(sizesText);
     if (sizeWords.size() != 3) fail(file, "sizes " + sizesText + " needs 3 values");
-    glm::i64vec3 dims;
-    for (int a = 0; a < 3; ++a) dims[a] = parseInt(file, "sizes", sizeWords[a]);
-    checkSizes(file, "sizes", dims);
-    checkedByteCount(file, dims, type);
+    for (int a = 0; a < 3; ++a) grid.dims[a] = parseInt(file, "sizes", sizeWords[a]);
+    checkSizes(file, "sizes", grid.dims);
+    checkedByteCount(file, grid.dims, grid.type);
+    return grid;
+}
 
-    // Encoding and byte order.
-    DataLayout layout;
+// "encoding" (raw or gzip) and "endian" (required for voxels of more than one byte).
+void parseEncoding(const fs::path& file, const Fields& fields, VoxelType type,
+                   DataLayout& layout) {
     const std::string encoding = toLower(trim(fields.require(file, "encoding", "encoding")));
     if (encoding == "gzip" || encoding == "gz") {
         layout.compressed = true;
@@ -325,13 +331,15 @@ Volume loadNrrd(const fs::path& file) {
         fail(file, std::string("required field 'endian' is missing (type ") +
                        typeNameForWriting(type) + " has more than one byte)");
     }
+}
 
-    const Geometry g = parseGeometry(file, fields, dims);
-
-    // Where the data are: after the header, or in the one file "data file" names.
+// Where the data are: after the header (from `headerEnd`), or in the one file "data file"
+// names; then "line skip" and "byte skip".
+void locateData(const fs::path& file, const Fields& fields, uint64_t headerEnd,
+                DataLayout& layout) {
     layout.file = file;
-    layout.offset = cursor.offset();
-    if (dataFile) {
+    layout.offset = headerEnd;
+    if (const std::string* dataFile = fields.find("datafile")) {
         const auto words = splitWords(*dataFile);
         if (!words.empty() && toLower(words[0]) == "list") {
             fail(file, "data file LIST is not supported (leapscope reads one data file)");
@@ -358,15 +366,29 @@ Volume loadNrrd(const fs::path& file) {
                  "compressed)");
         }
         // With gzip the NRRD format skips bytes of the inflated stream, not of the file.
-        if (skip == -1)
+        if (skip == -1) {
             layout.fromEnd = true;
-        else if (layout.compressed)
+        } else if (layout.compressed) {
             layout.skipInflated = uint64_t(skip);
-        else
+        } else {
             layout.offset += uint64_t(skip);
+        }
     }
+}
 
-    Volume volume = readVolumeData(file, layout, type, dims, g.spacing, g.origin);
+}  // namespace
+
+Volume loadNrrd(const fs::path& file) {
+    const HeaderText h = readHeaderText(file);
+    LineCursor cursor(h.text);
+    const Fields fields = readFields(file, h, cursor);
+    const Grid grid = parseGrid(file, fields);
+    DataLayout layout;
+    parseEncoding(file, fields, grid.type, layout);
+    const Geometry g = parseGeometry(file, fields, grid.dims);
+    locateData(file, fields, cursor.offset(), layout);
+    // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
+    Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);
     if (g.flip.x || g.flip.y || g.flip.z) flipAxes(volume, g.flip);
     return volume;
 }

@@ -78,6 +78,68 @@ bool onFace(glm::i64vec3 d, int64_t i, int64_t j, int64_t k) {
     return i == 0 || j == 0 || k == 0 || i == d.x - 1 || j == d.y - 1 || k == d.z - 1;
 }
 
+// Air touching the faces is the outside of the patient; without a seed it would win the
+// deepest-voxel contest, so it becomes wall unless a seed is given. Then the faces themselves
+// become wall.
+void wallOffFaces(std::vector<uint8_t>& mask, glm::i64vec3 work, const LumenSettings& settings) {
+    if (!settings.seedMm) {
+        std::vector<int64_t> queue;
+        for (int64_t k = 0; k < work.z; ++k) {
+            for (int64_t j = 0; j < work.y; ++j) {
+                for (int64_t i = 0; i < work.x; ++i) {
+                    const int64_t v = i + work.x * (j + work.y * k);
+                    if (onFace(work, i, j, k) && mask[size_t(v)] == kAir) {
+                        mask[size_t(v)] = kMarked;
+                        queue.push_back(v);
+                    }
+                }
+            }
+        }
+        flood(mask, work, settings.connectivity, queue, kAir, kMarked);
+        for (uint8_t& m : mask) m = m == kMarked ? kWall : m;
+    }
+    for (int64_t k = 0; k < work.z; ++k) {
+        for (int64_t j = 0; j < work.y; ++j) {
+            for (int64_t i = 0; i < work.x; ++i) {
+                if (onFace(work, i, j, k)) mask[size_t(i + work.x * (j + work.y * k))] = kWall;
+            }
+        }
+    }
+}
+
+// The seed's work-grid index: the given seed, which must be air, or else the first voxel of
+// the largest distance, so ties resolve the same way every time.
+int64_t findSeed(const std::vector<uint8_t>& mask, const DistanceField& field,
+                 const LumenSettings& settings) {
+    if (settings.seedMm) {
+        glm::i64vec3 s;
+        if (!field.nearestVoxel(*settings.seedMm, s) ||
+            mask[size_t(field.index(s.x, s.y, s.z))] != kAir) {
+            const glm::dvec3 p = *settings.seedMm;
+            throw std::invalid_argument("lumen: the seed (" + std::to_string(p.x) + ", " +
+                                        std::to_string(p.y) + ", " + std::to_string(p.z) +
+                                        ") mm is not in the air inside the volume");
+        }
+        return field.index(s.x, s.y, s.z);
+    }
+    const std::vector<float>& dist = field.distanceMm;
+    int64_t seed = -1;
+    float best = 0.0f;
+    for (size_t v = 0; v < dist.size(); ++v) {
+        if (dist[v] > best) {
+            best = dist[v];
+            seed = int64_t(v);
+        }
+    }
+    if (seed < 0) {
+        throw std::invalid_argument(
+            "lumen: no voxel inside the volume is below the air "
+            "threshold of " +
+            std::to_string(settings.airThresholdHu) + " HU");
+    }
+    return seed;
+}
+
 }  // namespace
 
 int workGridFactor(glm::i64vec3 dims, const LumenSettings& settings) {
@@ -116,32 +178,7 @@ Lumen segmentLumen(const Volume& volume, const LumenSettings& settings,
 
     std::vector<uint8_t> mask = thresholdBlocks(volume, f, work, settings.airThresholdHu);
     report(0.25);
-
-    // Air touching the faces is the outside of the patient; without a seed it would win the
-    // deepest-voxel contest. Then the faces themselves become wall.
-    std::vector<int64_t> queue;
-    if (!settings.seedMm) {
-        for (int64_t k = 0; k < work.z; ++k) {
-            for (int64_t j = 0; j < work.y; ++j) {
-                for (int64_t i = 0; i < work.x; ++i) {
-                    const int64_t v = i + work.x * (j + work.y * k);
-                    if (onFace(work, i, j, k) && mask[size_t(v)] == kAir) {
-                        mask[size_t(v)] = kMarked;
-                        queue.push_back(v);
-                    }
-                }
-            }
-        }
-        flood(mask, work, settings.connectivity, queue, kAir, kMarked);
-        for (uint8_t& m : mask) m = m == kMarked ? kWall : m;
-    }
-    for (int64_t k = 0; k < work.z; ++k) {
-        for (int64_t j = 0; j < work.y; ++j) {
-            for (int64_t i = 0; i < work.x; ++i) {
-                if (onFace(work, i, j, k)) mask[size_t(i + work.x * (j + work.y * k))] = kWall;
-            }
-        }
-    }
+    wallOffFaces(mask, work, settings);
     report(0.35);
 
     // One transform serves both the seed and the result: for a voxel of the component, the
@@ -151,36 +188,11 @@ Lumen segmentLumen(const Volume& volume, const LumenSettings& settings,
     std::vector<float>& dist = lumen.distance.distanceMm;
     report(0.8);
 
-    int64_t seed = -1;
-    if (settings.seedMm) {
-        glm::i64vec3 s;
-        if (!lumen.distance.nearestVoxel(*settings.seedMm, s) ||
-            mask[size_t(lumen.distance.index(s.x, s.y, s.z))] != kAir) {
-            const glm::dvec3 p = *settings.seedMm;
-            throw std::invalid_argument("lumen: the seed (" + std::to_string(p.x) + ", " +
-                                        std::to_string(p.y) + ", " + std::to_string(p.z) +
-                                        ") mm is not in the air inside the volume");
-        }
-        seed = lumen.distance.index(s.x, s.y, s.z);
-    } else {
-        // The first voxel of the largest distance, so ties resolve the same way every time.
-        float best = 0.0f;
-        for (size_t v = 0; v < dist.size(); ++v) {
-            if (dist[v] > best) {
-                best = dist[v];
-                seed = int64_t(v);
-            }
-        }
-        if (seed < 0) {
-            throw std::invalid_argument(
-                "lumen: no voxel inside the volume is below the air "
-                "threshold of " +
-                std::to_string(settings.airThresholdHu) + " HU");
-        }
-    }
+    const int64_t seed = findSeed(mask, lumen.distance, settings);
     lumen.seedVoxel = {seed % work.x, (seed / work.x) % work.y, seed / (work.x * work.y)};
 
-    queue.assign(1, seed);
+    // The lumen: the air connected to the seed.
+    std::vector<int64_t> queue(1, seed);
     mask[size_t(seed)] = kMarked;
     flood(mask, work, settings.connectivity, queue, kAir, kMarked);
     lumen.voxelCount = int64_t(queue.size());
