@@ -15,11 +15,11 @@
 // the curve never leaves the lumen. Last, the curve is resampled at equal arc length close to
 // sampleSpacingMm.
 //
-// Cost, measured on the 2-core development machine for the default colon (512 x 512 x 361 at
-// 0.7 mm, seed 1): with the automatic work grid (factor 2, 1.4 mm) segmentation and path take
-// 0.7 s, and the whole process, volume included, peaks at 0.31 GB; the centreline deviates
-// from the truth by 0.79 mm on average, 2.8 mm at most. At full resolution (downsample = 1)
-// the same costs 10.4 s and 1.06 GB for 0.71 mm and 2.7 mm.
+// Cost. The automatic work grid (factor 2 for the default colon, 512 x 512 x 361 at 0.7 mm: a
+// 1.4 mm grid) is there because it costs a small fraction of the full grid's time and memory
+// (downsample = 1) for nearly the same accuracy: for seed 1 the centreline deviates from the
+// truth by 0.79 mm on average and 2.8 mm at most, against 0.71 mm and 2.7 mm at full
+// resolution. docs/performance.md has the measured times and memory.
 #pragma once
 
 #include <filesystem>

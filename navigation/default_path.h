@@ -33,9 +33,9 @@ RecordedPath defaultFlightPath(const std::vector<glm::dvec3>& centerlineMm,
 RecordedPath defaultColonFlightPath(const std::vector<glm::dvec3>& truthCenterlineMm,
                                     DefaultPathSettings settings = DefaultPathSettings());
 
-// The recorded path shipped for the built-in colon, datasets/paths/colon-default.path.json (made
-// by `leapscope make-path`), or, when that file is not there, the same path made again from the
-// built-in colon's truth centreline.
+// The recorded path shipped for the built-in colon, paths/colon-default.path.json in the source
+// tree's data folder (LEAPSCOPE_DATA_DIR; made by `leapscope make-path`), or, when that file is
+// not there, the same path made again from the built-in colon's truth centreline.
 RecordedPath shippedColonPath(const std::vector<glm::dvec3>& truthCenterlineMm);
 
 }  // namespace leapscope

@@ -3,8 +3,8 @@
 //
 // Work grid. Full-size scans are segmented on a grid downsampled by an integer factor f (each
 // work voxel is the mean of an f x f x f block, then thresholded): for a 512 x 512 x 361 CT a
-// factor of 2 costs a fifteenth of the time and a quarter of the memory of the full grid, and
-// hardly any accuracy (centerline.h has the figures). Work voxel (I, J, K) covers
+// factor of 2 costs a small fraction of the full grid's time and memory and hardly any accuracy
+// (centerline.h has the accuracy, docs/performance.md the times). Work voxel (I, J, K) covers
 // voxels f*I .. f*I + f - 1 on each axis; its centre is at origin + (f*I + (f - 1)/2) * spacing,
 // and the work spacing is f * spacing. The last dims % f voxels of each axis are dropped: they
 // lie on the volume's faces, which count as wall anyway.
