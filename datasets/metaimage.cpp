@@ -1,9 +1,9 @@
 // MetaImage reading and writing (ITK's MetaIO text header, "Key = Value" lines ending with
 // ElementDataFile), the subset described in volume_io.h.
-#include "datasets/detail/io_common.h"
-
 #include <cmath>
 #include <map>
+
+#include "datasets/detail/io_common.h"
 
 namespace leapscope {
 
@@ -120,8 +120,7 @@ Fields readFields(const fs::path& file, const HeaderText& h, LineCursor& cursor)
     if (toLower(*fields.find("ElementDataFile")) != "local") {
         while (cursor.next(line, h.wholeFile)) {
             if (trim(line).empty()) continue;
-            fail(file, "line " + std::to_string(cursor.lineNumber()) + " " +
-                           quoteForMessage(line) +
+            fail(file, "line " + std::to_string(cursor.lineNumber()) + " " + quoteForMessage(line) +
                            " follows ElementDataFile, where MetaImage readers stop reading: "
                            "move it before ElementDataFile");
         }

@@ -1,12 +1,12 @@
 // NRRD reading and writing (http://teem.sourceforge.net/nrrd/format.html), the subset described
 // in volume_io.h.
-#include "datasets/detail/io_common.h"
-
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <optional>
+
+#include "datasets/detail/io_common.h"
 
 namespace leapscope {
 
@@ -309,8 +309,7 @@ Grid parseGrid(const fs::path& file, const Fields& fields) {
 }
 
 // "encoding" (raw or gzip) and "endian" (required for voxels of more than one byte).
-void parseEncoding(const fs::path& file, const Fields& fields, VoxelType type,
-                   DataLayout& layout) {
+void parseEncoding(const fs::path& file, const Fields& fields, VoxelType type, DataLayout& layout) {
     const std::string encoding = toLower(trim(fields.require(file, "encoding", "encoding")));
     if (encoding == "gzip" || encoding == "gz") {
         layout.compressed = true;

@@ -30,19 +30,19 @@
 // for a file that is not a volume leapscope can read.
 #pragma once
 
-#include "renderer/util/atomic_file.h"
-#include "renderer/util/file_error.h"
-#include "renderer/volume.h"
-
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+
+#include "renderer/util/atomic_file.h"
+#include "renderer/util/file_error.h"
+#include "renderer/volume.h"
 
 namespace leapscope {
 
 // What the volume loaders and writers throw; what() is "<file>: <problem>".
 class VolumeFileError : public FileError {
-public:
+  public:
     using FileError::FileError;
 };
 

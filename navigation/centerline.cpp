@@ -299,8 +299,8 @@ void writeCenterlineJson(const std::vector<glm::dvec3>& points, const std::files
     for (size_t i = 0; i < points.size(); ++i) {
         const glm::dvec3& p = points[i];
         if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) {
-            throw FileError(file, "points_mm[" + std::to_string(i) +
-                                      "]: cannot write a non-finite point");
+            throw FileError(
+                file, "points_mm[" + std::to_string(i) + "]: cannot write a non-finite point");
         }
         text += "    [" + number(p.x) + ", " + number(p.y) + ", " + number(p.z) +
                 (i + 1 < points.size() ? "],\n" : "]\n");

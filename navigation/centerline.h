@@ -26,8 +26,8 @@
 #include <glm/vec3.hpp>
 #include <vector>
 
-#include "renderer/util/progress.h"
 #include "navigation/lumen.h"
+#include "renderer/util/progress.h"
 #include "renderer/volume.h"
 
 namespace leapscope {

@@ -1,7 +1,5 @@
 #include "navigation/distance_field.h"
 
-#include "renderer/volume.h"
-
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 
@@ -11,6 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+
+#include "renderer/volume.h"
 
 namespace leapscope {
 

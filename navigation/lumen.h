@@ -19,8 +19,8 @@
 #include <glm/vec3.hpp>
 #include <optional>
 
-#include "renderer/util/progress.h"
 #include "navigation/distance_field.h"
+#include "renderer/util/progress.h"
 #include "renderer/volume.h"
 
 namespace leapscope {

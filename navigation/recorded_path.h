@@ -20,8 +20,8 @@
 #include <glm/vec3.hpp>
 #include <vector>
 
-#include "renderer/util/file_error.h"
 #include "renderer/camera.h"
+#include "renderer/util/file_error.h"
 
 namespace leapscope {
 

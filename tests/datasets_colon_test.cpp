@@ -1,14 +1,7 @@
 // The synthetic colon, its truth JSON and its disk cache. Colons here are small (at most
 // 160 x 160 x 144 voxels) to keep the suite fast; they are still full colons.
-#include "datasets/colon_cache.h"
-#include "datasets/synthetic.h"
-#include "datasets/volume_io.h"
-
 #include <gtest/gtest.h>
-
-#include "tests/test_util.h"
 #include <oneapi/tbb/global_control.h>
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -17,8 +10,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
+
+#include "datasets/colon_cache.h"
+#include "datasets/synthetic.h"
+#include "datasets/volume_io.h"
+#include "tests/test_util.h"
 
 namespace leapscope {
 namespace {
@@ -462,8 +461,9 @@ TEST(DatasetsColonCache, ReplacesADamagedCachedTruthFile) {
     const ColonParams params{6, {96, 96, 72}, glm::dvec3(2.5)};
     const fs::path truth = colonTruthPath(cachedColon(params));
     const ColonTruth fresh = generateColon(params).truth;
-    for (const std::string& damage : {std::string("{\"centerline_mm\": ["),
-                                     std::string(R"({"centerline_mm": [], "polyps": [], "polyps": []})")}) {
+    for (const std::string& damage :
+         {std::string("{\"centerline_mm\": ["),
+          std::string(R"({"centerline_mm": [], "polyps": [], "polyps": []})")}) {
         std::ofstream(truth) << damage;
         EXPECT_THROW(readColonTruthJson(truth), FileError);
         const SyntheticColon colon = loadCachedColon(params);
@@ -479,7 +479,8 @@ TEST(DatasetsColonCache, UnwritableCacheStillGivesTheColonAndSaysWhy) {
     const SyntheticColon fresh = generateColon(params);
     const fs::path file = testDir() / "a-file";
     std::ofstream(file) << "not a folder";
-    for (const std::string& dir : {std::string("/proc/leapscope-cache"), (file / "cache").string()}) {
+    for (const std::string& dir :
+         {std::string("/proc/leapscope-cache"), (file / "cache").string()}) {
         ScopedEnv env("LEAPSCOPE_CACHE_DIR", dir.c_str());
         std::string problem;
         const SyntheticColon colon = loadCachedColon(params, {}, &problem);

@@ -1,14 +1,13 @@
 // Volume files that must be refused, each with a message naming the file and the problem, and
 // without allocating what a lying header asks for.
-#include "datasets/volume_io.h"
-
 #include <gtest/gtest.h>
-
-#include "tests/test_util.h"
-#include "tests/test_zlib.h"
 
 #include <string>
 #include <vector>
+
+#include "datasets/volume_io.h"
+#include "tests/test_util.h"
+#include "tests/test_zlib.h"
 
 namespace leapscope {
 namespace {
@@ -303,7 +302,8 @@ TEST(DatasetsMetaImage, RejectsMissingFieldsAndMalformedLines) {
                        "field 'NDims' appears twice");
     // Synonyms that disagree: readers differ in which one they take.
     expectMetaRejected(kMetaU8 + "Offset = 0 0 0\nOrigin = 1 2 3\nElementDataFile = LOCAL\n",
-                       std::string(8, '\0'), "fields 'Offset' and 'Origin' mean the same but differ");
+                       std::string(8, '\0'),
+                       "fields 'Offset' and 'Origin' mean the same but differ");
     // A detached header's fields after ElementDataFile would be ignored (this spacing, say).
     const fs::path dir = testDir();
     writeFile(dir / "d.raw", std::string(8, '\0'));
@@ -313,8 +313,9 @@ TEST(DatasetsMetaImage, RejectsMissingFieldsAndMalformedLines) {
 
 TEST(DatasetsMetaImage, AcceptsAgreeingSynonymsAndBothSpacingAndSize) {
     const fs::path file = testDir() / "syn.mha";
-    writeFile(file, kMetaU8 + "Offset = 1 2 3\nOrigin = 1 2 3\nElementSpacing = 2 2 2\n"
-                              "ElementSize = 1.5 1.5 1.5\nElementDataFile = LOCAL\n" +
+    writeFile(file, kMetaU8 +
+                        "Offset = 1 2 3\nOrigin = 1 2 3\nElementSpacing = 2 2 2\n"
+                        "ElementSize = 1.5 1.5 1.5\nElementDataFile = LOCAL\n" +
                         std::string(8, '\0'));
     const Volume v = loadVolume(file);
     EXPECT_EQ(v.origin(), glm::dvec3(1, 2, 3));

@@ -183,4 +183,3 @@ TEST(NavigationCameraPath, RejectsDegenerateCurves) {
 
 }  // namespace
 }  // namespace leapscope
-

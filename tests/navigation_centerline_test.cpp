@@ -15,8 +15,8 @@
 
 #include "datasets/synthetic.h"
 #include "navigation/centerline.h"
-#include "renderer/util/file_error.h"
 #include "navigation/lumen.h"
+#include "renderer/util/file_error.h"
 
 namespace leapscope {
 namespace {
@@ -274,4 +274,3 @@ TEST_F(NavigationCenterlineJson, RefusesToWriteWhatItCouldNotRead) {
 
 }  // namespace
 }  // namespace leapscope
-

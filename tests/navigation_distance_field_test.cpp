@@ -131,4 +131,3 @@ TEST(NavigationDistanceField, SamplesTrilinearlyAndIsZeroOutsideTheGrid) {
 
 }  // namespace
 }  // namespace leapscope
-

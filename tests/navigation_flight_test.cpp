@@ -261,4 +261,3 @@ TEST(NavigationFlight, IgnoresNonFiniteInputAndRejectsBadSettings) {
 
 }  // namespace
 }  // namespace leapscope
-

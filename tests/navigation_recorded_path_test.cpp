@@ -214,8 +214,10 @@ TEST_F(NavigationRecordedPath, RejectsEveryProblemWithItsPlace) {
     expectRejected(file(pose("0", "[0, null, 0]")), "poses[0].position[1]: must be a number");
     expectRejected(file(pose("0", "[0, 0, 1e400]")), "not valid JSON");
     // Finite, but interpolating between them overflows (the camera came out non-finite).
-    expectRejected(file(ok + ", " + pose("1.7e308")), "poses[1].t: must be a number within +-1e9 s");
-    expectRejected(file(pose("0", "[0, 1e308, 0]")), "poses[0].position: must be numbers within +-1e9 mm");
+    expectRejected(file(ok + ", " + pose("1.7e308")),
+                   "poses[1].t: must be a number within +-1e9 s");
+    expectRejected(file(pose("0", "[0, 1e308, 0]")),
+                   "poses[0].position: must be numbers within +-1e9 mm");
     expectRejected(file(pose("0", "[0, 0, 0]", "[1, 0, 0]")),
                    "poses[0].orientation: must be an array of 4 numbers");
     expectRejected(file(pose("0", "[0, 0, 0]", "[0.5, 0, 0, 0]")),
@@ -236,8 +238,9 @@ TEST_F(NavigationRecordedPath, RefusesAKeyGivenTwice) {
     expectRejected(file("{\"t\": 0, \"position\": [0, 0, 0], \"t\": 1, \"orientation\": "
                         "[1, 0, 0, 0], \"fov_deg\": 70}"),
                    "key \"t\" appears twice in one object");
-    expectRejected(file(pose("0"), "\"format\": \"leapscope-path\", \"version\": 2, "
-                                   "\"version\": 1"),
+    expectRejected(file(pose("0"),
+                        "\"format\": \"leapscope-path\", \"version\": 2, "
+                        "\"version\": 1"),
                    "key \"version\" appears twice in one object");
 }
 
@@ -315,4 +318,3 @@ TEST(NavigationDefaultPath, RejectsBadSettings) {
 
 }  // namespace
 }  // namespace leapscope
-
