@@ -1,11 +1,12 @@
 #include "datasets/colon_cache.h"
 
-#include "datasets/io_common.h"
-#include "datasets/volume_io.h"
-
 #include <cstdlib>
 #include <optional>
 #include <stdexcept>
+
+#include "datasets/detail/io_common.h"
+#include "datasets/volume_io.h"
+#include "renderer/util/file_error.h"
 
 namespace leapscope {
 
@@ -116,8 +117,9 @@ SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback
                 if (progress) progress(1.0);
                 return colon;
             }
-        } catch (const VolumeFileError&) {
-            // Damaged or foreign files under our name: replace them below.
+        } catch (const FileError&) {
+            // Damaged or foreign files under our name (a volume the loader refuses, a truth file
+            // the JSON reader refuses): replace them below.
         }
     }
     SyntheticColon colon = generate(params, progress);

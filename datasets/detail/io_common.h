@@ -1,20 +1,20 @@
-// Internal helpers shared by the NRRD and MetaImage readers and writers, the colon cache and the
-// truth JSON: header text parsing, safe data-file resolution, bounded data reading and
+// Internal to leapscope_datasets (datasets/detail/: included only by the module's own .cpp files
+// and its tests): helpers shared by the NRRD and MetaImage readers and writers and the colon
+// cache's file names. Header text parsing, safe data-file resolution, bounded data reading and
 // compressed writing. Not part of the public API.
 #pragma once
-
-#include "datasets/volume_io.h"
-#include "renderer/util/atomic_file.h"
-
-#include <glm/vec3.hpp>
 
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <glm/vec3.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "datasets/volume_io.h"
+#include "renderer/util/atomic_file.h"
 
 namespace leapscope::detail {
 
