@@ -7,21 +7,21 @@
 // three taeniae. Each voxel then needs its nearest point on the axis: a grid of 4 mm cells lists,
 // per cell, the only axis segments that can be nearest to a point of the cell, so a voxel tests a
 // handful of segments instead of the whole course, and cells far from the colon are plain fat.
-#include <oneapi/tbb/blocked_range.h>
-#include <oneapi/tbb/parallel_for.h>
+#include "datasets/synthetic.h"
+#include "renderer/util/catmull_rom.h"
+
+#include <glm/common.hpp>
 
 #include <algorithm>
 #include <atomic>
 #include <bit>
 #include <cmath>
-#include <glm/common.hpp>
 #include <limits>
 #include <mutex>
 #include <numbers>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <stdexcept>
-
-#include "datasets/synthetic.h"
-#include "renderer/util/catmull_rom.h"
 
 namespace leapscope {
 

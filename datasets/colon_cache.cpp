@@ -1,12 +1,12 @@
 #include "datasets/colon_cache.h"
 
-#include <cstdlib>
-#include <optional>
-#include <stdexcept>
-
 #include "datasets/detail/io_common.h"
 #include "datasets/volume_io.h"
 #include "renderer/util/file_error.h"
+
+#include <cstdlib>
+#include <optional>
+#include <stdexcept>
 
 namespace leapscope {
 

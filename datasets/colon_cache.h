@@ -8,10 +8,10 @@
 // Concurrent processes may both generate; the last rename wins with identical content.
 #pragma once
 
+#include "datasets/synthetic.h"
+
 #include <filesystem>
 #include <string>
-
-#include "datasets/synthetic.h"
 
 namespace leapscope {
 

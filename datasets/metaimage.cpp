@@ -1,9 +1,9 @@
 // MetaImage reading and writing (ITK's MetaIO text header, "Key = Value" lines ending with
 // ElementDataFile), the subset described in volume_io.h.
+#include "datasets/detail/io_common.h"
+
 #include <cmath>
 #include <map>
-
-#include "datasets/detail/io_common.h"
 
 namespace leapscope {
 

@@ -1,12 +1,12 @@
 // NRRD reading and writing (http://teem.sourceforge.net/nrrd/format.html), the subset described
 // in volume_io.h.
+#include "datasets/detail/io_common.h"
+
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <optional>
-
-#include "datasets/detail/io_common.h"
 
 namespace leapscope {
 

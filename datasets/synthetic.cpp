@@ -1,15 +1,16 @@
 // Small analytic scenes and the colon truth JSON. The colon generator is in colon.cpp.
 #include "datasets/synthetic.h"
 
+#include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
+
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
 #include <string>
-
-#include "renderer/util/file_error.h"
-#include "renderer/util/json_reader.h"
 
 namespace leapscope {
 

@@ -8,15 +8,16 @@
 // sin/cos/atan2 could differ, and the colon rounds to whole HU.
 #pragma once
 
-#include <cstdint>
-#include <filesystem>
-#include <glm/ext/vector_int3_sized.hpp>
-#include <glm/vec3.hpp>
-#include <vector>
-
 #include "renderer/util/atomic_file.h"
 #include "renderer/util/progress.h"
 #include "renderer/volume.h"
+
+#include <glm/ext/vector_int3_sized.hpp>
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
 
 namespace leapscope {
 

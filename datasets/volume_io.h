@@ -30,13 +30,13 @@
 // for a file that is not a volume leapscope can read.
 #pragma once
 
-#include <filesystem>
-#include <stdexcept>
-#include <string>
-
 #include "renderer/util/atomic_file.h"
 #include "renderer/util/file_error.h"
 #include "renderer/volume.h"
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
 
 namespace leapscope {
 

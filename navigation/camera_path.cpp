@@ -1,9 +1,10 @@
 #include "navigation/camera_path.h"
 
-#include <algorithm>
-#include <cmath>
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
+
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace leapscope {

@@ -13,11 +13,12 @@
 // travel.
 #pragma once
 
+#include "renderer/camera.h"
+
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
-#include <vector>
 
-#include "renderer/camera.h"
+#include <vector>
 
 namespace leapscope {
 

@@ -1,18 +1,19 @@
 #include "navigation/centerline.h"
 
+#include "renderer/util/atomic_file.h"
+#include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
-#include <glm/geometric.hpp>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <queue>
 #include <stdexcept>
 #include <string>
 #include <utility>
-
-#include "renderer/util/atomic_file.h"
-#include "renderer/util/file_error.h"
-#include "renderer/util/json_reader.h"
 
 namespace leapscope {
 

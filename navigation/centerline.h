@@ -22,13 +22,14 @@
 // resolution. docs/performance.md has the measured times and memory.
 #pragma once
 
-#include <filesystem>
-#include <glm/vec3.hpp>
-#include <vector>
-
 #include "navigation/lumen.h"
 #include "renderer/util/progress.h"
 #include "renderer/volume.h"
+
+#include <glm/vec3.hpp>
+
+#include <filesystem>
+#include <vector>
 
 namespace leapscope {
 

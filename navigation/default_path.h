@@ -2,11 +2,12 @@
 // camera on the line looking ahead along it (CameraPath), one pose per interval.
 #pragma once
 
-#include <glm/vec3.hpp>
-#include <vector>
-
 #include "navigation/camera_path.h"
 #include "navigation/recorded_path.h"
+
+#include <glm/vec3.hpp>
+
+#include <vector>
 
 namespace leapscope {
 

@@ -1,16 +1,15 @@
 #include "navigation/distance_field.h"
 
-#include <oneapi/tbb/blocked_range.h>
-#include <oneapi/tbb/parallel_for.h>
+#include "renderer/volume.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <sstream>
 #include <stdexcept>
 #include <string>
-
-#include "renderer/volume.h"
 
 namespace leapscope {
 

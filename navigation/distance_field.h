@@ -16,9 +16,10 @@
 // evaluation in double (relative error below 2^-23).
 #pragma once
 
-#include <cstdint>
 #include <glm/ext/vector_int3_sized.hpp>
 #include <glm/vec3.hpp>
+
+#include <cstdint>
 #include <vector>
 
 namespace leapscope {

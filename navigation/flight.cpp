@@ -1,8 +1,9 @@
 #include "navigation/flight.h"
 
+#include <glm/geometric.hpp>
+
 #include <algorithm>
 #include <cmath>
-#include <glm/geometric.hpp>
 #include <stdexcept>
 #include <string>
 

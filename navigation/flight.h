@@ -25,14 +25,15 @@
 // the best that can be done there; manual flight cannot enter such a narrowing.
 #pragma once
 
-#include <glm/gtc/quaternion.hpp>
-#include <glm/vec3.hpp>
-#include <memory>
-#include <vector>
-
 #include "navigation/camera_path.h"
 #include "navigation/distance_field.h"
 #include "renderer/camera.h"
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+#include <memory>
+#include <vector>
 
 namespace leapscope {
 

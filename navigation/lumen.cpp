@@ -1,10 +1,9 @@
 #include "navigation/lumen.h"
 
-#include <oneapi/tbb/blocked_range.h>
-#include <oneapi/tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <stdexcept>
 #include <string>
 #include <type_traits>

@@ -14,14 +14,15 @@
 // never leaves the volume.
 #pragma once
 
-#include <cstdint>
-#include <glm/ext/vector_int3_sized.hpp>
-#include <glm/vec3.hpp>
-#include <optional>
-
 #include "navigation/distance_field.h"
 #include "renderer/util/progress.h"
 #include "renderer/volume.h"
+
+#include <glm/ext/vector_int3_sized.hpp>
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <optional>
 
 namespace leapscope {
 

@@ -1,18 +1,19 @@
 #include "navigation/recorded_path.h"
 
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-#include <glm/geometric.hpp>
-#include <nlohmann/json.hpp>
-#include <optional>
-#include <stdexcept>
-#include <string>
-
 #include "navigation/camera_path.h"
 #include "renderer/util/atomic_file.h"
 #include "renderer/util/catmull_rom.h"
 #include "renderer/util/json_reader.h"
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
 
 namespace leapscope {
 

@@ -15,13 +15,14 @@
 // view linearly. Before the first pose and after the last the path holds still.
 #pragma once
 
-#include <filesystem>
-#include <glm/gtc/quaternion.hpp>
-#include <glm/vec3.hpp>
-#include <vector>
-
 #include "renderer/camera.h"
 #include "renderer/util/file_error.h"
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+#include <filesystem>
+#include <vector>
 
 namespace leapscope {
 

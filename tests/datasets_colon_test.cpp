@@ -1,7 +1,12 @@
 // The synthetic colon, its truth JSON and its disk cache. Colons here are small (at most
 // 160 x 160 x 144 voxels) to keep the suite fast; they are still full colons.
+#include "datasets/colon_cache.h"
+#include "datasets/synthetic.h"
+#include "datasets/volume_io.h"
+#include "tests/test_util.h"
+
 #include <gtest/gtest.h>
-#include <oneapi/tbb/global_control.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -10,14 +15,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <nlohmann/json.hpp>
+#include <oneapi/tbb/global_control.h>
 #include <optional>
 #include <stdexcept>
-
-#include "datasets/colon_cache.h"
-#include "datasets/synthetic.h"
-#include "datasets/volume_io.h"
-#include "tests/test_util.h"
 
 namespace leapscope {
 namespace {

@@ -1,13 +1,13 @@
 // Volume files that must be refused, each with a message naming the file and the problem, and
 // without allocating what a lying header asks for.
+#include "datasets/volume_io.h"
+#include "tests/test_util.h"
+#include "tests/test_zlib.h"
+
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
-
-#include "datasets/volume_io.h"
-#include "tests/test_util.h"
-#include "tests/test_zlib.h"
 
 namespace leapscope {
 namespace {

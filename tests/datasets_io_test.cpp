@@ -1,6 +1,11 @@
 // Volume files that must load: round trips through every format and layout, hand-made files in
 // the variants other writers produce, VTK's files, and atomic saving. Rejections are in
 // datasets_io_rejects_test.cpp.
+#include "datasets/detail/io_common.h"
+#include "datasets/volume_io.h"
+#include "tests/test_util.h"
+#include "tests/test_zlib.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,11 +13,6 @@
 #include <limits>
 #include <set>
 #include <string>
-
-#include "datasets/detail/io_common.h"
-#include "datasets/volume_io.h"
-#include "tests/test_util.h"
-#include "tests/test_zlib.h"
 
 namespace leapscope {
 namespace {

@@ -1,12 +1,12 @@
 // The small analytic scenes, the Marschner-Lobb signal and the PRNG. The colon is tested in
 // datasets_colon_test.cpp.
+#include "datasets/synthetic.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
-
-#include "datasets/synthetic.h"
 
 namespace leapscope {
 namespace {

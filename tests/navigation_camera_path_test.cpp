@@ -1,13 +1,13 @@
 // Compiled only into binaries that link leapscope_navigation, which defines this macro.
 
+#include "navigation/camera_path.h"
+#include "renderer/camera.h"
+
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <glm/geometric.hpp>
 #include <vector>
-
-#include "navigation/camera_path.h"
-#include "renderer/camera.h"
 
 namespace leapscope {
 namespace {

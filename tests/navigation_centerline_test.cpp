@@ -1,6 +1,13 @@
 // Compiled only into binaries that link leapscope_navigation, which defines this macro.
 
+#include "datasets/synthetic.h"
+#include "navigation/centerline.h"
+#include "navigation/lumen.h"
+#include "renderer/util/file_error.h"
+
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -8,15 +15,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <glm/geometric.hpp>
 #include <iostream>
 #include <string>
 #include <vector>
-
-#include "datasets/synthetic.h"
-#include "navigation/centerline.h"
-#include "navigation/lumen.h"
-#include "renderer/util/file_error.h"
 
 namespace leapscope {
 namespace {

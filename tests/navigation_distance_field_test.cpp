@@ -1,15 +1,15 @@
 // Compiled only into binaries that link leapscope_navigation, which defines this macro.
 
+#include "datasets/synthetic.h"
+#include "navigation/distance_field.h"
+
 #include <gtest/gtest.h>
-#include <oneapi/tbb/global_control.h>
 
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <oneapi/tbb/global_control.h>
 #include <vector>
-
-#include "datasets/synthetic.h"
-#include "navigation/distance_field.h"
 
 namespace leapscope {
 namespace {

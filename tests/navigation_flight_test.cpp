@@ -1,17 +1,17 @@
 // Compiled only into binaries that link leapscope_navigation, which defines this macro.
 
+#include "datasets/synthetic.h"
+#include "navigation/flight.h"
+#include "navigation/lumen.h"
+
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
-#include <glm/geometric.hpp>
 #include <iostream>
 #include <memory>
 #include <vector>
-
-#include "datasets/synthetic.h"
-#include "navigation/flight.h"
-#include "navigation/lumen.h"
 
 namespace leapscope {
 namespace {

@@ -1,20 +1,21 @@
 // Compiled only into binaries that link leapscope_navigation, which defines this macro.
 
+#include "datasets/synthetic.h"
+#include "navigation/camera_path.h"
+#include "navigation/default_path.h"
+#include "navigation/recorded_path.h"
+
+#include <glm/geometric.hpp>
+#include <glm/vec4.hpp>
 #include <gtest/gtest.h>
+
 #include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <glm/geometric.hpp>
-#include <glm/vec4.hpp>
 #include <string>
 #include <vector>
-
-#include "datasets/synthetic.h"
-#include "navigation/camera_path.h"
-#include "navigation/default_path.h"
-#include "navigation/recorded_path.h"
 
 namespace leapscope {
 namespace {

@@ -1,7 +1,8 @@
 #include "datasets/detail/io_common.h"
 
-#include <unistd.h>
 #include <zlib.h>
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <bit>

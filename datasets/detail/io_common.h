@@ -4,17 +4,18 @@
 // compressed writing. Not part of the public API.
 #pragma once
 
+#include "datasets/volume_io.h"
+#include "renderer/util/atomic_file.h"
+
+#include <glm/vec3.hpp>
+
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <glm/vec3.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include "datasets/volume_io.h"
-#include "renderer/util/atomic_file.h"
 
 namespace leapscope::detail {
 
