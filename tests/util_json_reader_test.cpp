@@ -85,7 +85,9 @@ TEST(JsonReader, EveryMistakeNamesItsKey) {
         {R"({"t": 1e400})", "not valid JSON"},  // beyond a double
         {"[1]", "must be an object"},
         {R"({"t": 1, "t": 2})", "key \"t\" appears twice in one object"},
-        {R"({"o": {"k": true, "k": false}, "t": 1})", "key \"k\" appears twice in one object"},
+        {R"({"o": {"k": true, "k": false}, "t": 1})", "o: key \"k\" appears twice in one object"},
+        {R"({"s": [0, [1, {"a": 1}, {"a": 1, "a": 2}]]})",
+         "s[1][2]: key \"a\" appears twice in one object"},
         {R"({"t": 1, "x": 2})", "unknown key \"x\" (expected one of: t, n, o, v, s)"},
         {R"({"o": {"k": true, "q": 1}, "t": 1})", "o: unknown key \"q\" (expected one of: k)"},
         {R"({"n": 1})", "missing key \"t\""},

@@ -142,17 +142,48 @@ JsonFile::JsonFile(fs::path file, uintmax_t maxBytes) : file_(std::move(file)) {
     text << in.rdbuf();
     if (in.bad()) throw FileError(file_, "read error");
 
-    // JSON lets a key repeat (the last one wins); in a file of ours that is a mistake to report.
-    std::vector<std::vector<std::string>> keys;  // per open object
+    // JSON lets a key repeat (the last one wins); in a file of ours that is a mistake to report,
+    // with where it happened. The parser's events are followed with the key path of each open
+    // object or array.
+    struct Open {
+        bool array = false;
+        size_t elements = 0;            // arrays: elements seen so far
+        std::string where, lastKey;     // its key path; objects: the key being read
+        std::vector<std::string> keys;  // objects: the keys seen so far
+    };
+    std::vector<Open> open;
+    const auto childPath = [&]() -> std::string {
+        if (open.empty()) return "";
+        Open& parent = open.back();
+        return parent.array ? indexed(parent.where, parent.elements++)
+                            : child(parent.where, parent.lastKey);
+    };
     const json::parser_callback_t noRepeats = [&](int, json::parse_event_t event, json& parsed) {
-        if (event == json::parse_event_t::object_start) keys.emplace_back();
-        if (event == json::parse_event_t::object_end) keys.pop_back();
-        if (event == json::parse_event_t::key) {
-            const std::string& key = parsed.get_ref<const std::string&>();
-            if (std::find(keys.back().begin(), keys.back().end(), key) != keys.back().end()) {
-                throw FileError(file_, "key \"" + key + "\" appears twice in one object");
+        switch (event) {
+            case json::parse_event_t::object_start:
+            case json::parse_event_t::array_start: {
+                Open o;
+                o.where = childPath();
+                o.array = event == json::parse_event_t::array_start;
+                open.push_back(std::move(o));
+                break;
             }
-            keys.back().push_back(key);
+            case json::parse_event_t::object_end:
+            case json::parse_event_t::array_end: open.pop_back(); break;
+            case json::parse_event_t::value:
+                if (!open.empty() && open.back().array) ++open.back().elements;
+                break;
+            case json::parse_event_t::key: {
+                Open& o = open.back();
+                const std::string& key = parsed.get_ref<const std::string&>();
+                if (std::find(o.keys.begin(), o.keys.end(), key) != o.keys.end()) {
+                    throw FileError(file_, (o.where.empty() ? "" : o.where + ": ") + "key \"" +
+                                               key + "\" appears twice in one object");
+                }
+                o.keys.push_back(key);
+                o.lastKey = key;
+                break;
+            }
         }
         return true;
     };
