@@ -1,30 +1,31 @@
-# Everything below the window: scene files and the headless commands, shared by the
-# executable and the tests.
+# Everything below the window: scene files, the command line and the headless commands,
+# shared by the executable and the tests. Nothing here includes app/fly/.
 add_library(leapscope_app_core STATIC
   bench.cpp
+  command_line.cpp
+  command_options.cpp
   commands.cpp
   plot.cpp
   scene.cpp
   tradeoff.cpp
-  fly/fly_options.cpp
-  fly/keys.cpp
 )
 target_link_libraries(leapscope_app_core
-  PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer
-  PRIVATE nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::OIIO)
+  PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer CLI11::CLI11
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::OIIO)
 
-# The fly-through's parts that need no window (numbered files, the render worker,
-# navigation set-up, the screenshot rule): unit-tested in leapscope_tests.
+# The fly-through's parts that need no window (the `fly` command, keys, numbered files, the
+# render worker, navigation set-up): unit-tested in leapscope_tests.
 add_library(leapscope_fly_core STATIC
+  fly/fly_command.cpp
+  fly/keys.cpp
   fly/navigation_setup.cpp
   fly/numbered_file.cpp
   fly/render_worker.cpp
-  fly/screenshot_check.cpp
 )
 target_link_libraries(leapscope_fly_core PUBLIC leapscope_app_core)
 
 add_executable(leapscope main.cpp)
-target_link_libraries(leapscope PRIVATE leapscope_app_core)
+target_link_libraries(leapscope PRIVATE leapscope_app_core leapscope_fly_core)
 
 # The window: GLFW + OpenGL 3.3 + Dear ImGui. Only this target links them. Debian's
 # libimgui-dev ships libimgui.so and, as example sources, the GLFW and OpenGL3 backends; those
@@ -72,7 +73,3 @@ else()
   message(WARNING "GLFW, Dear ImGui (with its backends) or OpenGL not found: building leapscope "
                   "without the fly-through window (scripts/install-deps.sh installs them)")
 endif()
-
-# The headless screenshot check: `leapscope fly` under Xvfb, then the pixel rule.
-add_executable(leapscope_shot_check fly/shot_check_main.cpp)
-target_link_libraries(leapscope_shot_check PRIVATE leapscope_fly_core PkgConfig::OIIO)

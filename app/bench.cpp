@@ -1,6 +1,5 @@
 #include "app/bench.h"
 
-#include "app/commands.h"
 #include "app/plot.h"
 #include "navigation/default_path.h"
 #include "renderer/verify.h"
@@ -12,9 +11,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <numeric>
 #include <ostream>
+#include <sstream>
+#include <thread>
 
 namespace leapscope {
 
@@ -185,7 +187,7 @@ std::string benchJson(const BenchResult& r) {
     return j.dump(2) + "\n";
 }
 
-void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file) {
+void writeBenchPlot(const BenchResult& r, StagedFile& file) {
     std::vector<PlotSeries> series;
     auto colour = [](LeapMode m) {
         return m == LeapMode::None     ? glm::vec3(0.80f, 0.25f, 0.15f)
@@ -224,6 +226,21 @@ void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file) {
     axes.yFromZero = true;
     const std::string yLabel = "ms per frame (median of " + std::to_string(r.repeat) + ")";
     writePlot(file, {title, "view along the path", yLabel}, series, axes);
+}
+
+std::string machineDescription() {
+    std::string model = "unknown CPU";
+    std::ifstream cpu("/proc/cpuinfo");
+    for (std::string line; std::getline(cpu, line);) {
+        if (line.rfind("model name", 0) == 0) {
+            const size_t c = line.find(':');
+            if (c != std::string::npos) model = line.substr(c + 2);
+            break;
+        }
+    }
+    std::ostringstream m;
+    m << model << ", " << std::thread::hardware_concurrency() << " hardware threads";
+    return m.str();
 }
 
 }  // namespace leapscope

@@ -1,20 +1,20 @@
 // The playback benchmark: renders a sequence of views in every leap mode, interleaved frame by
 // frame so machine noise hits the modes alike, each view `repeat` times per mode with the median
-// time kept (a shared virtual machine's neighbours otherwise swing single frames by 20%), and
-// reports times, speedups, samples per ray, the
-// share of the oracle's saving the leap buffer achieves, and the pixels that differ from plain
-// ray casting in every frame (which must be 0).
+// time kept (on a shared virtual machine single frames swing widely: docs/performance.md), and
+// reports times, speedups, samples per ray, the share of the oracle's saving the leap buffer
+// achieves, and the pixels that differ from plain ray casting in every frame (which must be 0).
 #pragma once
 
 #include "app/scene.h"
 #include "navigation/recorded_path.h"
 
-#include <filesystem>
 #include <iosfwd>
 #include <string>
 #include <vector>
 
 namespace leapscope {
+
+class StagedFile;
 
 struct BenchOptions {
     int frames = 24;
@@ -57,7 +57,11 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
 void printBench(const BenchResult& r, std::ostream& out);
 std::string benchJson(const BenchResult& r);
 // The time of every view, one line per mode, and the leap buffer's search (block and detector
-// rays plus the fill), as a chart with linear axes from 0 ms. Throws naming the file.
-void writeBenchPlot(const BenchResult& r, const std::filesystem::path& file);
+// rays plus the fill), as a chart with linear axes from 0 ms, into an output staged with the
+// image's extension (app/plot.h). Throws FileError naming the target.
+void writeBenchPlot(const BenchResult& r, StagedFile& out);
+
+// "<cpu model>, N hardware threads" for benchmark reports.
+std::string machineDescription();
 
 }  // namespace leapscope

@@ -1,19 +1,26 @@
 // leapscope: the executable. With no arguments it opens the fly-through window; the headless
 // commands (render, verify, bench, ...) share everything below app/ with it.
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app/command_line.h"
 #include "app/commands.h"
-#include "app/fly/fly_options.h"
+#include "app/fly/fly_command.h"
 #ifdef LEAPSCOPE_HAVE_FLY
 #include "app/fly/fly_app.h"
 #endif
 
-#include <iostream>
-#include <string>
-#include <vector>
-
 int main(int argc, char** argv) {
+    using namespace leapscope;
 #ifdef LEAPSCOPE_HAVE_FLY
-    leapscope::flyRunner = leapscope::runFly;  // the window is linked only into the executable
+    FlyRunner window = runFly;  // the window is linked only into the executable
+#else
+    FlyRunner window;  // built without it: `leapscope fly` says so
 #endif
-    std::vector<std::string> args(argv + 1, argv + argc);
-    return leapscope::runCommandLine(args, std::cout, std::cerr);
+    CommandLine commandLine;
+    commandLine.add(std::make_unique<FlyCommand>(window));
+    addHeadlessCommands(commandLine);
+    return commandLine.run(std::vector<std::string>(argv + 1, argv + argc), std::cout, std::cerr);
 }

@@ -84,102 +84,135 @@ Axis makeAxis(bool log, double vlo, double vhi, bool fromZero) {
     return ax;
 }
 
+// Whether a point can be drawn: finite, and positive on a logarithmic axis.
+bool drawable(const std::pair<double, double>& p, const PlotAxes& axes) {
+    return std::isfinite(p.first) && std::isfinite(p.second) && (!axes.xLog || p.first > 0.0) &&
+           (!axes.yLog || p.second > 0.0);
+}
+
+// The chart being drawn: the image, the plot area inside its margins, the axes that map values
+// into it, and the legend to its right.
+class Chart {
+  public:
+    Chart(int width, int height, Axis x, Axis y)
+        : img_(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::FLOAT)),
+          width_(width),
+          height_(height),
+          right_(width - 230),
+          bottom_(height - 60),
+          legendY_(kTop + 10),
+          xa_(std::move(x)),
+          ya_(std::move(y)),
+          font_(fontPath()) {
+        OIIO::ImageBufAlgo::fill(img_, {1.0f, 1.0f, 1.0f});
+    }
+
+    // Grid lines with labels, the frame, the title and the axis labels.
+    void drawGrid(const PlotLabels& labels) {
+        using OIIO::ImageBufAlgo::TextAlignX;
+        const float grid[3] = {0.85f, 0.85f, 0.85f}, axis[3] = {0.2f, 0.2f, 0.2f};
+        for (const auto& [v, label] : xa_.ticks) {
+            const int x = static_cast<int>(std::lround(px(v)));
+            OIIO::ImageBufAlgo::render_line(img_, x, kTop, x, bottom_, grid);
+            text(x, bottom_ + 22, label, 15, TextAlignX::Center);
+        }
+        for (const auto& [v, label] : ya_.ticks) {
+            const int y = static_cast<int>(std::lround(py(v)));
+            OIIO::ImageBufAlgo::render_line(img_, kLeft, y, right_, y, grid);
+            text(kLeft - 8, y + 5, label, 15, TextAlignX::Right);
+        }
+        OIIO::ImageBufAlgo::render_box(img_, kLeft, kTop, right_, bottom_, axis);
+        text((kLeft + right_) / 2, height_ - 15, labels.x, 17, TextAlignX::Center);
+        text(kLeft, kTop - 28, labels.title, 19, TextAlignX::Left);
+        text(kLeft, kTop - 8, labels.y, 15, TextAlignX::Left);
+    }
+
+    // Lines between consecutive points (dashes for `dashed`), a square at each point, and a
+    // legend entry below the previous one.
+    void drawSeries(const PlotSeries& s, const PlotAxes& axes) {
+        using OIIO::ImageBufAlgo::render_box;
+        const float c[3] = {s.colour.r, s.colour.g, s.colour.b};
+        std::vector<std::pair<double, double>> pts;
+        for (const auto& p : s.points) {
+            if (drawable(p, axes)) pts.push_back({px(p.first), py(p.second)});
+        }
+        for (size_t i = 0; i + 1 < pts.size(); ++i) {
+            const double dx = pts[i + 1].first - pts[i].first;
+            const double dy = pts[i + 1].second - pts[i].second;
+            const int pieces = s.dashed ? std::max(1, int(std::hypot(dx, dy) / 6.0)) : 1;
+            for (int k = 0; k < pieces; k += s.dashed ? 2 : 1) {
+                const double a = double(k) / pieces, b = double(k + 1) / pieces;
+                for (int off = -1; off <= 1; ++off) {  // 3 pixels wide
+                    OIIO::ImageBufAlgo::render_line(
+                        img_, int(pts[i].first + a * dx), int(pts[i].second + a * dy) + off,
+                        int(pts[i].first + b * dx), int(pts[i].second + b * dy) + off, c);
+                }
+            }
+        }
+        for (const auto& p : pts) {
+            render_box(img_, int(p.first) - 3, int(p.second) - 3, int(p.first) + 3,
+                       int(p.second) + 3, c, true);
+        }
+        if (s.dashed) {  // two dashes
+            render_box(img_, right_ + 15, legendY_ - 7, right_ + 21, legendY_ - 5, c, true);
+            render_box(img_, right_ + 29, legendY_ - 7, right_ + 35, legendY_ - 5, c, true);
+        } else {
+            render_box(img_, right_ + 15, legendY_ - 9, right_ + 35, legendY_ - 3, c, true);
+        }
+        text(right_ + 42, legendY_, s.label, 15, OIIO::ImageBufAlgo::TextAlignX::Left);
+        legendY_ += 24;
+    }
+
+    Image image() const {
+        Image out;
+        out.resize(width_, height_);
+        std::vector<float> rgb(size_t(width_) * height_ * 3);
+        img_.get_pixels(OIIO::ROI(0, width_, 0, height_), OIIO::TypeDesc::FLOAT, rgb.data());
+        for (size_t i = 0; i < out.pixels.size(); ++i) {
+            out.pixels[i] = glm::vec4(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], 1.0f);
+        }
+        return out;
+    }
+
+  private:
+    static constexpr int kLeft = 90, kTop = 50;  // margins for the labels and the title
+
+    double px(double x) const { return kLeft + xa_.frac(x) * (right_ - kLeft); }
+    double py(double y) const { return bottom_ - ya_.frac(y) * (bottom_ - kTop); }
+
+    void text(int x, int y, const std::string& s, int size, OIIO::ImageBufAlgo::TextAlignX ax) {
+        if (font_.empty() || s.empty()) return;
+        const float ink[3] = {0.1f, 0.1f, 0.1f};
+        OIIO::ImageBufAlgo::render_text(img_, x, y, s, size, font_, ink, ax,
+                                        OIIO::ImageBufAlgo::TextAlignY::Baseline);
+    }
+
+    OIIO::ImageBuf img_;
+    int width_, height_, right_, bottom_, legendY_;
+    Axis xa_, ya_;
+    std::string font_;
+};
+
 }  // namespace
 
-void writePlot(const std::filesystem::path& file, const PlotLabels& labels,
-               const std::vector<PlotSeries>& series, const PlotAxes& axes, int width, int height) {
+void writePlot(StagedFile& file, const PlotLabels& labels, const std::vector<PlotSeries>& series,
+               const PlotAxes& axes, int width, int height) {
     const double inf = std::numeric_limits<double>::infinity();
     double xlo = inf, xhi = -inf, ylo = inf, yhi = -inf;
-    auto valid = [&](const std::pair<double, double>& p) {
-        return std::isfinite(p.first) && std::isfinite(p.second) && (!axes.xLog || p.first > 0.0) &&
-               (!axes.yLog || p.second > 0.0);
-    };
     for (const PlotSeries& s : series) {
         for (const auto& p : s.points) {
-            if (!valid(p)) continue;
+            if (!drawable(p, axes)) continue;
             xlo = std::min(xlo, p.first);
             xhi = std::max(xhi, p.first);
             ylo = std::min(ylo, p.second);
             yhi = std::max(yhi, p.second);
         }
     }
-    const Axis xa = makeAxis(axes.xLog, xlo, xhi, false);
-    const Axis ya = makeAxis(axes.yLog, ylo, yhi, axes.yFromZero);
-
-    OIIO::ImageBuf img(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::FLOAT));
-    OIIO::ImageBufAlgo::fill(img, {1.0f, 1.0f, 1.0f});
-    const int left = 90, right = width - 230, top = 50, bottom = height - 60;
-    auto px = [&](double x) { return left + xa.frac(x) * (right - left); };
-    auto py = [&](double y) { return bottom - ya.frac(y) * (bottom - top); };
-    const std::string font = fontPath();
-    auto text = [&](int x, int y, const std::string& s, int size, OIIO::ImageBufAlgo::TextAlignX ax,
-                    OIIO::ImageBufAlgo::TextAlignY ay = OIIO::ImageBufAlgo::TextAlignY::Baseline) {
-        if (font.empty() || s.empty()) return;
-        const float ink[3] = {0.1f, 0.1f, 0.1f};
-        OIIO::ImageBufAlgo::render_text(img, x, y, s, size, font, ink, ax, ay);
-    };
-    const float grid[3] = {0.85f, 0.85f, 0.85f}, axis[3] = {0.2f, 0.2f, 0.2f};
-
-    // Grid lines with labels, and the frame.
-    for (const auto& [v, label] : xa.ticks) {
-        const int x = static_cast<int>(std::lround(px(v)));
-        OIIO::ImageBufAlgo::render_line(img, x, top, x, bottom, grid);
-        text(x, bottom + 22, label, 15, OIIO::ImageBufAlgo::TextAlignX::Center);
-    }
-    for (const auto& [v, label] : ya.ticks) {
-        const int y = static_cast<int>(std::lround(py(v)));
-        OIIO::ImageBufAlgo::render_line(img, left, y, right, y, grid);
-        text(left - 8, y + 5, label, 15, OIIO::ImageBufAlgo::TextAlignX::Right);
-    }
-    OIIO::ImageBufAlgo::render_box(img, left, top, right, bottom, axis);
-    text((left + right) / 2, height - 15, labels.x, 17, OIIO::ImageBufAlgo::TextAlignX::Center);
-    text(left, top - 28, labels.title, 19, OIIO::ImageBufAlgo::TextAlignX::Left);
-    text(left, top - 8, labels.y, 15, OIIO::ImageBufAlgo::TextAlignX::Left);
-
-    // Series: lines between consecutive points (dashes for `dashed`), a square at each point,
-    // and a legend entry.
-    int legendY = top + 10;
-    for (const PlotSeries& s : series) {
-        const float c[3] = {s.colour.r, s.colour.g, s.colour.b};
-        std::vector<std::pair<double, double>> pts;
-        for (const auto& p : s.points) {
-            if (valid(p)) pts.push_back({px(p.first), py(p.second)});
-        }
-        for (size_t i = 0; i + 1 < pts.size(); ++i) {
-            const double dx = pts[i + 1].first - pts[i].first, dy = pts[i + 1].second - pts[i].second;
-            const int pieces = s.dashed ? std::max(1, int(std::hypot(dx, dy) / 6.0)) : 1;
-            for (int k = 0; k < pieces; k += s.dashed ? 2 : 1) {
-                const double a = double(k) / pieces, b = double(k + 1) / pieces;
-                for (int off = -1; off <= 1; ++off) {  // 3 pixels wide
-                    OIIO::ImageBufAlgo::render_line(
-                        img, int(pts[i].first + a * dx), int(pts[i].second + a * dy) + off,
-                        int(pts[i].first + b * dx), int(pts[i].second + b * dy) + off, c);
-                }
-            }
-        }
-        for (const auto& p : pts) {
-            OIIO::ImageBufAlgo::render_box(img, int(p.first) - 3, int(p.second) - 3,
-                                           int(p.first) + 3, int(p.second) + 3, c, true);
-        }
-        using OIIO::ImageBufAlgo::render_box;
-        if (s.dashed) {  // two dashes
-            render_box(img, right + 15, legendY - 7, right + 21, legendY - 5, c, true);
-            render_box(img, right + 29, legendY - 7, right + 35, legendY - 5, c, true);
-        } else {
-            render_box(img, right + 15, legendY - 9, right + 35, legendY - 3, c, true);
-        }
-        text(right + 42, legendY, s.label, 15, OIIO::ImageBufAlgo::TextAlignX::Left);
-        legendY += 24;
-    }
-
-    Image out;
-    out.resize(width, height);
-    std::vector<float> rgb(size_t(width) * height * 3);
-    img.get_pixels(OIIO::ROI(0, width, 0, height), OIIO::TypeDesc::FLOAT, rgb.data());
-    for (size_t i = 0; i < out.pixels.size(); ++i) {
-        out.pixels[i] = glm::vec4(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], 1.0f);
-    }
-    writeImage(out, file);
+    Chart chart(width, height, makeAxis(axes.xLog, xlo, xhi, false),
+                makeAxis(axes.yLog, ylo, yhi, axes.yFromZero));
+    chart.drawGrid(labels);
+    for (const PlotSeries& s : series) chart.drawSeries(s, axes);
+    writeImage(chart.image(), file);
 }
 
 }  // namespace leapscope

@@ -5,12 +5,13 @@
 
 #include <glm/vec3.hpp>
 
-#include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace leapscope {
+
+class StagedFile;
 
 struct PlotSeries {
     std::string label;
@@ -28,12 +29,12 @@ struct PlotAxes {
     bool yFromZero = false;         // linear y only: the axis starts at 0 (times, counts)
 };
 
-// Writes a width x height line chart with a legend. A logarithmic axis leaves out non-positive
-// points; every axis leaves out non-finite ones. Text needs a TrueType font: DejaVu Sans
-// (Debian's fonts-dejavu-core) or $LEAPSCOPE_FONT; without one the chart has no text.
-// Atomic like every output. Throws std::runtime_error naming the file on failure.
-void writePlot(const std::filesystem::path& file, const PlotLabels& labels,
-               const std::vector<PlotSeries>& series, const PlotAxes& axes, int width = 900,
-               int height = 600);
+// Writes a width x height line chart with a legend into `out`, an output staged with the
+// image's extension (renderer/util/atomic_file.h), which the caller publishes. A logarithmic
+// axis leaves out non-positive points; every axis leaves out non-finite ones. Text needs a
+// TrueType font: DejaVu Sans (Debian's fonts-dejavu-core) or $LEAPSCOPE_FONT; without one the
+// chart has no text. Throws FileError naming the target on failure.
+void writePlot(StagedFile& out, const PlotLabels& labels, const std::vector<PlotSeries>& series,
+               const PlotAxes& axes, int width = 900, int height = 600);
 
 }  // namespace leapscope

@@ -11,8 +11,9 @@
 //
 // What a scene leaves out costs nothing: shading is off unless asked for (no gradient work), an
 // orthographic camera takes the orthographic kernels. Unknown keys, wrong types and values out
-// of range are errors that name the file and the key (SceneError). A relative volume path is
-// relative to the scene file's folder. README.md lists every key.
+// of range are errors that name the file and the key path (FileError, from the one strict JSON
+// reader, renderer/util/json_reader.h). A relative volume path is relative to the scene file's
+// folder. README.md lists every key.
 #pragma once
 
 #include "datasets/synthetic.h"
@@ -23,16 +24,10 @@
 
 #include <filesystem>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace leapscope {
-
-class SceneError : public std::runtime_error {
-public:
-    using std::runtime_error::runtime_error;
-};
 
 struct Scene {
     Volume volume;
@@ -47,7 +42,8 @@ struct Scene {
     std::vector<std::string> notes;
 };
 
-// Reads and validates a scene file; generators run (and the colon is cached) as needed.
+// Reads and validates a scene file; generators run (and the colon is cached) as needed. Throws
+// FileError naming the scene file and the key.
 Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress = {});
 
 // The built-in scene: the synthetic colon at its default size, the colon preset, and a camera

@@ -106,7 +106,7 @@ void printTradeoff(const std::vector<TradeoffRow>& rows, std::ostream& out) {
     }
 }
 
-void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, const std::filesystem::path& file,
+void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, StagedFile& file,
                        const std::string& title) {
     std::vector<PlotSeries> series;
     const glm::vec3 colours[] = {{0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}};

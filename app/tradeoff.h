@@ -6,12 +6,13 @@
 
 #include "app/scene.h"
 
-#include <filesystem>
 #include <iosfwd>
 #include <string>
 #include <vector>
 
 namespace leapscope {
+
+class StagedFile;
 
 struct TradeoffOptions {
     int frames = 4;
@@ -37,7 +38,9 @@ std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camer
 
 std::string tradeoffCsv(const std::vector<TradeoffRow>& rows);
 void printTradeoff(const std::vector<TradeoffRow>& rows, std::ostream& out);
-void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, const std::filesystem::path& file,
+// RMS error against time per frame, log-log, one line per size and mode, into an output staged
+// with the image's extension (app/plot.h). Throws FileError naming the target.
+void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, StagedFile& out,
                        const std::string& title);
 
 }  // namespace leapscope

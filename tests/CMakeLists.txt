@@ -1,4 +1,10 @@
 find_package(GTest REQUIRED)
+
+# The rule the headless screenshot test applies (tests/fly/screenshot_check.h): used by the
+# checker below and unit-tested in the test binary.
+add_library(leapscope_shot_rule STATIC fly/screenshot_check.cpp)
+target_link_libraries(leapscope_shot_rule PUBLIC leapscope_options)
+
 # Every tests/<module>_<topic>_test.cpp is part of the one test binary.
 file(GLOB LEAPSCOPE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES})
@@ -11,10 +17,12 @@ include(GoogleTest)
 gtest_discover_tests(leapscope_tests DISCOVERY_TIMEOUT 120)
 
 # The fly-through window (app/fly/): its window-free parts are in the test binary; the window
-# itself is checked headless, under Xvfb, by app/fly/fly_headless_test.sh.
-target_link_libraries(leapscope_tests PRIVATE leapscope_fly_core)
+# itself is checked headless, under Xvfb, by tests/fly/fly_headless_test.sh with the checker.
+target_link_libraries(leapscope_tests PRIVATE leapscope_fly_core leapscope_shot_rule)
+add_executable(leapscope_shot_check fly/shot_check_main.cpp)
+target_link_libraries(leapscope_shot_check PRIVATE leapscope_shot_rule PkgConfig::OIIO)
 if(LEAPSCOPE_HAVE_FLY)
-  set(fly_test_script ${PROJECT_SOURCE_DIR}/app/fly/fly_headless_test.sh)
+  set(fly_test_script ${CMAKE_CURRENT_SOURCE_DIR}/fly/fly_headless_test.sh)
   set(fly_test_dir ${CMAKE_CURRENT_BINARY_DIR}/fly)
   add_test(NAME fly_screenshot_headless
            COMMAND sh ${fly_test_script} shot $<TARGET_FILE:leapscope>

@@ -1,10 +1,13 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
 #include "app/commands.h"
-#include "app/fly/fly_options.h"
 #include "app/bench.h"
+#include "app/command_line.h"
+#include "app/fly/fly_command.h"
 #include "app/scene.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/util/file_error.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -26,10 +29,22 @@ struct Result {
     std::string out, err;
 };
 
-Result run(std::vector<std::string> args) {
+// The executable's command line (main.cpp), with `window` as the fly command's runner (none:
+// built without the window).
+Result run(std::vector<std::string> args, FlyRunner window = {}) {
+    CommandLine commandLine;
+    commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
+    addHeadlessCommands(commandLine);
     std::ostringstream out, err;
-    const int code = runCommandLine(args, out, err);
+    const int code = commandLine.run(args, out, err);
     return {code, out.str(), err.str()};
+}
+
+// The hidden files in a folder: the atomic saves' temporary files start with a dot.
+int hiddenFiles(const fs::path& dir) {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir)) n += e.path().filename().string()[0] == '.';
+    return n;
 }
 
 class Commands : public ::testing::Test {
@@ -79,17 +94,15 @@ TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
 }
 
 TEST_F(Commands, OptionsWithoutACommandGoToTheWindow) {
-    static FlyOptions seen;
-    static int calls = 0;
-    const FlyRunner saved = flyRunner;
-    flyRunner = [](const FlyOptions& o, std::ostream&, std::ostream&) {
+    FlyOptions seen;
+    int calls = 0;
+    const FlyRunner window = [&](const FlyOptions& o, std::ostream&, std::ostream&) {
         seen = o;
         ++calls;
         return kExitOk;
     };
-    const Result r = run({"--size", "64x48", "--no-adaptive"});
-    const Result bad = run({"--size", "64by48"});
-    flyRunner = saved;
+    const Result r = run({"--size", "64x48", "--no-adaptive"}, window);
+    const Result bad = run({"--size", "64by48"}, window);
     EXPECT_EQ(r.code, kExitOk) << r.err;
     EXPECT_EQ(calls, 1);
     EXPECT_EQ(seen.width, 64);
@@ -110,10 +123,7 @@ TEST_F(Commands, RenderWritesTheImageAndStatistics) {
     const std::string text((std::istreambuf_iterator<char>(stats)), std::istreambuf_iterator<char>());
     EXPECT_NE(text.find("\"samples_interpolated\""), std::string::npos);
     EXPECT_NE(text.find("\"leap\": \"buffer\""), std::string::npos);
-    // No temporary files left behind.
-    int files = 0;
-    for (const auto& e : fs::directory_iterator(dir_)) files += e.path().filename().string()[0] == '.';
-    EXPECT_EQ(files, 0);
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, VerifyPassesWithZeroDifferingPixels) {
@@ -124,39 +134,75 @@ TEST_F(Commands, VerifyPassesWithZeroDifferingPixels) {
     EXPECT_EQ(run({"verify", "--scene", ballScene().string(), "--mode", "oracle"}).code, kExitOk);
 }
 
+// Every message is "FILE: WHERE: problem", WHERE the key path (none for the file as a whole).
 TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
     struct Case {
         std::string json, expect;
     };
+    const std::string volume = R"("volume": {"generator": "sphere"}, )";
+    const std::string tf = R"("transfer_function": {"preset": "colon"}, )";
+    const std::string camera = R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0]})";
     const std::vector<Case> cases = {
-        {"{", "not valid JSON"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "colour": 1})", "colour: unknown key"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,"x"], "look_at": [0,0,0]}})", "camera.eye"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0], "fov_deg": 200}})", "camera.fov_deg"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "neon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "transfer_function.preset"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"points": [[0, 0, 0, 0]]},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "transfer_function.points[0]"},
-        {R"({"volume": {"file": "missing.nrrd"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "missing.nrrd"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,0], "look_at": [0,0,0]}})", "camera"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "render": {"leap": "fast"}})", "render.leap"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "image": {"width": 0}})", "image.width"},
+        {"{", "not valid JSON: "},
+        {"{" + volume + tf + camera + R"(, "colour": 1})",
+         "unknown key \"colour\" (expected one of: volume, transfer_function, camera, image, "
+         "render)"},
+        {"{" + volume + camera + "}", "missing key \"transfer_function\""},
+        {R"({"volume": {"seed": 1}, )" + tf + camera + "}", "volume: needs \"file\" or \"generator\""},
+        {R"({"volume": {"generator": "sphere", "dims": [8, 8.5, 8]}, )" + tf + camera + "}",
+         "volume.dims: must be 3 whole numbers from 1 to 65536"},
+        {R"({"volume": {"generator": "colon", "seed": 4611686018427387905}, )" + tf + camera + "}",
+         "volume.seed: must be in [0, 4611686018427387904], got 4611686018427387905"},
+        {R"({"volume": {"file": "missing.nrrd"}, )" + tf + camera + "}", "volume.file: "},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,"x"], "look_at": [0,0,0]}})",
+         "camera.eye[2]: must be a number"},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "fov_deg": 200}})",
+         "camera.fov_deg: must be in [0.1, 179], got 200"},
+        {"{" + volume + tf +
+             R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "height_mm": 20}})",
+         "camera.height_mm: only for an orthographic camera"},
+        {"{" + volume + tf +
+             R"("camera": {"projection": "orthographic", "eye": [0,0,-5], "look_at": [0,0,0]}})",
+         "camera: missing key \"height_mm\""},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,0], "look_at": [0,0,0]}})", "camera: "},
+        {"{" + volume + R"("transfer_function": {"preset": "neon"}, )" + camera + "}",
+         "transfer_function.preset: "},
+        {"{" + volume + R"("transfer_function": {"points": [[0, 0, 0, 0]]}, )" + camera + "}",
+         "transfer_function.points[0]: must be [value, r, g, b, a]"},
+        {"{" + volume + R"("transfer_function": {"points": [[0, 0, 0, 0, "a"]]}, )" + camera + "}",
+         "transfer_function.points[0]: must be 5 numbers [value, r, g, b, a]"},
+        {"{" + volume + tf + camera + R"(, "render": {"leap": "fast"}})", "render.leap: "},
+        {"{" + volume + tf + camera + R"(, "render": {"shading": 1}})",
+         "render.shading: must be true or false"},
+        {"{" + volume + tf + camera + R"(, "image": {"width": 0}})",
+         "image.width: must be in [1, 16384], got 0"},
     };
     const fs::path out = dir_ / "never.png";
     for (size_t i = 0; i < cases.size(); ++i) {
         const fs::path scene = write("bad" + std::to_string(i) + ".json", cases[i].json);
         const Result r = run({"render", "--scene", scene.string(), "--out", out.string()});
         EXPECT_EQ(r.code, kExitBadInput) << cases[i].json;
-        EXPECT_NE(r.err.find(scene.filename().string()), std::string::npos) << r.err;
-        EXPECT_NE(r.err.find(cases[i].expect), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("leapscope: " + scene.string() + ": " + cases[i].expect),
+                  std::string::npos)
+            << r.err;
         EXPECT_FALSE(fs::exists(out));
+    }
+    // The volume's own message follows the key, naming the volume file.
+    const Result missing = run({"render", "--scene", (dir_ / "bad6.json").string(), "--out", out.string()});
+    EXPECT_NE(missing.err.find("volume.file: " + (dir_ / "missing.nrrd").string() + ": "),
+              std::string::npos)
+        << missing.err;
+}
+
+// loadScene throws the one reader's FileError, naming the scene file.
+TEST_F(Commands, SceneErrorsAreFileErrors) {
+    const fs::path scene = write("bad.json", R"({"volume": {"generator": "sphere"}})");
+    try {
+        loadScene(scene);
+        FAIL() << "no error";
+    } catch (const FileError& e) {
+        EXPECT_EQ(e.file(), scene);
+        EXPECT_EQ(e.problem(), "missing key \"transfer_function\"");
     }
 }
 
@@ -283,6 +329,65 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
     EXPECT_FALSE(fs::exists(dir_ / "r.png"));
 }
 
+// A command's outputs are published together, once all are written: when the second fails while
+// it is written (a full disk, made with the file size limit), the first target keeps its old
+// content and no temporary file is left behind. The limit hits the larger output, so here the
+// second output is the larger: the statistics of a one-pixel image. (A failing image would not
+// do: OpenImageIO's PNG writer ignores a short write, so writeImage does not report it.)
+TEST_F(Commands, ARenderWhoseStatisticsCannotBeWrittenKeepsTheOldImage) {
+    const std::string scene = ballScene().string();
+    const auto render = [&](const fs::path& png, const fs::path& json) {
+        return run({"render", "--scene", scene, "--size", "1x1", "--out", png.string(), "--stats",
+                    json.string()});
+    };
+    // The outputs' sizes, from a run without a limit: the statistics are much the larger.
+    ASSERT_EQ(render(dir_ / "sized.png", dir_ / "sized.json").code, kExitOk);
+    const uintmax_t pngSize = fs::file_size(dir_ / "sized.png");
+    const uintmax_t jsonSize = fs::file_size(dir_ / "sized.json");
+    ASSERT_LT(2 * pngSize, jsonSize);
+    const fs::path png = write("old.png", "old png"), json = write("old.json", "old json");
+    Result r{};
+    {
+        const test::FileSizeLimit limit((pngSize + jsonSize) / 2);
+        r = render(png, json);
+    }
+    EXPECT_EQ(r.code, kExitBadInput) << r.out << r.err;
+    EXPECT_NE(r.err.find("leapscope: " + json.string() + ": cannot write"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(test::readFile(png), "old png") << "the first output was published alone";
+    EXPECT_EQ(test::readFile(json), "old json");
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
+// The same for make-colon's three files: a detached header's data file, the header, the truth.
+TEST_F(Commands, AColonWhoseTruthCannotBeWrittenKeepsTheOldVolume) {
+    // The smallest colon: 4 voxels a side, spaced for the generator's least extent (100 mm).
+    const auto makeColon = [&](const fs::path& header) {
+        return run({"make-colon", "--out", header.string(), "--dims", "4", "4", "4", "--spacing",
+                    "34", "34", "34"});
+    };
+    ASSERT_EQ(makeColon(dir_ / "sized.nhdr").code, kExitOk);
+    const uintmax_t headerSize = fs::file_size(dir_ / "sized.nhdr");
+    const uintmax_t dataSize = fs::file_size(dir_ / "sized.raw.gz");
+    const uintmax_t truthSize = fs::file_size(dir_ / "sized.truth.json");
+    const uintmax_t volumeSize = std::max(headerSize, dataSize);
+    ASSERT_LT(2 * volumeSize, truthSize);
+    const fs::path header = write("vol.nhdr", "old header"), data = write("vol.raw.gz", "old data");
+    const fs::path truth = write("vol.truth.json", "old truth");
+    Result r{};
+    {
+        const test::FileSizeLimit limit((volumeSize + truthSize) / 2);
+        r = makeColon(header);
+    }
+    EXPECT_EQ(r.code, kExitBadInput) << r.out << r.err;
+    EXPECT_NE(r.err.find("leapscope: " + truth.string() + ": cannot write"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(test::readFile(data), "old data");
+    EXPECT_EQ(test::readFile(header), "old header");
+    EXPECT_EQ(test::readFile(truth), "old truth");
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
 TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     // The truth file's name is taken by a folder: nothing is generated, the volume kept.
     const fs::path vol = write("vol.nrrd", "precious");
@@ -321,9 +426,7 @@ TEST_F(Commands, OutputsWithTheLongestNamesAreWritten) {
     const Result longer = run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
     EXPECT_EQ(longer.code, kExitBadInput);
     EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos) << longer.err;
-    int hidden = 0;
-    for (const auto& e : fs::directory_iterator(dir_)) hidden += e.path().filename().string()[0] == '.';
-    EXPECT_EQ(hidden, 0) << "temporary files left behind";
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {

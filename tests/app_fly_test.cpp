@@ -8,11 +8,12 @@
 #include <set>
 #include <sstream>
 
-#include "app/commands.h"
+#include "app/command_line.h"
+#include "app/fly/fly_command.h"
 #include "app/fly/keys.h"
 #include "app/fly/numbered_file.h"
 #include "app/fly/render_worker.h"
-#include "app/fly/screenshot_check.h"
+#include "tests/fly/screenshot_check.h"
 #include "datasets/synthetic.h"
 
 namespace leapscope {
@@ -251,27 +252,81 @@ TEST(ScreenshotCheck, RejectsABlankWindowAndAcceptsColonWithOverlay) {
     EXPECT_EQ(shotProblems(s), "") << s.distinctColours << " colours, flesh " << s.fleshShare;
 }
 
+// A command line with only `fly`, its runner `window` (none: built without the window).
+int runFly(const std::vector<std::string>& args, std::ostream& out, std::ostream& err,
+           FlyRunner window = {}) {
+    CommandLine commandLine;
+    commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
+    return commandLine.run(args, out, err);
+}
+
 TEST(FlyCommand, WithoutTheWindowLinkedSaysSoAndExits2) {
     std::ostringstream out, err;
-    EXPECT_EQ(runCommandLine({"fly", "--size", "64x64"}, out, err), kExitBadInput);
+    EXPECT_EQ(runFly({"fly", "--size", "64x64"}, out, err), kExitBadInput);
     EXPECT_NE(err.str().find("without the window"), std::string::npos) << err.str();
     EXPECT_NE(err.str().find("render"), std::string::npos) << err.str();
 }
 
 TEST(FlyCommand, HelpListsTheOptionsAndEveryKey) {
     std::ostringstream out, err;
-    EXPECT_EQ(runCommandLine({"fly", "--help"}, out, err), kExitOk);
+    EXPECT_EQ(runFly({"fly", "--help"}, out, err), kExitOk);
     for (const char* s : {"--scene", "--volume", "--path", "--size", "--threads", "--frames",
                           "--screenshot", "F12", "Esc", "autopilot"}) {
         EXPECT_NE(out.str().find(s), std::string::npos) << s << " missing in:\n" << out.str();
     }
 }
 
-TEST(FlyCommand, BadSizeIsABadInput) {
+TEST(FlyCommand, BadOptionsAreRefusedBeforeTheWindowOpens) {
+    int calls = 0;
+    const FlyRunner window = [&](const FlyOptions&, std::ostream&, std::ostream&) {
+        ++calls;
+        return kExitOk;
+    };
+    const std::pair<std::vector<std::string>, std::string> cases[] = {
+        {{"fly", "--size", "0x5"}, "--size: expected WxH with 1..16384, got '0x5'"},
+        {{"fly", "--screenshot", "shot.png"}, "--screenshot: needs --frames N (batch mode)"},
+        {{"fly", "--frames", "2", "--screenshot", "no-such-folder/shot.png"},
+         "no-such-folder/shot.png: cannot write here: folder 'no-such-folder' does not exist"},
+        {{"fly", "--leap", "fast"}, "--leap"},
+    };
+    for (const auto& [args, expect] : cases) {
+        std::ostringstream out, err;
+        EXPECT_EQ(runFly(args, out, err, window), kExitBadInput) << expect;
+        EXPECT_NE(err.str().find(expect), std::string::npos) << err.str();
+    }
+    EXPECT_EQ(calls, 0);
+}
+
+TEST(FlyCommand, HandsTheOptionsAndTheSceneToTheWindow) {
+    FlyOptions seen;
+    Scene scene;
+    const FlyRunner window = [&](const FlyOptions& o, std::ostream&, std::ostream& e) {
+        seen = o;
+        scene = o.loadScene(e);  // the window loads the scene once it has a display
+        return kExitVerifyFailed;
+    };
+    const fs::path dir = fs::temp_directory_path() / ("leapscope-fly-cmd-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const fs::path file = dir / "ball.json";
+    std::ofstream(file) << R"({"volume": {"generator": "sphere", "dims": [16, 16, 16]},
+        "transfer_function": {"preset": "colon"}, "camera": {"eye": [8, 8, -20], "look_at": [8, 8, 8]}})";
     std::ostringstream out, err;
-    // With no window linked the check for the runner comes first; the size is validated by
-    // the executable (fly_headless_test.sh); here only that it does not crash.
-    EXPECT_EQ(runCommandLine({"fly", "--size", "0x5"}, out, err), kExitBadInput);
+    EXPECT_EQ(runFly({"fly", "--scene", file.string(), "--size", "320x200", "--frames", "3",
+                      "--verify", "--step", "0.25", "--shading", "on", "--leap", "oracle"},
+                     out, err, window),
+              kExitVerifyFailed)
+        << err.str();
+    fs::remove_all(dir);
+    EXPECT_EQ(seen.width, 320);
+    EXPECT_EQ(seen.height, 200);
+    EXPECT_EQ(seen.frames, 3);
+    EXPECT_TRUE(seen.verify);
+    EXPECT_TRUE(seen.adaptive);
+    EXPECT_FALSE(seen.builtInColon);
+    EXPECT_EQ(scene.settings.stepMm, 0.25);
+    EXPECT_TRUE(scene.settings.shading);
+    EXPECT_EQ(scene.settings.leap, LeapMode::Oracle);
+    EXPECT_EQ(scene.volume.dims().x, 16);
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
-// The window and its loop, after the Dear ImGui GLFW + OpenGL3 example: init, backends, loop
-// (poll, NewFrame, panels, Render, RenderDrawData, swap), shutdown in reverse.
+// The window and its loop, after the Dear ImGui GLFW + OpenGL3 example: init (GLFW, the
+// window), backends (Dear ImGui), the loop (poll, NewFrame, panels, Render, RenderDrawData,
+// swap), shutdown in reverse. Each stage is an object whose destructor undoes it, declared in
+// runFly() in the example's order, so they are torn down in reverse however runFly() ends.
 #include "app/fly/fly_app.h"
 
-#include "app/commands.h"
+#include "app/command_line.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
 #include "app/fly/numbered_file.h"
@@ -10,6 +12,7 @@
 #include "app/fly/render_worker.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/image.h"
 #include "renderer/util/atomic_file.h"
 
 #define GLFW_INCLUDE_NONE
@@ -24,16 +27,18 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <thread>
 
 namespace leapscope {
 
 namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::string glfwLastError;
+// ---- GLFW: the library and the window -------------------------------------------------------
 
 int noDisplay(std::ostream& err, const std::string& why) {
     err << "leapscope fly: cannot open a window: " << why << ".\n"
@@ -50,8 +55,23 @@ bool hasDisplay() {
     return (x && *x) || (w && *w);
 }
 
-// Key events arrive in GLFW's callback, during glfwPollEvents; the loop handles them after.
-std::vector<Key> pressedKeys;
+// GLFW's description of its last error (GLFW 3.3 keeps it for glfwGetError).
+std::string glfwErrorText() {
+    const char* description = nullptr;
+    glfwGetError(&description);
+    return description ? description : "unknown error";
+}
+
+// glfwInit for the session, glfwTerminate at its end.
+struct GlfwLibrary {
+    const bool ok = glfwInit() == GLFW_TRUE;
+    GlfwLibrary() = default;
+    GlfwLibrary(const GlfwLibrary&) = delete;
+    GlfwLibrary& operator=(const GlfwLibrary&) = delete;
+    ~GlfwLibrary() {
+        if (ok) glfwTerminate();
+    }
+};
 
 bool keyFromGlfw(int k, Key& out) {
     switch (k) {
@@ -101,45 +121,66 @@ bool keyFromGlfw(int k, Key& out) {
     }
 }
 
-void onKey(GLFWwindow*, int key, int, int action, int) {
-    Key k;
-    if (!keyFromGlfw(key, k)) return;
-    // Repeats only for the speed keys: holding + keeps speeding up, holding F12 must not.
-    if (action == GLFW_PRESS || (action == GLFW_REPEAT && (k == Key::Plus || k == Key::Minus))) {
-        pressedKeys.push_back(k);
+// The window with its OpenGL 3.3 core context, and the key presses GLFW reports to it.
+class FlyWindow {
+  public:
+    // Null when the window cannot be created (why: glfwErrorText()).
+    static std::unique_ptr<FlyWindow> open(int width, int height, bool vsync) {
+        glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+        glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+        glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+        glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+        glfwWindowHint(GLFW_SCALE_TO_MONITOR, GLFW_FALSE);
+        GLFWwindow* w = glfwCreateWindow(width, height, "leapscope", nullptr, nullptr);
+        if (!w) return nullptr;
+        glfwMakeContextCurrent(w);
+        glfwSwapInterval(vsync ? 1 : 0);
+        return std::unique_ptr<FlyWindow>(new FlyWindow(w));
     }
-}
+    ~FlyWindow() { glfwDestroyWindow(window_); }
+    FlyWindow(const FlyWindow&) = delete;
+    FlyWindow& operator=(const FlyWindow&) = delete;
 
-HeldKeys heldKeys(GLFWwindow* w) {
-    HeldKeys h;
-    const std::pair<int, Key> map[] = {{GLFW_KEY_W, Key::W},       {GLFW_KEY_S, Key::S},
-                                       {GLFW_KEY_A, Key::A},       {GLFW_KEY_D, Key::D},
-                                       {GLFW_KEY_Q, Key::Q},       {GLFW_KEY_E, Key::E},
-                                       {GLFW_KEY_UP, Key::Up},     {GLFW_KEY_DOWN, Key::Down},
-                                       {GLFW_KEY_LEFT, Key::Left}, {GLFW_KEY_RIGHT, Key::Right}};
-    for (const auto& [g, k] : map) h.set(k, glfwGetKey(w, g) == GLFW_PRESS);
-    return h;
-}
+    GLFWwindow* glfw() const { return window_; }
+    bool shouldClose() const { return glfwWindowShouldClose(window_); }
 
-// ImGui's layout, kept in the user's config folder; written atomically or not at all.
-fs::path iniPath() {
-    if (const char* x = std::getenv("XDG_CONFIG_HOME"); x && *x)
-        return fs::path(x) / "leapscope" / "imgui.ini";
-    if (const char* h = std::getenv("HOME"); h && *h)
-        return fs::path(h) / ".config" / "leapscope" / "imgui.ini";
-    return {};
-}
-
-void saveIni(const fs::path& p, std::ostream& err) {
-    if (p.empty()) return;
-    try {
-        std::error_code ec;
-        fs::create_directories(p.parent_path(), ec);
-        writeFileAtomic(p.string(), ImGui::SaveIniSettingsToMemory());
-    } catch (const std::exception& e) {
-        err << "leapscope fly: not saving the window layout: " << e.what() << "\n";
+    // The presses since the last call; GLFW reports them during glfwPollEvents.
+    std::vector<Key> takePresses() {
+        std::vector<Key> keys;
+        keys.swap(presses_);
+        return keys;
     }
-}
+
+    HeldKeys heldKeys() const {
+        HeldKeys h;
+        const std::pair<int, Key> map[] = {{GLFW_KEY_W, Key::W},       {GLFW_KEY_S, Key::S},
+                                           {GLFW_KEY_A, Key::A},       {GLFW_KEY_D, Key::D},
+                                           {GLFW_KEY_Q, Key::Q},       {GLFW_KEY_E, Key::E},
+                                           {GLFW_KEY_UP, Key::Up},     {GLFW_KEY_DOWN, Key::Down},
+                                           {GLFW_KEY_LEFT, Key::Left}, {GLFW_KEY_RIGHT, Key::Right}};
+        for (const auto& [g, k] : map) h.set(k, glfwGetKey(window_, g) == GLFW_PRESS);
+        return h;
+    }
+
+  private:
+    explicit FlyWindow(GLFWwindow* w) : window_(w) {
+        glfwSetWindowUserPointer(window_, this);
+        glfwSetKeyCallback(window_, onKey);  // before ImGui's backend, which chains to it
+    }
+
+    static void onKey(GLFWwindow* w, int key, int, int action, int) {
+        Key k;
+        if (!keyFromGlfw(key, k)) return;
+        // Repeats only for the speed keys: holding + keeps speeding up, holding F12 must not.
+        if (action == GLFW_PRESS ||
+            (action == GLFW_REPEAT && (k == Key::Plus || k == Key::Minus))) {
+            static_cast<FlyWindow*>(glfwGetWindowUserPointer(w))->presses_.push_back(k);
+        }
+    }
+
+    GLFWwindow* window_;
+    std::vector<Key> presses_;
+};
 
 // The back buffer (window plus overlay) as an Image, for screenshots.
 Image readBackBuffer(int w, int h) {
@@ -157,6 +198,98 @@ Image readBackBuffer(int w, int h) {
     }
     return img;
 }
+
+// The texture the CPU image is uploaded into, drawn behind the overlay.
+class FrameTexture {
+  public:
+    FrameTexture() {
+        glGenTextures(1, &id_);
+        glBindTexture(GL_TEXTURE_2D, id_);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);  // smooth upscaling
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    }
+    ~FrameTexture() { glDeleteTextures(1, &id_); }
+    FrameTexture(const FrameTexture&) = delete;
+    FrameTexture& operator=(const FrameTexture&) = delete;
+
+    void upload(const FrameResult& f) {
+        glBindTexture(GL_TEXTURE_2D, id_);
+        glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, f.width, f.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+                     f.rgba.data());
+    }
+    ImTextureID imguiId() const { return reinterpret_cast<ImTextureID>(static_cast<intptr_t>(id_)); }
+
+  private:
+    GLuint id_ = 0;
+};
+
+// ---- Dear ImGui -----------------------------------------------------------------------------
+
+// ImGui's layout, kept in the user's config folder; written atomically or not at all.
+fs::path iniPath() {
+    if (const char* x = std::getenv("XDG_CONFIG_HOME"); x && *x)
+        return fs::path(x) / "leapscope" / "imgui.ini";
+    if (const char* h = std::getenv("HOME"); h && *h)
+        return fs::path(h) / ".config" / "leapscope" / "imgui.ini";
+    return {};
+}
+
+// The context with the layout file (`ini`, none when empty) and the GLFW and OpenGL 3 backends.
+class Gui {
+  public:
+    Gui(GLFWwindow* window, fs::path ini) : ini_(std::move(ini)) {
+        IMGUI_CHECKVERSION();
+        ImGui::CreateContext();
+        ImGuiIO& io = ImGui::GetIO();
+        io.IniFilename = nullptr;  // ImGui writes in place; we save atomically ourselves
+        if (!ini_.empty()) {
+            std::ifstream in(ini_);
+            std::stringstream text;
+            text << in.rdbuf();
+            if (in) ImGui::LoadIniSettingsFromMemory(text.str().c_str(), text.str().size());
+        }
+        ImGui::StyleColorsDark();
+        ImGui_ImplGlfw_InitForOpenGL(window, true);
+        ImGui_ImplOpenGL3_Init("#version 330 core");
+    }
+    ~Gui() {
+        ImGui_ImplOpenGL3_Shutdown();
+        ImGui_ImplGlfw_Shutdown();
+        ImGui::DestroyContext();
+    }
+    Gui(const Gui&) = delete;
+    Gui& operator=(const Gui&) = delete;
+
+    // The layout when ImGui asks for a save, at most every 5 s (`elapsed`: seconds of flight).
+    void saveLayoutWhenDue(double elapsed, std::ostream& err) {
+        ImGuiIO& io = ImGui::GetIO();
+        if (elapsed - lastSave_ > 5.0 && io.WantSaveIniSettings && !ini_.empty()) {
+            saveLayout(err);
+            io.WantSaveIniSettings = false;
+            lastSave_ = elapsed;
+        }
+    }
+
+    void saveLayout(std::ostream& err) const {
+        if (ini_.empty()) return;
+        try {
+            std::error_code ec;
+            fs::create_directories(ini_.parent_path(), ec);
+            writeFileAtomic(ini_.string(), ImGui::SaveIniSettingsToMemory());
+        } catch (const std::exception& e) {
+            err << "leapscope fly: not saving the window layout: " << e.what() << "\n";
+        }
+    }
+
+  private:
+    fs::path ini_;
+    double lastSave_ = 0.0;
+};
+
+// ---- The flight's state and what the keys do -----------------------------------------------
 
 bool sameView(const Camera& a, const Camera& b) {
     return a.eye == b.eye && a.lookAt == b.lookAt && a.up == b.up && a.fovYDeg == b.fovYDeg;
@@ -269,266 +402,285 @@ FrameRequest makeRequest(const FlyState& s, const Camera& camera, int w, int h, 
     return r;
 }
 
-}  // namespace
-
-int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
-    const bool batch = opt.frames > 0;
-    if (!hasDisplay()) return noDisplay(err, "neither DISPLAY nor WAYLAND_DISPLAY is set");
-    glfwSetErrorCallback([](int, const char* d) { glfwLastError = d ? d : "unknown error"; });
-    if (!glfwInit()) return noDisplay(err, "glfwInit failed: " + glfwLastError);
-    struct GlfwSession {
-        ~GlfwSession() { glfwTerminate(); }
-    } glfwSession;
-
-    // Scene and navigation before the window, with progress on stderr.
-    const Scene scene = opt.loadScene(err);
-    FlyNavigation nav = setUpNavigation(scene, err);
+// The state at the start: the scene's settings, the options, F6's path.
+FlyState startState(const FlyOptions& opt, const Scene& scene, const FlyNavigation& nav) {
     FlyState s;
     s.view.render = scene.settings;
     s.view.tf = scene.tf;
     s.view.tfPoints = scene.tf.points();
     s.view.fovDeg = scene.camera.fovYDeg;
     s.view.verify = opt.verify;
-    s.view.adaptive = opt.adaptive && !batch;  // batch frames are compared, keep them full size
+    // Batch frames are compared: keep them full size.
+    s.view.adaptive = opt.adaptive && opt.frames == 0;
     s.pilot.autopilot = nav.autopilotAvailable;
     if (!opt.pathFile.empty()) {
         s.playPath = readRecordedPath(opt.pathFile);
         s.havePlayPath = true;
     } else if (opt.builtInColon) {
-        s.playPath = shippedColonPath(scene.truth->centerlineMm);  // F6 plays the shipped path until one is recorded
+        // F6 plays the shipped path until one is recorded.
+        s.playPath = shippedColonPath(scene.truth->centerlineMm);
         s.havePlayPath = true;
     }
+    return s;
+}
 
-    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
-    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
-    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
-    glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
-    glfwWindowHint(GLFW_SCALE_TO_MONITOR, GLFW_FALSE);
-    GLFWwindow* window = glfwCreateWindow(opt.width, opt.height, "leapscope", nullptr, nullptr);
-    if (!window) return noDisplay(err, "no OpenGL 3.3 core window: " + glfwLastError);
-    glfwMakeContextCurrent(window);
-    glfwSwapInterval(batch ? 0 : 1);
-    pressedKeys.clear();
-    glfwSetKeyCallback(window, onKey);  // before ImGui's backend, which chains to it
+// ---- The loop: one frame in named steps -----------------------------------------------------
 
-    IMGUI_CHECKVERSION();
-    ImGui::CreateContext();
-    ImGuiIO& io = ImGui::GetIO();
-    io.IniFilename = nullptr;  // ImGui writes in place; we save atomically ourselves
-    const fs::path ini = batch ? fs::path() : iniPath();
-    if (!ini.empty()) {
-        std::ifstream in(ini);
-        std::stringstream text;
-        text << in.rdbuf();
-        if (in) ImGui::LoadIniSettingsFromMemory(text.str().c_str(), text.str().size());
+class FlyLoop {
+  public:
+    FlyLoop(const FlyOptions& opt, const Scene& scene, FlyNavigation& nav, FlyState& state,
+            FlyWindow& window, Gui& gui, FrameTexture& texture, std::ostream& out,
+            std::ostream& err)
+        : opt_(opt), batch_(opt.frames > 0), nav_(nav), s_(state), window_(window), gui_(gui),
+          texture_(texture), out_(out), err_(err), worker_(scene.volume) {
+        glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
     }
-    ImGui::StyleColorsDark();
-    ImGui_ImplGlfw_InitForOpenGL(window, true);
-    ImGui_ImplOpenGL3_Init("#version 330 core");
 
-    GLuint texture = 0;
-    glGenTextures(1, &texture);
-    glBindTexture(GL_TEXTURE_2D, texture);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);  // smooth upscaling
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-
-    int exitCode = kExitOk;
-    {
-        RenderWorker worker(scene.volume);
-        FrameResult shown, incoming;
-        bool haveFrame = false;
-        FrameRequest last;
-        bool submittedOnce = false;
-        auto prev = std::chrono::steady_clock::now();
-        auto fpsStart = prev;
-        double renderFps = 0.0, guiFps = 0.0;
-        int fpsFrames = 0, fpsRenders = 0;
-        double lastIniSave = 0.0, elapsed = 0.0;
-        double mouseX = 0, mouseY = 0;
-        glfwGetCursorPos(window, &mouseX, &mouseY);
-
-        for (int frame = 0; !s.quit && !glfwWindowShouldClose(window); ++frame) {
+    // Until Esc or the window closes, or the last frame of a batch; returns the exit code.
+    int run() {
+        for (int frame = 0; !s_.quit && !window_.shouldClose(); ++frame) {
             glfwPollEvents();
-            const auto now = std::chrono::steady_clock::now();
-            // Batch frames advance a fixed 1/30 s, so the flight does not depend on the machine.
-            const double dt =
-                batch ? 1.0 / 30.0
-                      : std::min(std::chrono::duration<double>(now - prev).count(), 0.1);
-            prev = now;
-            elapsed += dt;
-            const Camera before = nav.flight->camera();
-
-            // Input: key presses, held keys and mouse drag, unless ImGui has them.
-            std::vector<Key> keys;
-            keys.swap(pressedKeys);
-            double mx = 0, my = 0;
-            glfwGetCursorPos(window, &mx, &my);
-            const double dragX = mx - mouseX, dragY = my - mouseY;
-            mouseX = mx;
-            mouseY = my;
-            const bool dragging = !io.WantCaptureMouse &&
-                                  glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
-            HeldKeys held;
-            if (!io.WantCaptureKeyboard) {
-                for (Key k : keys) handleAction(s, actionForKey(k), nav, before, err);
-                held = heldKeys(window);
-            }
-            FlightInput input =
-                flightInputFromKeys(held, dragging ? dragX : 0.0, dragging ? dragY : 0.0, dt,
-                                    nav.flight->settings().turnDegPerS, s.pilot);
-
-            // The camera: playback, or the flight.
-            Camera camera;
-            if (s.playing) {
-                s.playSeconds += dt;
-                const PathPose pose =
-                    samplePath(s.playPath, s.playPath.poses.front().t + s.playSeconds);
-                camera = cameraFromPose(pose);
-                if (s.playSeconds >= s.playPath.durationSeconds()) {
-                    s.playing = false;
-                    nav.flight->setPose(pose.position, pose.orientation);  // fly on from there
-                    s.pilot.autopilot = false;
-                }
-            } else {
-                if (dt > 0) nav.flight->update(input, dt);
-                camera = nav.flight->camera();
-            }
-            camera.fovYDeg = s.view.fovDeg;
-            // Poses at up to 30 per second: playback interpolates, more would only bloat files.
-            if (s.recording && dt > 0) {
-                s.recordSeconds += dt;
-                if (s.recordSeconds - s.recorded.poses.back().t >= 1.0 / 30.0) {
-                    appendPose(s.recorded, poseFromCamera(s.recordSeconds, camera));
-                }
-            }
-
-            // Hand the worker a new request when the view or a setting changed, or the camera
-            // came to rest (then the full-size frame follows).
+            const Clock::time_point now = Clock::now();
+            const double dt = timeStep(now);
+            const Camera before = nav_.flight->camera();
+            const FlightInput input = readInput(before, dt);
+            const Camera camera = moveCamera(input, dt);
             int fbw = 0, fbh = 0;
-            glfwGetFramebufferSize(window, &fbw, &fbh);
-            const bool moving = !sameView(camera, before);
-            bool changed = !submittedOnce || !sameView(camera, last.camera) ||
-                           moving != last.moving || fbw != last.width || fbh != last.height;
-            uint64_t submitted = 0;
+            glfwGetFramebufferSize(window_.glfw(), &fbw, &fbh);
 
             ImGui_ImplOpenGL3_NewFrame();
             ImGui_ImplGlfw_NewFrame();
             ImGui::NewFrame();
-            changed |= drawSettings(s.view, s.pilot);
-            // A key that changed a setting (L, V) counts as an edit too.
-            changed |= s.view.render.leap != last.settings.leap || s.view.verify != last.verify;
-            if (fbw > 0 && fbh > 0 && changed) {
-                last = makeRequest(s, camera, fbw, fbh, moving);
-                submitted = worker.submit(last);
-                submittedOnce = true;
-            }
-
-            // The newest finished frame, uploaded; in batch mode, the one just requested.
-            const bool got = batch && submitted ? worker.waitForFrame(submitted, incoming,
-                                                                      std::chrono::seconds(120))
-                                                : worker.takeFrame(incoming);
-            if (got) {
-                std::swap(shown, incoming);
-                haveFrame = true;
-                ++fpsRenders;
-                if (!shown.rgba.empty()) {
-                    glBindTexture(GL_TEXTURE_2D, texture);
-                    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-                    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, shown.width, shown.height, 0, GL_RGBA,
-                                 GL_UNSIGNED_BYTE, shown.rgba.data());
-                }
-                if (batch && shown.verified && shown.differingPixels != 0)
-                    exitCode = kExitVerifyFailed;
-            }
-            // The statistics come after the frame is taken, so they describe the image on screen.
-            OverlayStatus st;
-            st.guiFps = guiFps;
-            st.guiFrameMs = guiFps > 0 ? 1000.0 / guiFps : 0.0;
-            st.frame = haveFrame ? &shown : nullptr;
-            st.fullWidth = fbw;
-            st.fullHeight = fbh;
-            st.renderFps = renderFps;
-            st.autopilotAvailable = nav.autopilotAvailable;
-            st.navigationNote = nav.note;
-            st.recording = s.recording;
-            st.recordedPoses = s.recorded.poses.size();
-            st.playing = s.playing;
-            st.playSeconds = s.playSeconds;
-            st.playDuration = s.playPath.durationSeconds();
-            st.speedMmPerS = nav.flight->settings().speedMmPerS * s.pilot.speedScale;
-            st.message = s.message;
-            st.messageIsError = s.messageIsError;
-            drawStats(s.view, s.pilot, st);
-            drawHelp(s.showHelp);
-            if (haveFrame && !shown.rgba.empty()) {
-                ImGui::GetBackgroundDrawList()->AddImage(
-                    reinterpret_cast<ImTextureID>(static_cast<intptr_t>(texture)), ImVec2(0, 0),
-                    io.DisplaySize);
-            }
-
+            const bool edited = drawSettings(s_.view, s_.pilot);
+            const uint64_t submitted = submitWhenChanged(camera, before, fbw, fbh, edited);
+            takeFrame(submitted);
+            drawOverlay(fbw, fbh);
             ImGui::Render();
             glViewport(0, 0, fbw, fbh);
             glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
             glClear(GL_COLOR_BUFFER_BIT);
             ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
 
-            const bool lastBatchFrame = batch && frame + 1 >= opt.frames;
-            if (s.screenshotWanted || (lastBatchFrame && !opt.screenshot.empty())) {
-                s.screenshotWanted = false;
-                fs::path p;
-                try {
-                    p = lastBatchFrame && !opt.screenshot.empty()
-                            ? fs::path(opt.screenshot)
-                            : reserveNumberedFile(".", "leapscope-shot", ".png");
-                    writeImage(readBackBuffer(fbw, fbh), p);
-                    say(s, out, "saved " + p.string());
-                } catch (const std::exception& e) {
-                    say(s, err, std::string("screenshot not saved: ") + e.what(), true);
-                    if (batch) exitCode = kExitBadInput;
-                }
-            }
-            glfwSwapBuffers(window);
+            const bool lastBatchFrame = batch_ && frame + 1 >= opt_.frames;
+            screenshotWhenAsked(lastBatchFrame, fbw, fbh);
+            glfwSwapBuffers(window_.glfw());
             if (lastBatchFrame) break;
-            // Without vsync (some drivers, Xvfb) the loop would spin and take CPU from the
-            // render worker; 120 frames per second are plenty for the overlay.
-            const auto frameEnd = now + std::chrono::microseconds(8333);
-            if (!batch && std::chrono::steady_clock::now() < frameEnd)
-                std::this_thread::sleep_until(frameEnd);
+            pace(now);
+            ++fpsFrames_;
+            gui_.saveLayoutWhenDue(elapsed_, err_);
+            measureRates();
+        }
+        if (batch_) reportBatch();
+        return exitCode_;
+    }
 
-            // Frame rates over about half a second; the layout saved at most every 5 s.
-            ++fpsFrames;
-            if (elapsed - lastIniSave > 5.0 && io.WantSaveIniSettings && !ini.empty()) {
-                saveIni(ini, err);
-                io.WantSaveIniSettings = false;
-                lastIniSave = elapsed;
+  private:
+    // Seconds since the last frame. Batch frames advance a fixed 1/30 s, so the flight does not
+    // depend on the machine.
+    double timeStep(Clock::time_point now) {
+        const double dt =
+            batch_ ? 1.0 / 30.0 : std::min(std::chrono::duration<double>(now - prev_).count(), 0.1);
+        prev_ = now;
+        elapsed_ += dt;
+        return dt;
+    }
+
+    // Input: key presses, held keys and mouse drag, unless ImGui has them.
+    FlightInput readInput(const Camera& before, double dt) {
+        const std::vector<Key> keys = window_.takePresses();
+        double mx = 0, my = 0;
+        glfwGetCursorPos(window_.glfw(), &mx, &my);
+        const double dragX = mx - mouseX_, dragY = my - mouseY_;
+        mouseX_ = mx;
+        mouseY_ = my;
+        const ImGuiIO& io = ImGui::GetIO();
+        const bool dragging =
+            !io.WantCaptureMouse &&
+            glfwGetMouseButton(window_.glfw(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+        HeldKeys held;
+        if (!io.WantCaptureKeyboard) {
+            for (Key k : keys) handleAction(s_, actionForKey(k), nav_, before, err_);
+            held = window_.heldKeys();
+        }
+        return flightInputFromKeys(held, dragging ? dragX : 0.0, dragging ? dragY : 0.0, dt,
+                                   nav_.flight->settings().turnDegPerS, s_.pilot);
+    }
+
+    // The camera: playback, or the flight; the recording takes its pose.
+    Camera moveCamera(const FlightInput& input, double dt) {
+        Camera camera;
+        if (s_.playing) {
+            s_.playSeconds += dt;
+            const PathPose pose =
+                samplePath(s_.playPath, s_.playPath.poses.front().t + s_.playSeconds);
+            camera = cameraFromPose(pose);
+            if (s_.playSeconds >= s_.playPath.durationSeconds()) {
+                s_.playing = false;
+                nav_.flight->setPose(pose.position, pose.orientation);  // fly on from there
+                s_.pilot.autopilot = false;
             }
-            const double span =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - fpsStart).count();
-            if (span >= 0.5) {
-                guiFps = fpsFrames / span;
-                renderFps = fpsRenders / span;
-                fpsFrames = fpsRenders = 0;
-                fpsStart = std::chrono::steady_clock::now();
+        } else {
+            if (dt > 0) nav_.flight->update(input, dt);
+            camera = nav_.flight->camera();
+        }
+        camera.fovYDeg = s_.view.fovDeg;
+        // Poses at up to 30 per second: playback interpolates, more would only bloat files.
+        if (s_.recording && dt > 0) {
+            s_.recordSeconds += dt;
+            if (s_.recordSeconds - s_.recorded.poses.back().t >= 1.0 / 30.0) {
+                appendPose(s_.recorded, poseFromCamera(s_.recordSeconds, camera));
             }
         }
-        if (batch) {
-            out << "flew " << opt.frames << " frames";
-            if (haveFrame && shown.verified) {
-                out << ", verification: " << shown.totalDifferingPixels << " pixels differ over "
-                    << shown.verifiedFrames << " frames";
-            }
-            out << "\n";
+        return camera;
+    }
+
+    // Hands the worker a new request when the view or a setting changed (`edited`: in the
+    // settings panel), or the camera came to rest (then the full-size frame follows). Returns
+    // the request's id, 0 when none was made.
+    uint64_t submitWhenChanged(const Camera& camera, const Camera& before, int fbw, int fbh,
+                               bool edited) {
+        const bool moving = !sameView(camera, before);
+        const bool changed = !submittedOnce_ || !sameView(camera, last_.camera) ||
+                             moving != last_.moving || fbw != last_.width ||
+                             fbh != last_.height || edited ||
+                             // A key that changed a setting (L, V) counts as an edit too.
+                             s_.view.render.leap != last_.settings.leap ||
+                             s_.view.verify != last_.verify;
+        if (fbw <= 0 || fbh <= 0 || !changed) return 0;
+        last_ = makeRequest(s_, camera, fbw, fbh, moving);
+        submittedOnce_ = true;
+        return worker_.submit(last_);
+    }
+
+    // The newest finished frame, uploaded; in batch mode, the one just requested.
+    void takeFrame(uint64_t submitted) {
+        const bool got =
+            batch_ && submitted
+                ? worker_.waitForFrame(submitted, incoming_, std::chrono::seconds(120))
+                : worker_.takeFrame(incoming_);
+        if (!got) return;
+        std::swap(shown_, incoming_);
+        haveFrame_ = true;
+        ++fpsRenders_;
+        if (!shown_.rgba.empty()) texture_.upload(shown_);
+        if (batch_ && shown_.verified && shown_.differingPixels != 0) exitCode_ = kExitVerifyFailed;
+    }
+
+    // The statistics come after the frame is taken, so they describe the image on screen.
+    void drawOverlay(int fbw, int fbh) {
+        OverlayStatus st;
+        st.guiFps = guiFps_;
+        st.guiFrameMs = guiFps_ > 0 ? 1000.0 / guiFps_ : 0.0;
+        st.frame = haveFrame_ ? &shown_ : nullptr;
+        st.fullWidth = fbw;
+        st.fullHeight = fbh;
+        st.renderFps = renderFps_;
+        st.autopilotAvailable = nav_.autopilotAvailable;
+        st.navigationNote = nav_.note;
+        st.recording = s_.recording;
+        st.recordedPoses = s_.recorded.poses.size();
+        st.playing = s_.playing;
+        st.playSeconds = s_.playSeconds;
+        st.playDuration = s_.playPath.durationSeconds();
+        st.speedMmPerS = nav_.flight->settings().speedMmPerS * s_.pilot.speedScale;
+        st.message = s_.message;
+        st.messageIsError = s_.messageIsError;
+        drawStats(s_.view, s_.pilot, st);
+        drawHelp(s_.showHelp);
+        if (haveFrame_ && !shown_.rgba.empty()) {
+            ImGui::GetBackgroundDrawList()->AddImage(texture_.imguiId(), ImVec2(0, 0),
+                                                     ImGui::GetIO().DisplaySize);
         }
+    }
+
+    // F12 / P, and --screenshot after the last batch frame: the back buffer, overlay included.
+    void screenshotWhenAsked(bool lastBatchFrame, int fbw, int fbh) {
+        const bool batchShot = lastBatchFrame && !opt_.screenshot.empty();
+        if (!s_.screenshotWanted && !batchShot) return;
+        s_.screenshotWanted = false;
+        try {
+            const fs::path p = batchShot ? fs::path(opt_.screenshot)
+                                         : reserveNumberedFile(".", "leapscope-shot", ".png");
+            writeImage(readBackBuffer(fbw, fbh), p);
+            say(s_, out_, "saved " + p.string());
+        } catch (const std::exception& e) {
+            say(s_, err_, std::string("screenshot not saved: ") + e.what(), true);
+            if (batch_) exitCode_ = kExitBadInput;
+        }
+    }
+
+    // Without vsync (some drivers, Xvfb) the loop would spin and take CPU from the render
+    // worker; 120 frames per second are plenty for the overlay.
+    void pace(Clock::time_point frameStart) const {
+        const Clock::time_point frameEnd = frameStart + std::chrono::microseconds(8333);
+        if (!batch_ && Clock::now() < frameEnd) std::this_thread::sleep_until(frameEnd);
+    }
+
+    // Frame rates over about half a second.
+    void measureRates() {
+        const double span = std::chrono::duration<double>(Clock::now() - fpsStart_).count();
+        if (span >= 0.5) {
+            guiFps_ = fpsFrames_ / span;
+            renderFps_ = fpsRenders_ / span;
+            fpsFrames_ = fpsRenders_ = 0;
+            fpsStart_ = Clock::now();
+        }
+    }
+
+    void reportBatch() const {
+        out_ << "flew " << opt_.frames << " frames";
+        if (haveFrame_ && shown_.verified) {
+            out_ << ", verification: " << shown_.totalDifferingPixels << " pixels differ over "
+                 << shown_.verifiedFrames << " frames";
+        }
+        out_ << "\n";
+    }
+
+    const FlyOptions& opt_;
+    const bool batch_;
+    FlyNavigation& nav_;
+    FlyState& s_;
+    FlyWindow& window_;
+    Gui& gui_;
+    FrameTexture& texture_;
+    std::ostream &out_, &err_;
+    int exitCode_ = kExitOk;
+    // The worker and the frames: the one on screen, the next one, the last request.
+    RenderWorker worker_;
+    FrameResult shown_, incoming_;
+    bool haveFrame_ = false;
+    FrameRequest last_;
+    bool submittedOnce_ = false;
+    // Clock, rates and the mouse.
+    Clock::time_point prev_ = Clock::now(), fpsStart_ = prev_;
+    double elapsed_ = 0.0, renderFps_ = 0.0, guiFps_ = 0.0;
+    int fpsFrames_ = 0, fpsRenders_ = 0;
+    double mouseX_ = 0, mouseY_ = 0;
+};
+
+}  // namespace
+
+int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
+    const bool batch = opt.frames > 0;
+    if (!hasDisplay()) return noDisplay(err, "neither DISPLAY nor WAYLAND_DISPLAY is set");
+    const GlfwLibrary glfw;
+    if (!glfw.ok) return noDisplay(err, "glfwInit failed: " + glfwErrorText());
+
+    // Scene and navigation before the window, with progress on stderr.
+    const Scene scene = opt.loadScene(err);
+    FlyNavigation nav = setUpNavigation(scene, err);
+    FlyState state = startState(opt, scene, nav);
+
+    const std::unique_ptr<FlyWindow> window = FlyWindow::open(opt.width, opt.height, !batch);
+    if (!window) return noDisplay(err, "no OpenGL 3.3 core window: " + glfwErrorText());
+    Gui gui(window->glfw(), batch ? fs::path() : iniPath());
+    FrameTexture texture;
+    int exitCode = kExitOk;
+    {
+        FlyLoop loop(opt, scene, nav, state, *window, gui, texture, out, err);
+        exitCode = loop.run();
     }  // the worker stops here, before the GL context goes
-
-    if (!ini.empty()) saveIni(ini, err);
-    glDeleteTextures(1, &texture);
-    ImGui_ImplOpenGL3_Shutdown();
-    ImGui_ImplGlfw_Shutdown();
-    ImGui::DestroyContext();
-    glfwDestroyWindow(window);
+    gui.saveLayout(err);
     return exitCode;
 }
 

@@ -1,12 +1,10 @@
-// What `leapscope fly` needs, handed from the command line (commands.cpp, in leapscope_app_core,
-// which has no window dependency) to the window code (leapscope_fly, linked only into the
-// executable). main() installs the window's entry point in flyRunner; a program that links
-// only the core (the tests) has none, and `fly` then says so.
+// What `leapscope fly` hands the window: the command (fly_command.cpp, in leapscope_fly_core,
+// which has no window dependency) parses the options into FlyOptions and calls its FlyRunner;
+// the executable's runner is runFly (fly_app.h, in leapscope_fly, linked only into it).
 #pragma once
 
 #include <functional>
 #include <iosfwd>
-#include <optional>
 #include <string>
 
 #include "app/scene.h"
@@ -25,9 +23,8 @@ struct FlyOptions {
     bool adaptive = true;            // adaptive resolution while moving
 };
 
-using FlyRunner = int (*)(const FlyOptions& options, std::ostream& out, std::ostream& err);
-
-// Null unless the executable links the window (main.cpp sets it).
-extern FlyRunner flyRunner;
+// Runs the window with the options; returns the exit code (command_line.h).
+using FlyRunner =
+    std::function<int(const FlyOptions& options, std::ostream& out, std::ostream& err)>;
 
 }  // namespace leapscope

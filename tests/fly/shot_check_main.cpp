@@ -5,7 +5,7 @@
 #include <iostream>
 #include <memory>
 
-#include "app/fly/screenshot_check.h"
+#include "tests/fly/screenshot_check.h"
 
 int main(int argc, char** argv) {
     if (argc != 2) {

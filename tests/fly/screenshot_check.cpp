@@ -1,4 +1,4 @@
-#include "app/fly/screenshot_check.h"
+#include "tests/fly/screenshot_check.h"
 
 #include <algorithm>
 #include <cstdio>

@@ -1,0 +1,88 @@
+#include "app/command_options.h"
+
+#include <algorithm>
+#include <cmath>
+#include <ostream>
+#include <sstream>
+
+#include "renderer/image.h"
+#include "renderer/util/atomic_file.h"
+
+namespace leapscope {
+
+CLI::Validator numberIn(double lo, double hi) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    return CLI::Validator(
+        [lo, hi, r = range.str()](std::string& text) -> std::string {
+            std::istringstream in(text);
+            double v = 0.0;
+            if (!(in >> v) || !in.eof() || !(v >= lo && v <= hi)) {
+                return "expected a number in " + r + ", got '" + text + "'";
+            }
+            return "";
+        },
+        "FLOAT in " + range.str());
+}
+
+void parseSize(const std::string& text, const std::string& option, int& w, int& h) {
+    char x = 0;
+    std::istringstream in(text);
+    if (!(in >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384 ||
+        !in.eof()) {
+        throw CLI::ValidationError(option, "expected WxH with 1..16384, got '" + text + "'");
+    }
+}
+
+void checkOutput(const std::string& path, bool image) {
+    if (path.empty()) return;
+    checkWritable(path);
+    if (image) checkImageWriter(path);
+}
+
+Progress::~Progress() {
+    if (shown_) err_ << "\r" << what_ << ": done        \n" << std::flush;
+}
+
+ProgressCallback Progress::callback() {
+    return [this](double f) {
+        std::lock_guard<std::mutex> lock(m_);
+        const int pct = static_cast<int>(std::floor(std::clamp(f, 0.0, 1.0) * 100.0));
+        if (pct == last_) return;
+        last_ = pct;
+        shown_ = true;
+        err_ << "\r" << what_ << ": " << pct << "%" << std::flush;
+    };
+}
+
+Scene loadSceneOrColon(const std::string& file, std::ostream& err) {
+    Scene s = [&] {
+        Progress progress(err, "preparing the synthetic colon");
+        return file.empty() ? defaultColonScene(progress.callback())
+                            : loadScene(file, progress.callback());
+    }();
+    for (const std::string& n : s.notes) err << "leapscope: note: " << n << "\n";
+    return s;
+}
+
+void SceneOptions::add(CLI::App* app) {
+    app->add_option("--scene", scene, "Scene file (JSON); default: the built-in synthetic colon")
+        ->check(CLI::ExistingFile);
+    app->add_option("--threads", threads, "Worker threads (default: all hardware threads)")
+        ->check(CLI::Range(1, 1024));
+    app->add_option("--size", size, "Image size WxH, overriding the scene (e.g. 512x512)");
+    app->add_option("--step", step, "Sample step in mm, overriding the scene")
+        ->check(numberIn(1e-4, 1e4));  // the scene file's bounds
+    app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
+        ->check(CLI::IsMember({"on", "off"}));
+}
+
+Scene SceneOptions::load(std::ostream& err) const {
+    Scene s = loadSceneOrColon(scene, err);
+    if (!size.empty()) parseSize(size, "--size", s.width, s.height);
+    if (step > 0.0) s.settings.stepMm = step;
+    if (!shading.empty()) s.settings.shading = shading == "on";
+    return s;
+}
+
+}  // namespace leapscope

@@ -1,0 +1,62 @@
+// What the commands (app/commands.cpp, app/fly/fly_command.cpp) share: option validators, the
+// scene options of every rendering command, progress on stderr, the up-front output checks.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <iosfwd>
+#include <mutex>
+#include <string>
+
+#include "app/scene.h"
+#include "renderer/util/progress.h"
+
+namespace leapscope {
+
+// A number in [lo, hi]. CLI11's Range and PositiveNumber let NaN through (every comparison
+// with it is false), and a step of 1e-7 mm would take a render days.
+CLI::Validator numberIn(double lo, double hi);
+
+// "WxH" with 1..16384 into w and h, else CLI::ValidationError naming the option.
+void parseSize(const std::string& text, const std::string& option, int& w, int& h);
+
+// Fails before long work when an output could not be written at its end: its folder is
+// missing or not writable, a folder is in its place, its name is too long for the file system,
+// or (images) no writer handles its extension. An empty path is an output not asked for.
+// Commands check every output first, so none fails for a reason known before the work.
+void checkOutput(const std::string& path, bool image);
+
+// Progress of long work on stderr, one line rewritten in place, at most every whole percent.
+class Progress {
+  public:
+    Progress(std::ostream& err, std::string what) : err_(err), what_(std::move(what)) {}
+    ~Progress();
+    Progress(const Progress&) = delete;
+    Progress& operator=(const Progress&) = delete;
+    ProgressCallback callback();
+
+  private:
+    std::ostream& err_;
+    std::string what_;
+    std::mutex m_;
+    int last_ = -1;
+    bool shown_ = false;
+};
+
+// The scene file, or the built-in colon when `file` is empty, with progress and the loading's
+// notes on `err`.
+Scene loadSceneOrColon(const std::string& file, std::ostream& err);
+
+// Options every headless rendering command shares.
+struct SceneOptions {
+    std::string scene;
+    int threads = 0;
+    std::string size;  // "WxH" override
+    double step = 0.0;
+    std::string shading;  // "", "on", "off"
+
+    void add(CLI::App* app);
+    // The scene with the overrides applied.
+    Scene load(std::ostream& err) const;
+};
+
+}  // namespace leapscope

@@ -1,0 +1,112 @@
+#include "app/fly/fly_command.h"
+
+#include <algorithm>
+#include <ostream>
+
+#include "app/command_options.h"
+#include "app/fly/keys.h"
+#include "datasets/volume_io.h"
+
+namespace leapscope {
+
+namespace {
+
+// A bare volume: the colon preset, a camera at its centre (the flight then starts on the
+// extracted centreline), a step of half the finest spacing.
+Scene bareVolumeScene(const std::string& file) {
+    Scene s;
+    s.volume = loadVolume(file);
+    s.volumeDescription = file;
+    s.tf = transferFunctionPreset("colon");
+    const glm::dvec3 c = 0.5 * (s.volume.boundsMinMm() + s.volume.boundsMaxMm());
+    s.camera.eye = c;
+    s.camera.lookAt = c + glm::dvec3(0.0, 0.0, 10.0);
+    s.camera.fovYDeg = 70.0;
+    const glm::dvec3 sp = s.volume.spacing();
+    s.settings.stepMm = 0.5 * std::min({sp.x, sp.y, sp.z});
+    s.settings.shading = true;
+    return s;
+}
+
+}  // namespace
+
+CLI::App* FlyCommand::add(CLI::App& root) {
+    CLI::App* app = root.add_subcommand(
+        "fly",
+        "Fly through the colon in a window (the default): autopilot along the centreline, "
+        "live statistics, side-by-side verification");
+    CLI::Option* sceneOption =
+        app->add_option("--scene", scene, "Scene file (JSON); default: the built-in colon")
+            ->check(CLI::ExistingFile);
+    app->add_option("--volume", volume,
+                    "A CT volume (.nrrd, .nhdr, .mhd, .mha) to fly through, with the colon preset")
+        ->check(CLI::ExistingFile)
+        ->excludes(sceneOption);
+    app->add_option("--path", path, "Recorded path (JSON) for F6 to play")
+        ->check(CLI::ExistingFile);
+    app->add_option("--size", size, "Window size WxH (default 1024x768)");
+    app->add_option("--threads", threadCount, "Render threads (default: all hardware threads)")
+        ->check(CLI::Range(1, 1024));
+    app->add_option("--step", step, "Sample step in mm, overriding the scene")
+        ->check(numberIn(1e-4, 1e4));
+    app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
+        ->check(CLI::IsMember({"on", "off"}));
+    app->add_option("--leap", leap, "Leap mode to start with: none, buffer or oracle")
+        ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+    app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");
+    app->add_flag("--no-adaptive", noAdaptive, "Always render at full resolution");
+    app->add_option("--frames", frames,
+                    "Batch mode: fly the autopilot for N frames, then exit (exit 1 if "
+                    "verification found a difference)")
+        ->check(CLI::Range(1, 1000000));
+    app->add_option("--screenshot", screenshot,
+                    "Batch mode: write the window (with the overlay) to this PNG after the last "
+                    "frame");
+    app->footer(flyKeysFooter());
+    return app;
+}
+
+int FlyCommand::run(std::ostream& out, std::ostream& err) {
+    if (!runner) {
+        err << "leapscope fly: this leapscope was built without the window (GLFW, Dear ImGui "
+               "and OpenGL were not found; scripts/install-deps.sh installs them). The headless "
+               "commands render, verify and bench work.\n";
+        return kExitBadInput;
+    }
+    FlyOptions f;
+    if (!size.empty()) parseSize(size, "--size", f.width, f.height);
+    if (!frames && !screenshot.empty()) {
+        throw CLI::ValidationError("--screenshot", "needs --frames N (batch mode)");
+    }
+    checkOutput(screenshot, true);
+    f.builtInColon = scene.empty() && volume.empty();
+    f.pathFile = path;
+    f.frames = frames;
+    f.screenshot = screenshot;
+    f.verify = verify;
+    f.adaptive = !noAdaptive;
+    f.loadScene = [this](std::ostream& e) { return load(e); };  // called during runner()
+    return runner(f, out, err);
+}
+
+Scene FlyCommand::load(std::ostream& err) const {
+    Scene s = volume.empty() ? loadSceneOrColon(scene, err) : bareVolumeScene(volume);
+    if (step > 0.0) s.settings.stepMm = step;
+    if (!shading.empty()) s.settings.shading = shading == "on";
+    if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
+    return s;
+}
+
+std::string flyKeysFooter() {
+    std::string text = "Keys in the window:\n";
+    for (const KeyHelp& k : keyHelp()) {
+        std::string keys = k.keys;
+        keys.resize(std::max<size_t>(keys.size() + 1, 22), ' ');
+        text += "  " + keys + k.what + "\n";
+    }
+    text += "Without a display the window cannot open (exit 2): use render, verify or bench, or\n"
+            "xvfb-run -a leapscope fly --frames 10 --screenshot shot.png for a headless check.";
+    return text;
+}
+
+}  // namespace leapscope

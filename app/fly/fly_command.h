@@ -1,0 +1,33 @@
+// `leapscope fly`, the command that opens the window (and what `leapscope` alone runs). Its
+// options are parsed here, without a window; the window itself is the runner it is given.
+#pragma once
+
+#include <string>
+
+#include "app/command_line.h"
+#include "app/fly/fly_options.h"
+
+namespace leapscope {
+
+struct FlyCommand : Command {
+    // An empty runner: this leapscope was built without the window, and `fly` says so (exit 2).
+    explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
+
+    FlyRunner runner;
+    std::string scene, volume, path, size, shading, leap, screenshot;
+    int threadCount = 0, frames = 0;
+    double step = 0.0;
+    bool verify = false, noAdaptive = false;
+
+    CLI::App* add(CLI::App& root) override;
+    int run(std::ostream& out, std::ostream& err) override;
+    int threads() const override { return threadCount; }
+
+  private:
+    Scene load(std::ostream& err) const;
+};
+
+// The `fly --help` footer: every key of the window (keys.h) and the headless alternatives.
+std::string flyKeysFooter();
+
+}  // namespace leapscope
