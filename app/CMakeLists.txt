@@ -24,7 +24,8 @@ add_library(leapscope_fly_core STATIC
 )
 target_link_libraries(leapscope_fly_core PUBLIC leapscope_app_core)
 
-add_executable(leapscope main.cpp)
+# The executable: cmd/leapscope.cpp assembles the command line from both.
+add_executable(leapscope cmd/leapscope.cpp)
 target_link_libraries(leapscope PRIVATE leapscope_app_core leapscope_fly_core)
 
 # The window: GLFW + OpenGL 3.3 + Dear ImGui. Only this target links them. Debian's

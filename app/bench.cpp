@@ -1,10 +1,5 @@
 #include "app/bench.h"
 
-#include "app/plot.h"
-#include "navigation/default_path.h"
-#include "renderer/verify.h"
-
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
 
@@ -13,10 +8,15 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <ostream>
 #include <sstream>
 #include <thread>
+
+#include "app/plot.h"
+#include "navigation/default_path.h"
+#include "renderer/verify.h"
 
 namespace leapscope {
 
@@ -58,7 +58,8 @@ std::vector<Camera> benchCameras(const Scene& scene, int frames) {
         if (scene.truth && scene.truth->centerlineMm.size() >= 2) {
             // Spread over the colon, away from its closed ends.
             const double f = 0.05 + 0.9 * (i + 0.5) / frames;
-            cams.push_back(cameraOnCenterline(scene.truth->centerlineMm, f, 20.0, scene.camera.fovYDeg));
+            cams.push_back(
+                cameraOnCenterline(scene.truth->centerlineMm, f, 20.0, scene.camera.fovYDeg));
         } else {
             cams.push_back(scene.camera);
         }
@@ -84,8 +85,9 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     r.frames = static_cast<int>(cameras.size());
     r.width = scene.width;
     r.height = scene.height;
-    r.path = scene.truth ? "cameras spread along the synthetic colon's centreline, looking 20 mm ahead"
-                         : "the scene's camera, repeated";
+    r.path = scene.truth
+                 ? "cameras spread along the synthetic colon's centreline, looking 20 mm ahead"
+                 : "the scene's camera, repeated";
     // Plain ray casting always runs: every other mode is checked against it, frame by frame.
     std::vector<LeapMode> modes{LeapMode::None};
     for (LeapMode m : options.modes) {
@@ -102,7 +104,8 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                 RenderSettings s = scene.settings;
                 s.leap = modes[m];
                 Image& target = modes[m] == LeapMode::None ? plain : img;
-                const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width, scene.height, s, target);
+                const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width,
+                                              scene.height, s, target);
                 BenchModeResult& out = r.modes[m];
                 total[m].push_back(st.totalMs);
                 leap[m].push_back(st.detectMs + st.fillMs);
@@ -110,7 +113,8 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                     out.samplesPerRay += st.samplesPerRay() / cameras.size();
                     out.raysLimited += st.raysLimited;
                 }
-                if (modes[m] != LeapMode::None) out.diffPixelsTotal += compareImages(img, plain).differingPixels;
+                if (modes[m] != LeapMode::None)
+                    out.diffPixelsTotal += compareImages(img, plain).differingPixels;
             }
         }
         for (size_t m = 0; m < modes.size(); ++m) {
@@ -126,9 +130,11 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
 void printBench(const BenchResult& r, std::ostream& out) {
     const BenchModeResult* none = r.find(LeapMode::None);
     out << r.frames << " frames at " << r.width << "x" << r.height << ", " << r.threads
-        << " threads, " << r.machine << "\n" << "views: " << r.path << "\n";
+        << " threads, " << r.machine << "\n"
+        << "views: " << r.path << "\n";
     if (r.repeat > 1) {
-        out << "each view rendered " << r.repeat << " times per mode, interleaved; median time kept\n";
+        out << "each view rendered " << r.repeat
+            << " times per mode, interleaved; median time kept\n";
     }
     out << "\n";
     char line[256];
@@ -142,11 +148,13 @@ void printBench(const BenchResult& r, std::ostream& out) {
         out << line;
     }
     if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
-        const double leap = std::accumulate(b->leapMs.begin(), b->leapMs.end(), 0.0) / b->leapMs.size();
+        const double leap =
+            std::accumulate(b->leapMs.begin(), b->leapMs.end(), 0.0) / b->leapMs.size();
         std::snprintf(line, sizeof line,
                       "\nleap buffer: %.0f%% of the oracle's saving; block and detector rays plus "
                       "filling take %.0f%% of its frame; %lld leap rays depth-limited\n",
-                      100.0 * r.oracleSavingShare(), 100.0 * leap / b->mean(), (long long)b->raysLimited);
+                      100.0 * r.oracleSavingShare(), 100.0 * leap / b->mean(),
+                      (long long)b->raysLimited);
         out << line;
     }
     bool exact = true;

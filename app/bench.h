@@ -5,12 +5,12 @@
 // achieves, and the pixels that differ from plain ray casting in every frame (which must be 0).
 #pragma once
 
-#include "app/scene.h"
-#include "navigation/recorded_path.h"
-
 #include <iosfwd>
 #include <string>
 #include <vector>
+
+#include "app/scene.h"
+#include "navigation/recorded_path.h"
 
 namespace leapscope {
 
@@ -24,10 +24,10 @@ struct BenchOptions {
 
 struct BenchModeResult {
     LeapMode mode = LeapMode::None;
-    std::vector<double> frameMs;   // timed part of each frame (median over the repeats)
-    std::vector<double> leapMs;    // Buffer: block + detector rays and filling, per frame (median)
-    double samplesPerRay = 0.0;    // mean over frames
-    int64_t diffPixelsTotal = 0;   // against none, over all frames and repeats
+    std::vector<double> frameMs;  // timed part of each frame (median over the repeats)
+    std::vector<double> leapMs;   // Buffer: block + detector rays and filling, per frame (median)
+    double samplesPerRay = 0.0;   // mean over frames
+    int64_t diffPixelsTotal = 0;  // against none, over all frames and repeats
     int64_t raysLimited = 0;
     double mean() const;
     double median() const;

@@ -26,7 +26,8 @@ CommandLine::CommandLine()
           "fly-through window on the built-in synthetic colon (leapscope fly).",
           "leapscope")) {
     root_->require_subcommand(1);
-    root_->set_help_all_flag("--help-all", "Print this help and every command's options, then exit");
+    root_->set_help_all_flag("--help-all",
+                             "Print this help and every command's options, then exit");
     root_->footer("Run 'leapscope COMMAND --help' for a command's options.\n");
 }
 
@@ -48,8 +49,8 @@ int CommandLine::run(const std::vector<std::string>& args, std::ostream& out, st
 // Returns an exit code when there is nothing left to run (help shown, or bad usage), else -1.
 int CommandLine::parse(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
     std::vector<const char*> argv{"leapscope"};
-    const bool optionFirst = !args.empty() && args[0].size() > 1 && args[0][0] == '-' &&
-                             !isHelpFlag(args[0]);
+    const bool optionFirst =
+        !args.empty() && args[0].size() > 1 && args[0][0] == '-' && !isHelpFlag(args[0]);
     if (args.empty() || optionFirst) argv.push_back(kDefaultCommand);
     if (!args.empty() && !optionFirst && args[0][0] != '-') {
         // CLI11 would only say "A subcommand is required": name the word and the commands.

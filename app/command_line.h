@@ -1,5 +1,6 @@
 // The leapscope command line: a root with one subcommand per Command, and what every command
-// shares (help, the default command, exit codes, error messages, --threads).
+// shares (help, the default command, exit codes, error messages, --threads). The executable
+// (app/cmd/leapscope.cpp) assembles it:
 //
 //   CommandLine commandLine;
 //   commandLine.add(std::make_unique<FlyCommand>(runFly));  // app/fly/fly_command.h

@@ -28,8 +28,7 @@ CLI::Validator numberIn(double lo, double hi) {
 void parseSize(const std::string& text, const std::string& option, int& w, int& h) {
     char x = 0;
     std::istringstream in(text);
-    if (!(in >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384 ||
-        !in.eof()) {
+    if (!(in >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384 || !in.eof()) {
         throw CLI::ValidationError(option, "expected WxH with 1..16384, got '" + text + "'");
     }
 }

@@ -66,10 +66,9 @@ json statsJson(const RenderStats& s, const Scene& scene) {
 
 void printStats(std::ostream& out, const RenderStats& s) {
     char line[256];
-    std::snprintf(line, sizeof line,
-                  "%-7s %8.1f ms (detect %.1f, fill %.1f, cast %.1f)  %.1f samples/ray",
-                  leapModeName(s.leap), s.totalMs, s.detectMs, s.fillMs, s.castMs,
-                  s.samplesPerRay());
+    std::snprintf(
+        line, sizeof line, "%-7s %8.1f ms (detect %.1f, fill %.1f, cast %.1f)  %.1f samples/ray",
+        leapModeName(s.leap), s.totalMs, s.detectMs, s.fillMs, s.castMs, s.samplesPerRay());
     out << line << "\n";
     if (!s.leapNote.empty()) out << "        note: " << s.leapNote << "\n";
 }
@@ -108,8 +107,8 @@ struct RenderCommand : Command {
         writeImage(img, stageImage(outputs, outPath));
         if (!statsPath.empty()) outputs.stage(statsPath).write(statsJson(st, s).dump(2) + "\n");
         outputs.publish();
-        out << "rendered " << s.volumeDescription << " at " << s.width << "x" << s.height
-            << " to " << outPath << "\n";
+        out << "rendered " << s.volumeDescription << " at " << s.width << "x" << s.height << " to "
+            << outPath << "\n";
         printStats(out, st);
         return kExitOk;
     }
@@ -121,7 +120,8 @@ struct VerifyCommand : Command {
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand(
-            "verify", "Render plain and leaped, compare pixel by pixel; exit 1 if any pixel differs");
+            "verify",
+            "Render plain and leaped, compare pixel by pixel; exit 1 if any pixel differs");
         scene.add(app);
         app->add_option("--mode", mode, "Leap mode to check against none: buffer or oracle")
             ->check(CLI::IsMember({"buffer", "oracle"}));
@@ -148,8 +148,8 @@ struct VerifyCommand : Command {
         out << "verify " << mode << " against none: " << v.differingPixels << " of " << v.pixels
             << " pixels differ";
         if (!v.pass()) {
-            out << ", largest difference " << v.maxDifference << ", first at (" << v.firstX
-                << ", " << v.firstY << "), PSNR " << v.psnr << " dB";
+            out << ", largest difference " << v.maxDifference << ", first at (" << v.firstX << ", "
+                << v.firstY << "), PSNR " << v.psnr << " dB";
         }
         out << "\n" << (v.pass() ? "PASS: bit-identical\n" : "FAIL: images differ\n");
         return v.pass() ? kExitOk : kExitVerifyFailed;
@@ -188,7 +188,8 @@ struct MakeColonCommand : Command {
         if (!spacing.empty()) p.spacing = {spacing[0], spacing[1], spacing[2]};
         const fs::path file(outPath);
         std::string ext = file.extension().string();
-        for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));  // as the loaders
+        // Case-insensitive, as the loaders.
+        for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
         if (ext != ".nrrd" && ext != ".nhdr" && ext != ".mhd" && ext != ".mha") {
             throw CLI::ValidationError("--out",
                                        "'" + outPath + "' must end in .nrrd, .nhdr, .mhd or .mha");
@@ -260,7 +261,8 @@ struct BenchCommand : Command {
         } else {
             cameras = defaultViews(scene, s, frames);
             if (scene.scene.empty()) {
-                views = "the built-in colon's default path (datasets/paths/colon-default.path.json)";
+                views =
+                    "the built-in colon's default path (datasets/paths/colon-default.path.json)";
             }
         }
         BenchOptions opt;
@@ -380,7 +382,8 @@ struct TradeoffCommand : Command {
         checkOutput(plotPath, true);
         const TradeoffOptions opt = options();
         const Scene s = scene.load(err);
-        const std::vector<TradeoffRow> rows = runTradeoff(s, defaultViews(scene, s, frames), opt, err);
+        const std::vector<TradeoffRow> rows =
+            runTradeoff(s, defaultViews(scene, s, frames), opt, err);
         printTradeoff(rows, out);
         OutputSet outputs;  // the CSV and the chart, all or nothing
         outputs.stage(csvPath).write(tradeoffCsv(rows));

@@ -1,15 +1,15 @@
 #include "app/plot.h"
 
-#include "renderer/image.h"
-
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
+
+#include "renderer/image.h"
 
 namespace leapscope {
 
@@ -34,9 +34,13 @@ void decades(double lo, double hi, int& a, int& b) {
 
 std::string decadeLabel(int e) {
     char s[32];
-    if (e >= 0 && e <= 4) std::snprintf(s, sizeof s, "%.0f", std::pow(10.0, e));
-    else if (e < 0 && e >= -3) std::snprintf(s, sizeof s, "%.*f", -e, std::pow(10.0, e));
-    else std::snprintf(s, sizeof s, "1e%d", e);
+    if (e >= 0 && e <= 4) {
+        std::snprintf(s, sizeof s, "%.0f", std::pow(10.0, e));
+    } else if (e < 0 && e >= -3) {
+        std::snprintf(s, sizeof s, "%.*f", -e, std::pow(10.0, e));
+    } else {
+        std::snprintf(s, sizeof s, "1e%d", e);
+    }
     return s;
 }
 
@@ -52,7 +56,7 @@ double roundStep(double raw) {
 // One axis: where a value goes (0 at the low end, 1 at the high end) and the grid lines.
 struct Axis {
     bool log = false;
-    double lo = 0.0, hi = 1.0;  // log: decade exponents; linear: values
+    double lo = 0.0, hi = 1.0;                          // log: decade exponents; linear: values
     std::vector<std::pair<double, std::string>> ticks;  // value, label
     double frac(double v) const { return ((log ? std::log10(v) : v) - lo) / (hi - lo); }
 };

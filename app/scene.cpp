@@ -1,23 +1,24 @@
 #include "app/scene.h"
 
+#include <algorithm>
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <new>
+#include <stdexcept>
+
 #include "datasets/colon_cache.h"
 #include "datasets/volume_io.h"
 #include "renderer/util/json_reader.h"
-
-#include <glm/geometric.hpp>
-
-#include <algorithm>
-#include <cmath>
-#include <new>
-#include <stdexcept>
 
 namespace leapscope {
 
 namespace {
 
 std::string colonCacheNote(const std::string& problem) {
-    return "the colon was generated in memory and will be generated again next time: the cache "
-           "could not be written (" + problem + "; set LEAPSCOPE_CACHE_DIR to a writable folder)";
+    const std::string note =
+        "the colon was generated in memory and will be generated again next time: the cache "
+        "could not be written (";
+    return note + problem + "; set LEAPSCOPE_CACHE_DIR to a writable folder)";
 }
 
 // Optional keys: the value when the object has the key, else the fallback.
@@ -63,9 +64,9 @@ void readVolumeFile(const JsonValue& v, const std::filesystem::path& sceneFile, 
     try {
         scene.volume = loadVolume(p);
     } catch (const std::bad_alloc&) {
-        throw;  // the command line's out-of-memory message
-    } catch (const std::exception& e) {  // VolumeFileError: "<volume file>: <problem>"
-        f.fail(e.what());
+        throw;  // for the command line's out-of-memory message
+    } catch (const std::exception& e) {
+        f.fail(e.what());  // VolumeFileError: "<volume file>: <problem>"
     }
     scene.volumeDescription = p.string();
 }
@@ -189,8 +190,7 @@ Camera readCamera(const JsonValue& r) {
         if (r.has("fov_deg")) r["fov_deg"].fail("only for a perspective camera");
         c.orthoHeightMm = r["height_mm"].number(1e-6, 1e9);
     } else {
-        r["projection"].fail("must be \"perspective\" or \"orthographic\", got \"" + proj +
-                             "\"");
+        r["projection"].fail("must be \"perspective\" or \"orthographic\", got \"" + proj + "\"");
     }
     c.eye = r["eye"].vec3();
     c.lookAt = r["look_at"].vec3();

@@ -16,23 +16,23 @@
 // folder. README.md lists every key.
 #pragma once
 
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "datasets/synthetic.h"
 #include "renderer/camera.h"
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
 #include "renderer/volume.h"
 
-#include <filesystem>
-#include <optional>
-#include <string>
-#include <vector>
-
 namespace leapscope {
 
 struct Scene {
     Volume volume;
-    std::string volumeDescription;   // file name or generator, for reports
-    std::optional<ColonTruth> truth; // the synthetic colon's ground truth, when that is the volume
+    std::string volumeDescription;    // file name or generator, for reports
+    std::optional<ColonTruth> truth;  // the synthetic colon's ground truth, when that is the volume
     TransferFunction tf;
     Camera camera;
     int width = 512, height = 512;

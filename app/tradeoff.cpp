@@ -1,14 +1,14 @@
 #include "app/tradeoff.h"
 
-#include "app/plot.h"
-#include "renderer/verify.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <ostream>
 #include <sstream>
+
+#include "app/plot.h"
+#include "renderer/verify.h"
 
 namespace leapscope {
 
@@ -32,7 +32,8 @@ std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camer
     const glm::dvec3 sp = scene.volume.spacing();
     const double voxel = std::min({sp.x, sp.y, sp.z});
     std::vector<TradeoffRow> rows;
-    const size_t total = o.sizes.size() * cameras.size() * (1 + o.stepsVoxels.size() * o.modes.size());
+    const size_t total =
+        o.sizes.size() * cameras.size() * (1 + o.stepsVoxels.size() * o.modes.size());
     size_t done = 0;
     for (int size : o.sizes) {
         std::vector<TradeoffRow> block;
@@ -63,8 +64,10 @@ std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camer
                 const RenderStats stats = render(scene.volume, scene.tf, cam, size, size, s, img);
                 r.meanMs += stats.totalMs / cameras.size();
                 rgbError(img, ref, sumSq[i], r.maxError);
-                if (r.mode == LeapMode::None) plain = img;
-                else if (!plain.pixels.empty()) r.diffPixelsVsNone += compareImages(img, plain).differingPixels;
+                if (r.mode == LeapMode::None)
+                    plain = img;
+                else if (!plain.pixels.empty())
+                    r.diffPixelsVsNone += compareImages(img, plain).differingPixels;
                 progress << "\rtradeoff: " << ++done << " of " << total << " renders" << std::flush;
             }
         }
@@ -82,7 +85,8 @@ std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camer
 
 std::string tradeoffCsv(const std::vector<TradeoffRow>& rows) {
     std::ostringstream o;
-    o << "width,height,step_voxels,step_mm,mode,mean_ms,rms,max_error,psnr_db,diff_pixels_vs_none\n";
+    o << "width,height,step_voxels,step_mm,mode,mean_ms,rms,max_error,psnr_db,diff_pixels_vs_"
+         "none\n";
     char line[256];
     for (const TradeoffRow& r : rows) {
         std::snprintf(line, sizeof line, "%d,%d,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.3f,%lld\n", r.size,
@@ -109,7 +113,8 @@ void printTradeoff(const std::vector<TradeoffRow>& rows, std::ostream& out) {
 void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, StagedFile& file,
                        const std::string& title) {
     std::vector<PlotSeries> series;
-    const glm::vec3 colours[] = {{0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}};
+    const glm::vec3 colours[] = {
+        {0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}};
     std::vector<int> sizes;
     for (const TradeoffRow& r : rows) {
         if (std::find(sizes.begin(), sizes.end(), r.size) == sizes.end()) sizes.push_back(r.size);

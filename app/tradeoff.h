@@ -4,11 +4,11 @@
 // plain images are identical at every step: leaping moves the curve left, never up.
 #pragma once
 
-#include "app/scene.h"
-
 #include <iosfwd>
 #include <string>
 #include <vector>
+
+#include "app/scene.h"
 
 namespace leapscope {
 
@@ -17,7 +17,7 @@ class StagedFile;
 struct TradeoffOptions {
     int frames = 4;
     std::vector<double> stepsVoxels{0.125, 0.25, 0.5, 1.0, 2.0};  // in voxels of the finest axis
-    std::vector<int> sizes{256, 512};                                // square images
+    std::vector<int> sizes{256, 512};                             // square images
     std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer};
     double referenceStepVoxels = 1.0 / 32.0;
 };
@@ -26,10 +26,10 @@ struct TradeoffRow {
     int size = 0;
     double stepVoxels = 0.0, stepMm = 0.0;
     LeapMode mode = LeapMode::None;
-    double meanMs = 0.0;       // mean timed frame
-    double rms = 0.0;          // RGB over black, against the reference, mean over frames
-    double maxError = 0.0;     // largest channel difference over all frames
-    double psnrDb = 0.0;       // from the mean squared error
+    double meanMs = 0.0;           // mean timed frame
+    double rms = 0.0;              // RGB over black, against the reference, mean over frames
+    double maxError = 0.0;         // largest channel difference over all frames
+    double psnrDb = 0.0;           // from the mean squared error
     int64_t diffPixelsVsNone = 0;  // leaped modes: pixels differing from plain at this step
 };
 

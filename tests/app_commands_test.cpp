@@ -1,23 +1,22 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
-#include "app/commands.h"
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
 #include "app/bench.h"
 #include "app/command_line.h"
+#include "app/commands.h"
 #include "app/fly/fly_command.h"
 #include "app/scene.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/util/file_error.h"
 #include "test_util.h"
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
-#include <sys/stat.h>
-
-#include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 
 namespace leapscope {
 namespace {
@@ -29,8 +28,8 @@ struct Result {
     std::string out, err;
 };
 
-// The executable's command line (main.cpp), with `window` as the fly command's runner (none:
-// built without the window).
+// The executable's command line (app/cmd/leapscope.cpp), with `window` as the fly command's runner
+// (none: built without the window).
 Result run(std::vector<std::string> args, FlyRunner window = {}) {
     CommandLine commandLine;
     commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
@@ -48,10 +47,11 @@ int hiddenFiles(const fs::path& dir) {
 }
 
 class Commands : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         dir_ = fs::path(::testing::TempDir()) /
-               ("leapscope_cmd_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+               ("leapscope_cmd_" +
+                std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
         fs::remove_all(dir_);
         fs::create_directories(dir_);
     }
@@ -63,7 +63,8 @@ protected:
     // A small, fast scene: a ball from the sphere generator.
     fs::path ballScene(const std::string& extra = "") {
         return write("ball.json", R"({
-  "volume": {"generator": "sphere", "dims": [24, 24, 24], "radius": 7)" + extra + R"(},
+  "volume": {"generator": "sphere", "dims": [24, 24, 24], "radius": 7)" +
+                                      extra + R"(},
   "transfer_function": {"points": [[0, 0, 0, 0, 0], [0.3, 0, 0, 0, 0], [1, 1, 0.8, 0.6, 0.9]]},
   "camera": {"eye": [11.5, 11.5, -20], "look_at": [11.5, 11.5, 11.5], "fov_deg": 50},
   "image": {"width": 48, "height": 40},
@@ -86,7 +87,8 @@ TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
     const Result unknown = run({"fly-to-the-moon"});
     EXPECT_EQ(unknown.code, kExitBadInput);
     EXPECT_NE(unknown.err.find("unknown command 'fly-to-the-moon' (the commands: fly, render"),
-              std::string::npos) << unknown.err;
+              std::string::npos)
+        << unknown.err;
     const Result r = run({"render", "--out", (dir_ / "x.png").string(), "--leap", "fast"});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("--leap"), std::string::npos) << r.err;
@@ -115,19 +117,22 @@ TEST_F(Commands, OptionsWithoutACommandGoToTheWindow) {
 
 TEST_F(Commands, RenderWritesTheImageAndStatistics) {
     const fs::path scene = ballScene();
-    const Result r = run({"render", "--scene", scene.string(), "--out", (dir_ / "ball.png").string(),
-                       "--stats", (dir_ / "ball.json.out").string()});
+    const Result r =
+        run({"render", "--scene", scene.string(), "--out", (dir_ / "ball.png").string(), "--stats",
+             (dir_ / "ball.json.out").string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_GT(fs::file_size(dir_ / "ball.png"), 100u);
     std::ifstream stats(dir_ / "ball.json.out");
-    const std::string text((std::istreambuf_iterator<char>(stats)), std::istreambuf_iterator<char>());
+    const std::string text((std::istreambuf_iterator<char>(stats)),
+                           std::istreambuf_iterator<char>());
     EXPECT_NE(text.find("\"samples_interpolated\""), std::string::npos);
     EXPECT_NE(text.find("\"leap\": \"buffer\""), std::string::npos);
     EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, VerifyPassesWithZeroDifferingPixels) {
-    const Result r = run({"verify", "--scene", ballScene().string(), "--diff", (dir_ / "diff.png").string()});
+    const Result r =
+        run({"verify", "--scene", ballScene().string(), "--diff", (dir_ / "diff.png").string()});
     EXPECT_EQ(r.code, kExitOk) << r.out << r.err;
     EXPECT_NE(r.out.find(" 0 of 1920 pixels differ"), std::string::npos) << r.out;
     EXPECT_TRUE(fs::exists(dir_ / "diff.png"));
@@ -148,7 +153,8 @@ TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
          "unknown key \"colour\" (expected one of: volume, transfer_function, camera, image, "
          "render)"},
         {"{" + volume + camera + "}", "missing key \"transfer_function\""},
-        {R"({"volume": {"seed": 1}, )" + tf + camera + "}", "volume: needs \"file\" or \"generator\""},
+        {R"({"volume": {"seed": 1}, )" + tf + camera + "}",
+         "volume: needs \"file\" or \"generator\""},
         {R"({"volume": {"generator": "sphere", "dims": [8, 8.5, 8]}, )" + tf + camera + "}",
          "volume.dims: must be 3 whole numbers from 1 to 65536"},
         {R"({"volume": {"generator": "colon", "seed": 4611686018427387905}, )" + tf + camera + "}",
@@ -158,8 +164,7 @@ TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
          "camera.eye[2]: must be a number"},
         {"{" + volume + tf + R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "fov_deg": 200}})",
          "camera.fov_deg: must be in [0.1, 179], got 200"},
-        {"{" + volume + tf +
-             R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "height_mm": 20}})",
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "height_mm": 20}})",
          "camera.height_mm: only for an orthographic camera"},
         {"{" + volume + tf +
              R"("camera": {"projection": "orthographic", "eye": [0,0,-5], "look_at": [0,0,0]}})",
@@ -188,7 +193,8 @@ TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
         EXPECT_FALSE(fs::exists(out));
     }
     // The volume's own message follows the key, naming the volume file.
-    const Result missing = run({"render", "--scene", (dir_ / "bad6.json").string(), "--out", out.string()});
+    const Result missing =
+        run({"render", "--scene", (dir_ / "bad6.json").string(), "--out", out.string()});
     EXPECT_NE(missing.err.find("volume.file: " + (dir_ / "missing.nrrd").string() + ": "),
               std::string::npos)
         << missing.err;
@@ -209,7 +215,8 @@ TEST_F(Commands, SceneErrorsAreFileErrors) {
 TEST_F(Commands, AFailedRenderLeavesAnExistingImageUntouched) {
     const fs::path out = write("keep.png", "precious");
     const fs::path scene = write("bad.json", R"({"volume": {"generator": "sphere"}})");
-    EXPECT_EQ(run({"render", "--scene", scene.string(), "--out", out.string()}).code, kExitBadInput);
+    EXPECT_EQ(run({"render", "--scene", scene.string(), "--out", out.string()}).code,
+              kExitBadInput);
     std::ifstream in(out);
     std::string text;
     in >> text;
@@ -219,7 +226,7 @@ TEST_F(Commands, AFailedRenderLeavesAnExistingImageUntouched) {
 TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
     const fs::path vol = dir_ / "small.nrrd";
     const Result r = run({"make-colon", "--out", vol.string(), "--seed", "3", "--dims", "64", "64",
-                       "48", "--spacing", "3", "3", "3"});
+                          "48", "--spacing", "3", "3", "3"});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_TRUE(fs::exists(dir_ / "small.truth.json"));
     // The written colon renders from a scene that names the file relative to itself.
@@ -236,15 +243,16 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
 
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     const fs::path json = dir_ / "bench.json", png = dir_ / "bench.png";
-    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat", "2",
-                          "--json", json.string(), "--plot", png.string()});
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat",
+                          "2", "--json", json.string(), "--plot", png.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("bit-identical"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("rendered 2 times per mode"), std::string::npos) << r.out;
     std::ifstream in(json);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    for (const char* key : {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
-                            "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
+    for (const char* key :
+         {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
+          "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     }
     // Every view's time, per mode, and the leap buffer's search per view.
@@ -258,7 +266,8 @@ TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     image.read(magic, 4);
     EXPECT_EQ(std::string(magic + 1, 3), "PNG");
     EXPECT_GT(fs::file_size(png), 1000u);
-    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code, kExitBadInput);
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code,
+              kExitBadInput);
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--repeat", "0"}).code, kExitBadInput);
 }
 
@@ -271,12 +280,13 @@ TEST_F(Commands, BenchPlaysARecordedPath) {
     c.eye = {11.5, 14.5, -18};
     appendPose(path, poseFromCamera(2.0, c));
     writeRecordedPath(path, dir_ / "p.json");
-    const Result r = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "p.json").string(),
-                          "--frames", "2", "--modes", "buffer"});
+    const Result r = run({"bench", "--scene", ballScene().string(), "--path",
+                          (dir_ / "p.json").string(), "--frames", "2", "--modes", "buffer"});
     EXPECT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("recorded path"), std::string::npos) << r.out;
     write("bad.path.json", "{\"format\": \"leapscope-path\", \"version\": 9, \"poses\": []}");
-    const Result bad = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
+    const Result bad = run(
+        {"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
     EXPECT_EQ(bad.code, kExitBadInput);
     EXPECT_NE(bad.err.find("bad.path.json"), std::string::npos) << bad.err;
 }
@@ -293,32 +303,46 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
     };
     const Case cases[] = {
         {{"bench", "--scene", scene, "--json", keep.string(), "--plot", missing + ".png"},
-         missing + ".png", "does not exist"},
-        {{"bench", "--scene", scene, "--json", keep.string(), "--plot", (dir_ / "b.nosuchformat").string()},
-         "b.nosuchformat", "no image writer"},
+         missing + ".png",
+         "does not exist"},
+        {{"bench", "--scene", scene, "--json", keep.string(), "--plot",
+          (dir_ / "b.nosuchformat").string()},
+         "b.nosuchformat",
+         "no image writer"},
         {{"bench", "--scene", scene, "--json", dir_.string()}, dir_.string(), "it is a folder"},
         {{"tradeoff", "--scene", scene, "--csv", keep.string(), "--plot", missing + ".png"},
-         missing + ".png", "does not exist"},
-        {{"render", "--scene", scene, "--out", missing + ".png"}, missing + ".png", "does not exist"},
-        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--stats", missing + ".json"},
-         missing + ".json", "does not exist"},
-        {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()}, "d.nosuchformat",
+         missing + ".png",
+         "does not exist"},
+        {{"render", "--scene", scene, "--out", missing + ".png"},
+         missing + ".png",
+         "does not exist"},
+        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--stats",
+          missing + ".json"},
+         missing + ".json",
+         "does not exist"},
+        {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()},
+         "d.nosuchformat",
          "no image writer"},
-        {{"centerline", "--scene", scene, "--out", missing + ".json"}, missing + ".json", "does not exist"},
+        {{"centerline", "--scene", scene, "--out", missing + ".json"},
+         missing + ".json",
+         "does not exist"},
         {{"make-path", "--out", missing + ".json"}, missing + ".json", "does not exist"},
         // A folder nobody may create files in (root neither): the second output fails its check,
         // so the first one (an existing file) is not replaced.
         {{"render", "--scene", scene, "--out", keepPng.string(), "--stats", "/proc/leapscope.json"},
-         "/proc/leapscope.json", "cannot write in folder '/proc'"},
+         "/proc/leapscope.json",
+         "cannot write in folder '/proc'"},
         {{"bench", "--scene", scene, "--json", keep.string(), "--plot", "/proc/leapscope.png"},
-         "/proc/leapscope.png", "cannot write in folder '/proc'"},
+         "/proc/leapscope.png",
+         "cannot write in folder '/proc'"},
     };
     for (const Case& c : cases) {
         const Result r = run(c.args);
         EXPECT_EQ(r.code, kExitBadInput) << c.args[0] << " " << c.file;
         EXPECT_NE(r.err.find(c.file), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
-        EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos) << "rendered before failing: " << r.err;
+        EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos)
+            << "rendered before failing: " << r.err;
         for (const fs::path& f : {keep, keepPng}) {
             std::ifstream in(f);
             std::string text;
@@ -392,9 +416,11 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     // The truth file's name is taken by a folder: nothing is generated, the volume kept.
     const fs::path vol = write("vol.nrrd", "precious");
     fs::create_directories(dir_ / "vol.truth.json");
-    Result r = run({"make-colon", "--out", vol.string(), "--dims", "64", "64", "48", "--spacing", "3", "3", "3"});
+    Result r = run({"make-colon", "--out", vol.string(), "--dims", "64", "64", "48", "--spacing",
+                    "3", "3", "3"});
     EXPECT_EQ(r.code, kExitBadInput);
-    EXPECT_NE(r.err.find("vol.truth.json: cannot write here: it is a folder"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("vol.truth.json: cannot write here: it is a folder"), std::string::npos)
+        << r.err;
     EXPECT_EQ(r.err.find("generating"), std::string::npos) << r.err;
     std::ifstream in(vol);
     std::string text;
@@ -402,10 +428,12 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     EXPECT_EQ(text, "precious");
     // A detached data file that belongs to another volume (scan.nhdr's scan.raw) is not replaced
     // by a save of scan.mhd.
-    write("scan.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: scan.raw\n\n");
+    write("scan.nhdr",
+          "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: "
+          "scan.raw\n\n");
     const fs::path raw = write("scan.raw", "12345678");
-    r = run({"make-colon", "--out", (dir_ / "scan.mhd").string(), "--raw", "--dims", "64", "64", "48",
-             "--spacing", "3", "3", "3"});
+    r = run({"make-colon", "--out", (dir_ / "scan.mhd").string(), "--raw", "--dims", "64", "64",
+             "48", "--spacing", "3", "3", "3"});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("scan.raw' exists already"), std::string::npos) << r.err;
     EXPECT_EQ(fs::file_size(raw), 8u);
@@ -414,25 +442,31 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
 
 // Names up to the file system's 255 bytes: the temporary files of the atomic saves must fit too.
 TEST_F(Commands, OutputsWithTheLongestNamesAreWritten) {
-    const fs::path png = dir_ / (std::string(251, 'a') + ".png"), json = dir_ / (std::string(250, 'b') + ".json");
+    const fs::path png = dir_ / (std::string(251, 'a') + ".png"),
+                   json = dir_ / (std::string(250, 'b') + ".json");
     const fs::path vol = dir_ / (std::string(244, 'c') + ".nhdr");  // and .truth.json beside it
-    EXPECT_EQ(run({"render", "--scene", ballScene().string(), "--out", png.string(), "--stats", json.string()}).code,
+    EXPECT_EQ(run({"render", "--scene", ballScene().string(), "--out", png.string(), "--stats",
+                   json.string()})
+                  .code,
               kExitOk);
     const Result r = run({"make-colon", "--out", vol.string(), "--raw", "--dims", "64", "64", "48",
                           "--spacing", "3", "3", "3"});
     EXPECT_EQ(r.code, kExitOk) << r.err;
-    for (const fs::path& f : {png, json, vol}) EXPECT_TRUE(fs::exists(f)) << f.filename().string().size();
+    for (const fs::path& f : {png, json, vol})
+        EXPECT_TRUE(fs::exists(f)) << f.filename().string().size();
     // One character more and the truth file's name is too long: refused before generating.
-    const Result longer = run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
+    const Result longer =
+        run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
     EXPECT_EQ(longer.code, kExitBadInput);
-    EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos) << longer.err;
+    EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos)
+        << longer.err;
     EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
     const std::string scene = ballScene().string(), out = (dir_ / "x.png").string();
     const std::vector<std::vector<std::string>> cases = {
-        {"render", "--scene", scene, "--out", out, "--step", "nan"},  // CLI11's checks pass NaN
+        {"render", "--scene", scene, "--out", out, "--step", "nan"},   // CLI11's checks pass NaN
         {"render", "--scene", scene, "--out", out, "--step", "1e-7"},  // a render of days
         {"render", "--scene", scene, "--out", out, "--step", "1e5"},
         {"tradeoff", "--scene", scene, "--steps", "1e-300"},
@@ -456,7 +490,8 @@ TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
 TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
     // A number beyond double, a pipe nobody writes to (would block), a transfer function too wide
     // for the classified table's float range.
-    const fs::path huge = write("huge.json", R"({"volume": {"generator": "sphere"}, "image": {"width": 1e400}})");
+    const fs::path huge =
+        write("huge.json", R"({"volume": {"generator": "sphere"}, "image": {"width": 1e400}})");
     const fs::path fifo = dir_ / "fifo.json";
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const fs::path wide = ballScene();
@@ -475,7 +510,8 @@ TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
         {dir_ / "wide.json", "within +-1e30"},
     };
     for (const auto& [file, expect] : cases) {
-        const Result r = run({"render", "--scene", file.string(), "--out", (dir_ / "x.png").string()});
+        const Result r =
+            run({"render", "--scene", file.string(), "--out", (dir_ / "x.png").string()});
         EXPECT_EQ(r.code, kExitBadInput) << file;
         EXPECT_NE(r.err.find(file.filename().string()), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
@@ -505,16 +541,20 @@ TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
     EXPECT_EQ(rows, 4);  // 2 steps x 2 modes
     EXPECT_LT(rmsFine, rmsCoarse) << "a finer step must be closer to the reference";
     EXPECT_GT(fs::file_size(png), 1000u);
-    EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code, kExitBadInput);
+    EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code,
+              kExitBadInput);
 }
 
 TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {
     const fs::path vol = dir_ / "c.nrrd";
     ASSERT_EQ(run({"make-colon", "--out", vol.string(), "--dims", "128", "128", "96", "--spacing",
-                   "2.8", "2.8", "2.8"}).code, kExitOk);
+                   "2.8", "2.8", "2.8"})
+                  .code,
+              kExitOk);
     const fs::path scene = write("c.json", R"({"volume": {"file": "c.nrrd"},
         "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
-    const Result r = run({"centerline", "--scene", scene.string(), "--out", (dir_ / "line.json").string()});
+    const Result r =
+        run({"centerline", "--scene", scene.string(), "--out", (dir_ / "line.json").string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("points"), std::string::npos);
     EXPECT_TRUE(fs::exists(dir_ / "line.json"));
@@ -526,15 +566,18 @@ TEST_F(Commands, CenterlineOfAVolumeWithoutALumenIsRefused) {
     std::string voxels(5 * 5 * 5 * 2, '\0');  // i16, 0 HU
     const int16_t air = -1000;
     std::memcpy(&voxels[(2 * 25 + 2 * 5 + 2) * 2], &air, 2);
-    write("dot.nrrd", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 5 5\nendian: little\n"
-                      "encoding: raw\n\n" + voxels);
+    write("dot.nrrd",
+          "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 5 5\nendian: little\n"
+          "encoding: raw\n\n" +
+              voxels);
     const fs::path scene = write("dot.json", R"({"volume": {"file": "dot.nrrd"},
         "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
     const fs::path line = dir_ / "line.json";
     const Result r = run({"centerline", "--scene", scene.string(), "--out", line.string()});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("dot.nrrd: the largest enclosed air region is shorter than a voxel"),
-              std::string::npos) << r.err;
+              std::string::npos)
+        << r.err;
     EXPECT_FALSE(fs::exists(line));
 }
 
@@ -555,16 +598,17 @@ namespace {
 TEST(DefaultPath, ShippedFileMatchesTheBuiltInColon) {
     // The shipped path is made by `leapscope make-path` from the built-in colon; if the colon
     // generator changes, this fails until the file is made again.
-    const std::filesystem::path shipped =
-        std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." / ".." / "datasets" / "paths" /
-        "colon-default.path.json";
+    const std::filesystem::path shipped = std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." /
+                                          ".." / "datasets" / "paths" / "colon-default.path.json";
     const RecordedPath file = readRecordedPath(shipped);
-    const RecordedPath made = defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
+    const RecordedPath made =
+        defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
     ASSERT_EQ(file.poses.size(), made.poses.size());
     for (size_t i = 0; i < file.poses.size(); ++i) {
         // JSON keeps 17 significant digits; 1e-9 mm and 1e-12 leave room for the last one.
         EXPECT_NEAR(file.poses[i].t, made.poses[i].t, 1e-12);
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(file.poses[i].position[a], made.poses[i].position[a], 1e-9);
+        for (int a = 0; a < 3; ++a)
+            EXPECT_NEAR(file.poses[i].position[a], made.poses[i].position[a], 1e-9);
         EXPECT_NEAR(file.poses[i].fovDeg, made.poses[i].fovDeg, 1e-12);
     }
 }

@@ -13,8 +13,8 @@
 #include "app/fly/keys.h"
 #include "app/fly/numbered_file.h"
 #include "app/fly/render_worker.h"
-#include "tests/fly/screenshot_check.h"
 #include "datasets/synthetic.h"
+#include "tests/fly/screenshot_check.h"
 
 namespace leapscope {
 namespace {
@@ -305,7 +305,8 @@ TEST(FlyCommand, HandsTheOptionsAndTheSceneToTheWindow) {
         scene = o.loadScene(e);  // the window loads the scene once it has a display
         return kExitVerifyFailed;
     };
-    const fs::path dir = fs::temp_directory_path() / ("leapscope-fly-cmd-" + std::to_string(::getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("leapscope-fly-cmd-" + std::to_string(::getpid()));
     fs::create_directories(dir);
     const fs::path file = dir / "ball.json";
     std::ofstream(file) << R"({"volume": {"generator": "sphere", "dims": [16, 16, 16]},

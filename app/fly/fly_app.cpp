@@ -153,11 +153,11 @@ class FlyWindow {
 
     HeldKeys heldKeys() const {
         HeldKeys h;
-        const std::pair<int, Key> map[] = {{GLFW_KEY_W, Key::W},       {GLFW_KEY_S, Key::S},
-                                           {GLFW_KEY_A, Key::A},       {GLFW_KEY_D, Key::D},
-                                           {GLFW_KEY_Q, Key::Q},       {GLFW_KEY_E, Key::E},
-                                           {GLFW_KEY_UP, Key::Up},     {GLFW_KEY_DOWN, Key::Down},
-                                           {GLFW_KEY_LEFT, Key::Left}, {GLFW_KEY_RIGHT, Key::Right}};
+        const std::pair<int, Key> map[] = {
+            {GLFW_KEY_W, Key::W},        {GLFW_KEY_S, Key::S},       {GLFW_KEY_A, Key::A},
+            {GLFW_KEY_D, Key::D},        {GLFW_KEY_Q, Key::Q},       {GLFW_KEY_E, Key::E},
+            {GLFW_KEY_UP, Key::Up},      {GLFW_KEY_DOWN, Key::Down}, {GLFW_KEY_LEFT, Key::Left},
+            {GLFW_KEY_RIGHT, Key::Right}};
         for (const auto& [g, k] : map) h.set(k, glfwGetKey(window_, g) == GLFW_PRESS);
         return h;
     }
@@ -220,7 +220,9 @@ class FrameTexture {
         glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, f.width, f.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
                      f.rgba.data());
     }
-    ImTextureID imguiId() const { return reinterpret_cast<ImTextureID>(static_cast<intptr_t>(id_)); }
+    ImTextureID imguiId() const {
+        return reinterpret_cast<ImTextureID>(static_cast<intptr_t>(id_));
+    }
 
   private:
     GLuint id_ = 0;
@@ -431,8 +433,16 @@ class FlyLoop {
     FlyLoop(const FlyOptions& opt, const Scene& scene, FlyNavigation& nav, FlyState& state,
             FlyWindow& window, Gui& gui, FrameTexture& texture, std::ostream& out,
             std::ostream& err)
-        : opt_(opt), batch_(opt.frames > 0), nav_(nav), s_(state), window_(window), gui_(gui),
-          texture_(texture), out_(out), err_(err), worker_(scene.volume) {
+        : opt_(opt),
+          batch_(opt.frames > 0),
+          nav_(nav),
+          s_(state),
+          window_(window),
+          gui_(gui),
+          texture_(texture),
+          out_(out),
+          err_(err),
+          worker_(scene.volume) {
         glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
     }
 
@@ -540,12 +550,11 @@ class FlyLoop {
     uint64_t submitWhenChanged(const Camera& camera, const Camera& before, int fbw, int fbh,
                                bool edited) {
         const bool moving = !sameView(camera, before);
-        const bool changed = !submittedOnce_ || !sameView(camera, last_.camera) ||
-                             moving != last_.moving || fbw != last_.width ||
-                             fbh != last_.height || edited ||
-                             // A key that changed a setting (L, V) counts as an edit too.
-                             s_.view.render.leap != last_.settings.leap ||
-                             s_.view.verify != last_.verify;
+        const bool changed =
+            !submittedOnce_ || !sameView(camera, last_.camera) || moving != last_.moving ||
+            fbw != last_.width || fbh != last_.height || edited ||
+            // A key that changed a setting (L, V) counts as an edit too.
+            s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify;
         if (fbw <= 0 || fbh <= 0 || !changed) return 0;
         last_ = makeRequest(s_, camera, fbw, fbh, moving);
         submittedOnce_ = true;
@@ -554,10 +563,9 @@ class FlyLoop {
 
     // The newest finished frame, uploaded; in batch mode, the one just requested.
     void takeFrame(uint64_t submitted) {
-        const bool got =
-            batch_ && submitted
-                ? worker_.waitForFrame(submitted, incoming_, std::chrono::seconds(120))
-                : worker_.takeFrame(incoming_);
+        const bool got = batch_ && submitted
+                             ? worker_.waitForFrame(submitted, incoming_, std::chrono::seconds(120))
+                             : worker_.takeFrame(incoming_);
         if (!got) return;
         std::swap(shown_, incoming_);
         haveFrame_ = true;

@@ -104,8 +104,9 @@ std::string flyKeysFooter() {
         keys.resize(std::max<size_t>(keys.size() + 1, 22), ' ');
         text += "  " + keys + k.what + "\n";
     }
-    text += "Without a display the window cannot open (exit 2): use render, verify or bench, or\n"
-            "xvfb-run -a leapscope fly --frames 10 --screenshot shot.png for a headless check.";
+    text +=
+        "Without a display the window cannot open (exit 2): use render, verify or bench, or\n"
+        "xvfb-run -a leapscope fly --frames 10 --screenshot shot.png for a headless check.";
     return text;
 }
 

@@ -1,5 +1,9 @@
 // leapscope: the executable. With no arguments it opens the fly-through window; the headless
 // commands (render, verify, bench, ...) share everything below app/ with it.
+//
+// The one file that sees both app/ (the command line, the headless commands) and app/fly/ (the
+// fly command and the window): it sits above them, as pbrt's cmd/ does, so that app/ itself
+// never includes app/fly/.
 #include <iostream>
 #include <memory>
 #include <string>
