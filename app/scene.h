@@ -11,9 +11,15 @@
 //
 // What a scene leaves out costs nothing: shading is off unless asked for (no gradient work), an
 // orthographic camera takes the orthographic kernels. Unknown keys, wrong types and values out
-// of range are errors that name the file and the key (SceneError). A relative volume path is
-// relative to the scene file's folder. README.md lists every key.
+// of range are errors that name the file and the key path (FileError, from the one strict JSON
+// reader, renderer/util/json_reader.h). A relative volume path is relative to the scene file's
+// folder. README.md lists every key.
 #pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "datasets/synthetic.h"
 #include "renderer/camera.h"
@@ -21,23 +27,12 @@
 #include "renderer/transfer_function.h"
 #include "renderer/volume.h"
 
-#include <filesystem>
-#include <optional>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
 namespace leapscope {
-
-class SceneError : public std::runtime_error {
-public:
-    using std::runtime_error::runtime_error;
-};
 
 struct Scene {
     Volume volume;
-    std::string volumeDescription;   // file name or generator, for reports
-    std::optional<ColonTruth> truth; // the synthetic colon's ground truth, when that is the volume
+    std::string volumeDescription;    // file name or generator, for reports
+    std::optional<ColonTruth> truth;  // the synthetic colon's ground truth, when that is the volume
     TransferFunction tf;
     Camera camera;
     int width = 512, height = 512;
@@ -47,7 +42,8 @@ struct Scene {
     std::vector<std::string> notes;
 };
 
-// Reads and validates a scene file; generators run (and the colon is cached) as needed.
+// Reads and validates a scene file; generators run (and the colon is cached) as needed. Throws
+// FileError naming the scene file and the key.
 Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress = {});
 
 // The built-in scene: the synthetic colon at its default size, the colon preset, and a camera

@@ -1,20 +1,22 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
-#include "app/commands.h"
-#include "app/fly/fly_options.h"
-#include "app/bench.h"
-#include "app/scene.h"
-#include "navigation/default_path.h"
-#include "navigation/recorded_path.h"
-
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include <sys/stat.h>
 
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "app/bench.h"
+#include "app/command_line.h"
+#include "app/commands.h"
+#include "app/fly/fly_command.h"
+#include "app/scene.h"
+#include "navigation/default_path.h"
+#include "navigation/recorded_path.h"
+#include "renderer/util/file_error.h"
+#include "test_util.h"
 
 namespace leapscope {
 namespace {
@@ -26,17 +28,30 @@ struct Result {
     std::string out, err;
 };
 
-Result run(std::vector<std::string> args) {
+// The executable's command line (app/cmd/leapscope.cpp), with `window` as the fly command's runner
+// (none: built without the window).
+Result run(std::vector<std::string> args, FlyRunner window = {}) {
+    CommandLine commandLine;
+    commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
+    addHeadlessCommands(commandLine);
     std::ostringstream out, err;
-    const int code = runCommandLine(args, out, err);
+    const int code = commandLine.run(args, out, err);
     return {code, out.str(), err.str()};
 }
 
+// The hidden files in a folder: the atomic saves' temporary files start with a dot.
+int hiddenFiles(const fs::path& dir) {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir)) n += e.path().filename().string()[0] == '.';
+    return n;
+}
+
 class Commands : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         dir_ = fs::path(::testing::TempDir()) /
-               ("leapscope_cmd_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+               ("leapscope_cmd_" +
+                std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
         fs::remove_all(dir_);
         fs::create_directories(dir_);
     }
@@ -48,7 +63,8 @@ protected:
     // A small, fast scene: a ball from the sphere generator.
     fs::path ballScene(const std::string& extra = "") {
         return write("ball.json", R"({
-  "volume": {"generator": "sphere", "dims": [24, 24, 24], "radius": 7)" + extra + R"(},
+  "volume": {"generator": "sphere", "dims": [24, 24, 24], "radius": 7)" +
+                                      extra + R"(},
   "transfer_function": {"points": [[0, 0, 0, 0, 0], [0.3, 0, 0, 0, 0], [1, 1, 0.8, 0.6, 0.9]]},
   "camera": {"eye": [11.5, 11.5, -20], "look_at": [11.5, 11.5, 11.5], "fov_deg": 50},
   "image": {"width": 48, "height": 40},
@@ -71,7 +87,8 @@ TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
     const Result unknown = run({"fly-to-the-moon"});
     EXPECT_EQ(unknown.code, kExitBadInput);
     EXPECT_NE(unknown.err.find("unknown command 'fly-to-the-moon' (the commands: fly, render"),
-              std::string::npos) << unknown.err;
+              std::string::npos)
+        << unknown.err;
     const Result r = run({"render", "--out", (dir_ / "x.png").string(), "--leap", "fast"});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("--leap"), std::string::npos) << r.err;
@@ -79,17 +96,15 @@ TEST_F(Commands, UnknownCommandOrOptionIsBadUsage) {
 }
 
 TEST_F(Commands, OptionsWithoutACommandGoToTheWindow) {
-    static FlyOptions seen;
-    static int calls = 0;
-    const FlyRunner saved = flyRunner;
-    flyRunner = [](const FlyOptions& o, std::ostream&, std::ostream&) {
+    FlyOptions seen;
+    int calls = 0;
+    const FlyRunner window = [&](const FlyOptions& o, std::ostream&, std::ostream&) {
         seen = o;
         ++calls;
         return kExitOk;
     };
-    const Result r = run({"--size", "64x48", "--no-adaptive"});
-    const Result bad = run({"--size", "64by48"});
-    flyRunner = saved;
+    const Result r = run({"--size", "64x48", "--no-adaptive"}, window);
+    const Result bad = run({"--size", "64by48"}, window);
     EXPECT_EQ(r.code, kExitOk) << r.err;
     EXPECT_EQ(calls, 1);
     EXPECT_EQ(seen.width, 64);
@@ -102,68 +117,106 @@ TEST_F(Commands, OptionsWithoutACommandGoToTheWindow) {
 
 TEST_F(Commands, RenderWritesTheImageAndStatistics) {
     const fs::path scene = ballScene();
-    const Result r = run({"render", "--scene", scene.string(), "--out", (dir_ / "ball.png").string(),
-                       "--stats", (dir_ / "ball.json.out").string()});
+    const Result r =
+        run({"render", "--scene", scene.string(), "--out", (dir_ / "ball.png").string(), "--stats",
+             (dir_ / "ball.json.out").string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_GT(fs::file_size(dir_ / "ball.png"), 100u);
     std::ifstream stats(dir_ / "ball.json.out");
-    const std::string text((std::istreambuf_iterator<char>(stats)), std::istreambuf_iterator<char>());
+    const std::string text((std::istreambuf_iterator<char>(stats)),
+                           std::istreambuf_iterator<char>());
     EXPECT_NE(text.find("\"samples_interpolated\""), std::string::npos);
     EXPECT_NE(text.find("\"leap\": \"buffer\""), std::string::npos);
-    // No temporary files left behind.
-    int files = 0;
-    for (const auto& e : fs::directory_iterator(dir_)) files += e.path().filename().string()[0] == '.';
-    EXPECT_EQ(files, 0);
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, VerifyPassesWithZeroDifferingPixels) {
-    const Result r = run({"verify", "--scene", ballScene().string(), "--diff", (dir_ / "diff.png").string()});
+    const Result r =
+        run({"verify", "--scene", ballScene().string(), "--diff", (dir_ / "diff.png").string()});
     EXPECT_EQ(r.code, kExitOk) << r.out << r.err;
     EXPECT_NE(r.out.find(" 0 of 1920 pixels differ"), std::string::npos) << r.out;
     EXPECT_TRUE(fs::exists(dir_ / "diff.png"));
     EXPECT_EQ(run({"verify", "--scene", ballScene().string(), "--mode", "oracle"}).code, kExitOk);
 }
 
+// Every message is "FILE: WHERE: problem", WHERE the key path (none for the file as a whole).
 TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
     struct Case {
         std::string json, expect;
     };
+    const std::string volume = R"("volume": {"generator": "sphere"}, )";
+    const std::string tf = R"("transfer_function": {"preset": "colon"}, )";
+    const std::string camera = R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0]})";
     const std::vector<Case> cases = {
-        {"{", "not valid JSON"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "colour": 1})", "colour: unknown key"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,"x"], "look_at": [0,0,0]}})", "camera.eye"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0], "fov_deg": 200}})", "camera.fov_deg"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "neon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "transfer_function.preset"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"points": [[0, 0, 0, 0]]},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "transfer_function.points[0]"},
-        {R"({"volume": {"file": "missing.nrrd"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}})", "missing.nrrd"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,0], "look_at": [0,0,0]}})", "camera"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "render": {"leap": "fast"}})", "render.leap"},
-        {R"({"volume": {"generator": "sphere"}, "transfer_function": {"preset": "colon"},
-             "camera": {"eye": [0,0,-5], "look_at": [0,0,0]}, "image": {"width": 0}})", "image.width"},
+        {"{", "not valid JSON: "},
+        {"{" + volume + tf + camera + R"(, "colour": 1})",
+         "unknown key \"colour\" (expected one of: volume, transfer_function, camera, image, "
+         "render)"},
+        {"{" + volume + camera + "}", "missing key \"transfer_function\""},
+        {R"({"volume": {"seed": 1}, )" + tf + camera + "}",
+         "volume: needs \"file\" or \"generator\""},
+        {R"({"volume": {"generator": "sphere", "dims": [8, 8.5, 8]}, )" + tf + camera + "}",
+         "volume.dims: must be 3 whole numbers from 1 to 65536"},
+        {R"({"volume": {"generator": "colon", "seed": 4611686018427387905}, )" + tf + camera + "}",
+         "volume.seed: must be in [0, 4611686018427387904], got 4611686018427387905"},
+        {R"({"volume": {"file": "missing.nrrd"}, )" + tf + camera + "}", "volume.file: "},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,"x"], "look_at": [0,0,0]}})",
+         "camera.eye[2]: must be a number"},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "fov_deg": 200}})",
+         "camera.fov_deg: must be in [0.1, 179], got 200"},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,-5], "look_at": [0,0,0], "height_mm": 20}})",
+         "camera.height_mm: only for an orthographic camera"},
+        {"{" + volume + tf +
+             R"("camera": {"projection": "orthographic", "eye": [0,0,-5], "look_at": [0,0,0]}})",
+         "camera: missing key \"height_mm\""},
+        {"{" + volume + tf + R"("camera": {"eye": [0,0,0], "look_at": [0,0,0]}})", "camera: "},
+        {"{" + volume + R"("transfer_function": {"preset": "neon"}, )" + camera + "}",
+         "transfer_function.preset: "},
+        {"{" + volume + R"("transfer_function": {"points": [[0, 0, 0, 0]]}, )" + camera + "}",
+         "transfer_function.points[0]: must be [value, r, g, b, a]"},
+        {"{" + volume + R"("transfer_function": {"points": [[0, 0, 0, 0, "a"]]}, )" + camera + "}",
+         "transfer_function.points[0]: must be 5 numbers [value, r, g, b, a]"},
+        {"{" + volume + tf + camera + R"(, "render": {"leap": "fast"}})", "render.leap: "},
+        {"{" + volume + tf + camera + R"(, "render": {"shading": 1}})",
+         "render.shading: must be true or false"},
+        {"{" + volume + tf + camera + R"(, "image": {"width": 0}})",
+         "image.width: must be in [1, 16384], got 0"},
     };
     const fs::path out = dir_ / "never.png";
     for (size_t i = 0; i < cases.size(); ++i) {
         const fs::path scene = write("bad" + std::to_string(i) + ".json", cases[i].json);
         const Result r = run({"render", "--scene", scene.string(), "--out", out.string()});
         EXPECT_EQ(r.code, kExitBadInput) << cases[i].json;
-        EXPECT_NE(r.err.find(scene.filename().string()), std::string::npos) << r.err;
-        EXPECT_NE(r.err.find(cases[i].expect), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("leapscope: " + scene.string() + ": " + cases[i].expect),
+                  std::string::npos)
+            << r.err;
         EXPECT_FALSE(fs::exists(out));
+    }
+    // The volume's own message follows the key, naming the volume file.
+    const Result missing =
+        run({"render", "--scene", (dir_ / "bad6.json").string(), "--out", out.string()});
+    EXPECT_NE(missing.err.find("volume.file: " + (dir_ / "missing.nrrd").string() + ": "),
+              std::string::npos)
+        << missing.err;
+}
+
+// loadScene throws the one reader's FileError, naming the scene file.
+TEST_F(Commands, SceneErrorsAreFileErrors) {
+    const fs::path scene = write("bad.json", R"({"volume": {"generator": "sphere"}})");
+    try {
+        loadScene(scene);
+        FAIL() << "no error";
+    } catch (const FileError& e) {
+        EXPECT_EQ(e.file(), scene);
+        EXPECT_EQ(e.problem(), "missing key \"transfer_function\"");
     }
 }
 
 TEST_F(Commands, AFailedRenderLeavesAnExistingImageUntouched) {
     const fs::path out = write("keep.png", "precious");
     const fs::path scene = write("bad.json", R"({"volume": {"generator": "sphere"}})");
-    EXPECT_EQ(run({"render", "--scene", scene.string(), "--out", out.string()}).code, kExitBadInput);
+    EXPECT_EQ(run({"render", "--scene", scene.string(), "--out", out.string()}).code,
+              kExitBadInput);
     std::ifstream in(out);
     std::string text;
     in >> text;
@@ -173,7 +226,7 @@ TEST_F(Commands, AFailedRenderLeavesAnExistingImageUntouched) {
 TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
     const fs::path vol = dir_ / "small.nrrd";
     const Result r = run({"make-colon", "--out", vol.string(), "--seed", "3", "--dims", "64", "64",
-                       "48", "--spacing", "3", "3", "3"});
+                          "48", "--spacing", "3", "3", "3"});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_TRUE(fs::exists(dir_ / "small.truth.json"));
     // The written colon renders from a scene that names the file relative to itself.
@@ -190,15 +243,16 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
 
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     const fs::path json = dir_ / "bench.json", png = dir_ / "bench.png";
-    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat", "2",
-                          "--json", json.string(), "--plot", png.string()});
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat",
+                          "2", "--json", json.string(), "--plot", png.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("bit-identical"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("rendered 2 times per mode"), std::string::npos) << r.out;
     std::ifstream in(json);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    for (const char* key : {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
-                            "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
+    for (const char* key :
+         {"\"none\"", "\"buffer\"", "\"oracle\"", "\"oracle_saving_share\"",
+          "\"diff_pixels_total\": 0", "\"threads\"", "\"machine\"", "\"repeat\": 2"}) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     }
     // Every view's time, per mode, and the leap buffer's search per view.
@@ -212,7 +266,8 @@ TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     image.read(magic, 4);
     EXPECT_EQ(std::string(magic + 1, 3), "PNG");
     EXPECT_GT(fs::file_size(png), 1000u);
-    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code, kExitBadInput);
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--modes", "none,fast"}).code,
+              kExitBadInput);
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--repeat", "0"}).code, kExitBadInput);
 }
 
@@ -225,12 +280,13 @@ TEST_F(Commands, BenchPlaysARecordedPath) {
     c.eye = {11.5, 14.5, -18};
     appendPose(path, poseFromCamera(2.0, c));
     writeRecordedPath(path, dir_ / "p.json");
-    const Result r = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "p.json").string(),
-                          "--frames", "2", "--modes", "buffer"});
+    const Result r = run({"bench", "--scene", ballScene().string(), "--path",
+                          (dir_ / "p.json").string(), "--frames", "2", "--modes", "buffer"});
     EXPECT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("recorded path"), std::string::npos) << r.out;
     write("bad.path.json", "{\"format\": \"leapscope-path\", \"version\": 9, \"poses\": []}");
-    const Result bad = run({"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
+    const Result bad = run(
+        {"bench", "--scene", ballScene().string(), "--path", (dir_ / "bad.path.json").string()});
     EXPECT_EQ(bad.code, kExitBadInput);
     EXPECT_NE(bad.err.find("bad.path.json"), std::string::npos) << bad.err;
 }
@@ -247,32 +303,46 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
     };
     const Case cases[] = {
         {{"bench", "--scene", scene, "--json", keep.string(), "--plot", missing + ".png"},
-         missing + ".png", "does not exist"},
-        {{"bench", "--scene", scene, "--json", keep.string(), "--plot", (dir_ / "b.nosuchformat").string()},
-         "b.nosuchformat", "no image writer"},
+         missing + ".png",
+         "does not exist"},
+        {{"bench", "--scene", scene, "--json", keep.string(), "--plot",
+          (dir_ / "b.nosuchformat").string()},
+         "b.nosuchformat",
+         "no image writer"},
         {{"bench", "--scene", scene, "--json", dir_.string()}, dir_.string(), "it is a folder"},
         {{"tradeoff", "--scene", scene, "--csv", keep.string(), "--plot", missing + ".png"},
-         missing + ".png", "does not exist"},
-        {{"render", "--scene", scene, "--out", missing + ".png"}, missing + ".png", "does not exist"},
-        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--stats", missing + ".json"},
-         missing + ".json", "does not exist"},
-        {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()}, "d.nosuchformat",
+         missing + ".png",
+         "does not exist"},
+        {{"render", "--scene", scene, "--out", missing + ".png"},
+         missing + ".png",
+         "does not exist"},
+        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--stats",
+          missing + ".json"},
+         missing + ".json",
+         "does not exist"},
+        {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()},
+         "d.nosuchformat",
          "no image writer"},
-        {{"centerline", "--scene", scene, "--out", missing + ".json"}, missing + ".json", "does not exist"},
+        {{"centerline", "--scene", scene, "--out", missing + ".json"},
+         missing + ".json",
+         "does not exist"},
         {{"make-path", "--out", missing + ".json"}, missing + ".json", "does not exist"},
         // A folder nobody may create files in (root neither): the second output fails its check,
         // so the first one (an existing file) is not replaced.
         {{"render", "--scene", scene, "--out", keepPng.string(), "--stats", "/proc/leapscope.json"},
-         "/proc/leapscope.json", "cannot write in folder '/proc'"},
+         "/proc/leapscope.json",
+         "cannot write in folder '/proc'"},
         {{"bench", "--scene", scene, "--json", keep.string(), "--plot", "/proc/leapscope.png"},
-         "/proc/leapscope.png", "cannot write in folder '/proc'"},
+         "/proc/leapscope.png",
+         "cannot write in folder '/proc'"},
     };
     for (const Case& c : cases) {
         const Result r = run(c.args);
         EXPECT_EQ(r.code, kExitBadInput) << c.args[0] << " " << c.file;
         EXPECT_NE(r.err.find(c.file), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
-        EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos) << "rendered before failing: " << r.err;
+        EXPECT_EQ(r.err.find("frame 1 of"), std::string::npos)
+            << "rendered before failing: " << r.err;
         for (const fs::path& f : {keep, keepPng}) {
             std::ifstream in(f);
             std::string text;
@@ -283,13 +353,74 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
     EXPECT_FALSE(fs::exists(dir_ / "r.png"));
 }
 
+// A command's outputs are published together, once all are written: when the second fails while
+// it is written (a full disk, made with the file size limit), the first target keeps its old
+// content and no temporary file is left behind. The limit hits the larger output, so here the
+// second output is the larger: the statistics of a one-pixel image. (A failing image would not
+// do: OpenImageIO's PNG writer ignores a short write, so writeImage does not report it.)
+TEST_F(Commands, ARenderWhoseStatisticsCannotBeWrittenKeepsTheOldImage) {
+    const std::string scene = ballScene().string();
+    const auto render = [&](const fs::path& png, const fs::path& json) {
+        return run({"render", "--scene", scene, "--size", "1x1", "--out", png.string(), "--stats",
+                    json.string()});
+    };
+    // The outputs' sizes, from a run without a limit: the statistics are much the larger.
+    ASSERT_EQ(render(dir_ / "sized.png", dir_ / "sized.json").code, kExitOk);
+    const uintmax_t pngSize = fs::file_size(dir_ / "sized.png");
+    const uintmax_t jsonSize = fs::file_size(dir_ / "sized.json");
+    ASSERT_LT(2 * pngSize, jsonSize);
+    const fs::path png = write("old.png", "old png"), json = write("old.json", "old json");
+    Result r{};
+    {
+        const test::FileSizeLimit limit((pngSize + jsonSize) / 2);
+        r = render(png, json);
+    }
+    EXPECT_EQ(r.code, kExitBadInput) << r.out << r.err;
+    EXPECT_NE(r.err.find("leapscope: " + json.string() + ": cannot write"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(test::readFile(png), "old png") << "the first output was published alone";
+    EXPECT_EQ(test::readFile(json), "old json");
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
+// The same for make-colon's three files: a detached header's data file, the header, the truth.
+TEST_F(Commands, AColonWhoseTruthCannotBeWrittenKeepsTheOldVolume) {
+    // The smallest colon: 4 voxels a side, spaced for the generator's least extent (100 mm).
+    const auto makeColon = [&](const fs::path& header) {
+        return run({"make-colon", "--out", header.string(), "--dims", "4", "4", "4", "--spacing",
+                    "34", "34", "34"});
+    };
+    ASSERT_EQ(makeColon(dir_ / "sized.nhdr").code, kExitOk);
+    const uintmax_t headerSize = fs::file_size(dir_ / "sized.nhdr");
+    const uintmax_t dataSize = fs::file_size(dir_ / "sized.raw.gz");
+    const uintmax_t truthSize = fs::file_size(dir_ / "sized.truth.json");
+    const uintmax_t volumeSize = std::max(headerSize, dataSize);
+    ASSERT_LT(2 * volumeSize, truthSize);
+    const fs::path header = write("vol.nhdr", "old header"), data = write("vol.raw.gz", "old data");
+    const fs::path truth = write("vol.truth.json", "old truth");
+    Result r{};
+    {
+        const test::FileSizeLimit limit((volumeSize + truthSize) / 2);
+        r = makeColon(header);
+    }
+    EXPECT_EQ(r.code, kExitBadInput) << r.out << r.err;
+    EXPECT_NE(r.err.find("leapscope: " + truth.string() + ": cannot write"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(test::readFile(data), "old data");
+    EXPECT_EQ(test::readFile(header), "old header");
+    EXPECT_EQ(test::readFile(truth), "old truth");
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
 TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     // The truth file's name is taken by a folder: nothing is generated, the volume kept.
     const fs::path vol = write("vol.nrrd", "precious");
     fs::create_directories(dir_ / "vol.truth.json");
-    Result r = run({"make-colon", "--out", vol.string(), "--dims", "64", "64", "48", "--spacing", "3", "3", "3"});
+    Result r = run({"make-colon", "--out", vol.string(), "--dims", "64", "64", "48", "--spacing",
+                    "3", "3", "3"});
     EXPECT_EQ(r.code, kExitBadInput);
-    EXPECT_NE(r.err.find("vol.truth.json: cannot write here: it is a folder"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("vol.truth.json: cannot write here: it is a folder"), std::string::npos)
+        << r.err;
     EXPECT_EQ(r.err.find("generating"), std::string::npos) << r.err;
     std::ifstream in(vol);
     std::string text;
@@ -297,10 +428,12 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
     EXPECT_EQ(text, "precious");
     // A detached data file that belongs to another volume (scan.nhdr's scan.raw) is not replaced
     // by a save of scan.mhd.
-    write("scan.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: scan.raw\n\n");
+    write("scan.nhdr",
+          "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: "
+          "scan.raw\n\n");
     const fs::path raw = write("scan.raw", "12345678");
-    r = run({"make-colon", "--out", (dir_ / "scan.mhd").string(), "--raw", "--dims", "64", "64", "48",
-             "--spacing", "3", "3", "3"});
+    r = run({"make-colon", "--out", (dir_ / "scan.mhd").string(), "--raw", "--dims", "64", "64",
+             "48", "--spacing", "3", "3", "3"});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("scan.raw' exists already"), std::string::npos) << r.err;
     EXPECT_EQ(fs::file_size(raw), 8u);
@@ -309,27 +442,31 @@ TEST_F(Commands, MakeColonChecksEveryOutputBeforeGenerating) {
 
 // Names up to the file system's 255 bytes: the temporary files of the atomic saves must fit too.
 TEST_F(Commands, OutputsWithTheLongestNamesAreWritten) {
-    const fs::path png = dir_ / (std::string(251, 'a') + ".png"), json = dir_ / (std::string(250, 'b') + ".json");
+    const fs::path png = dir_ / (std::string(251, 'a') + ".png"),
+                   json = dir_ / (std::string(250, 'b') + ".json");
     const fs::path vol = dir_ / (std::string(244, 'c') + ".nhdr");  // and .truth.json beside it
-    EXPECT_EQ(run({"render", "--scene", ballScene().string(), "--out", png.string(), "--stats", json.string()}).code,
+    EXPECT_EQ(run({"render", "--scene", ballScene().string(), "--out", png.string(), "--stats",
+                   json.string()})
+                  .code,
               kExitOk);
     const Result r = run({"make-colon", "--out", vol.string(), "--raw", "--dims", "64", "64", "48",
                           "--spacing", "3", "3", "3"});
     EXPECT_EQ(r.code, kExitOk) << r.err;
-    for (const fs::path& f : {png, json, vol}) EXPECT_TRUE(fs::exists(f)) << f.filename().string().size();
+    for (const fs::path& f : {png, json, vol})
+        EXPECT_TRUE(fs::exists(f)) << f.filename().string().size();
     // One character more and the truth file's name is too long: refused before generating.
-    const Result longer = run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
+    const Result longer =
+        run({"make-colon", "--out", (dir_ / (std::string(245, 'd') + ".nhdr")).string()});
     EXPECT_EQ(longer.code, kExitBadInput);
-    EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos) << longer.err;
-    int hidden = 0;
-    for (const auto& e : fs::directory_iterator(dir_)) hidden += e.path().filename().string()[0] == '.';
-    EXPECT_EQ(hidden, 0) << "temporary files left behind";
+    EXPECT_NE(longer.err.find("the name is longer than 255 bytes"), std::string::npos)
+        << longer.err;
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
 TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
     const std::string scene = ballScene().string(), out = (dir_ / "x.png").string();
     const std::vector<std::vector<std::string>> cases = {
-        {"render", "--scene", scene, "--out", out, "--step", "nan"},  // CLI11's checks pass NaN
+        {"render", "--scene", scene, "--out", out, "--step", "nan"},   // CLI11's checks pass NaN
         {"render", "--scene", scene, "--out", out, "--step", "1e-7"},  // a render of days
         {"render", "--scene", scene, "--out", out, "--step", "1e5"},
         {"tradeoff", "--scene", scene, "--steps", "1e-300"},
@@ -353,7 +490,8 @@ TEST_F(Commands, OutOfRangeOptionValuesAreRefused) {
 TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
     // A number beyond double, a pipe nobody writes to (would block), a transfer function too wide
     // for the classified table's float range.
-    const fs::path huge = write("huge.json", R"({"volume": {"generator": "sphere"}, "image": {"width": 1e400}})");
+    const fs::path huge =
+        write("huge.json", R"({"volume": {"generator": "sphere"}, "image": {"width": 1e400}})");
     const fs::path fifo = dir_ / "fifo.json";
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const fs::path wide = ballScene();
@@ -372,7 +510,8 @@ TEST_F(Commands, SceneFilesThatAreNotPlainJsonNameTheFile) {
         {dir_ / "wide.json", "within +-1e30"},
     };
     for (const auto& [file, expect] : cases) {
-        const Result r = run({"render", "--scene", file.string(), "--out", (dir_ / "x.png").string()});
+        const Result r =
+            run({"render", "--scene", file.string(), "--out", (dir_ / "x.png").string()});
         EXPECT_EQ(r.code, kExitBadInput) << file;
         EXPECT_NE(r.err.find(file.filename().string()), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
@@ -402,16 +541,20 @@ TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
     EXPECT_EQ(rows, 4);  // 2 steps x 2 modes
     EXPECT_LT(rmsFine, rmsCoarse) << "a finer step must be closer to the reference";
     EXPECT_GT(fs::file_size(png), 1000u);
-    EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code, kExitBadInput);
+    EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code,
+              kExitBadInput);
 }
 
 TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {
     const fs::path vol = dir_ / "c.nrrd";
     ASSERT_EQ(run({"make-colon", "--out", vol.string(), "--dims", "128", "128", "96", "--spacing",
-                   "2.8", "2.8", "2.8"}).code, kExitOk);
+                   "2.8", "2.8", "2.8"})
+                  .code,
+              kExitOk);
     const fs::path scene = write("c.json", R"({"volume": {"file": "c.nrrd"},
         "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
-    const Result r = run({"centerline", "--scene", scene.string(), "--out", (dir_ / "line.json").string()});
+    const Result r =
+        run({"centerline", "--scene", scene.string(), "--out", (dir_ / "line.json").string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("points"), std::string::npos);
     EXPECT_TRUE(fs::exists(dir_ / "line.json"));
@@ -423,15 +566,18 @@ TEST_F(Commands, CenterlineOfAVolumeWithoutALumenIsRefused) {
     std::string voxels(5 * 5 * 5 * 2, '\0');  // i16, 0 HU
     const int16_t air = -1000;
     std::memcpy(&voxels[(2 * 25 + 2 * 5 + 2) * 2], &air, 2);
-    write("dot.nrrd", "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 5 5\nendian: little\n"
-                      "encoding: raw\n\n" + voxels);
+    write("dot.nrrd",
+          "NRRD0004\ntype: int16\ndimension: 3\nsizes: 5 5 5\nendian: little\n"
+          "encoding: raw\n\n" +
+              voxels);
     const fs::path scene = write("dot.json", R"({"volume": {"file": "dot.nrrd"},
         "transfer_function": {"preset": "colon"}, "camera": {"eye": [0, 0, -5], "look_at": [0, 0, 0]}})");
     const fs::path line = dir_ / "line.json";
     const Result r = run({"centerline", "--scene", scene.string(), "--out", line.string()});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_NE(r.err.find("dot.nrrd: the largest enclosed air region is shorter than a voxel"),
-              std::string::npos) << r.err;
+              std::string::npos)
+        << r.err;
     EXPECT_FALSE(fs::exists(line));
 }
 
@@ -452,16 +598,17 @@ namespace {
 TEST(DefaultPath, ShippedFileMatchesTheBuiltInColon) {
     // The shipped path is made by `leapscope make-path` from the built-in colon; if the colon
     // generator changes, this fails until the file is made again.
-    const std::filesystem::path shipped =
-        std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." / ".." / "datasets" / "paths" /
-        "colon-default.path.json";
+    const std::filesystem::path shipped = std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." /
+                                          ".." / "datasets" / "paths" / "colon-default.path.json";
     const RecordedPath file = readRecordedPath(shipped);
-    const RecordedPath made = defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
+    const RecordedPath made =
+        defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
     ASSERT_EQ(file.poses.size(), made.poses.size());
     for (size_t i = 0; i < file.poses.size(); ++i) {
         // JSON keeps 17 significant digits; 1e-9 mm and 1e-12 leave room for the last one.
         EXPECT_NEAR(file.poses[i].t, made.poses[i].t, 1e-12);
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(file.poses[i].position[a], made.poses[i].position[a], 1e-9);
+        for (int a = 0; a < 3; ++a)
+            EXPECT_NEAR(file.poses[i].position[a], made.poses[i].position[a], 1e-9);
         EXPECT_NEAR(file.poses[i].fovDeg, made.poses[i].fovDeg, 1e-12);
     }
 }
