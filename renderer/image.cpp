@@ -3,6 +3,7 @@
 #include "renderer/util/atomic_file.h"
 #include "renderer/util/file_error.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -21,6 +22,20 @@ auto createWriter(const std::filesystem::path& path) {
     return out;
 }
 
+// Throws unless `written` holds a whole image of the size written; `path` names the target.
+void checkReadsBack(const std::filesystem::path& written, const std::filesystem::path& path,
+                    int width, int height) {
+    auto in = OIIO::ImageInput::open(written.string());
+    if (!in) throw FileError(path, "cannot write image: the file written does not read back");
+    const OIIO::ImageSpec& spec = in->spec();
+    std::vector<unsigned char> pixels(size_t(spec.width) * spec.height * spec.nchannels);
+    if (spec.width != width || spec.height != height ||
+        !in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, pixels.data())) {
+        throw FileError(path, "cannot write image: the file written does not read back whole (" +
+                                  in->geterror() + ")");
+    }
+}
+
 }  // namespace
 
 void checkImageWriter(const std::filesystem::path& path) { createWriter(path); }
@@ -37,12 +52,27 @@ void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
                 static_cast<unsigned char>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
         }
     }
-    // The writer for the target's type, writing the temporary (whose name ends the same way).
+    // The writer for the target's type. OpenImageIO's writers do not all report a failed write
+    // (its PNG writer returns success for a file cut short by a full disk), so the file is
+    // encoded in memory and written by the staged file, whose writes report every failure.
     auto out = createWriter(path);
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    if (!out->open(file.temporary().string(), spec) ||
-        !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
-        throw FileError(path, "cannot write image: " + out->geterror());
+    if (out->supports("ioproxy")) {
+        std::vector<unsigned char> encoded;
+        OIIO::Filesystem::IOVecOutput memory(encoded);
+        if (!out->set_ioproxy(&memory) || !out->open(path.string(), spec) ||
+            !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
+            throw FileError(path, "cannot write image: " + out->geterror());
+        }
+        file.write(encoded.data(), encoded.size());
+    } else {
+        // A format written only to a named file: into the temporary (named with the same
+        // extension), then read back whole, which a file cut short fails.
+        if (!out->open(file.temporary().string(), spec) ||
+            !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
+            throw FileError(path, "cannot write image: " + out->geterror());
+        }
+        checkReadsBack(file.temporary(), path, image.width, image.height);
     }
     file.finish();
 }

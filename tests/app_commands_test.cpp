@@ -383,6 +383,32 @@ TEST_F(Commands, ARenderWhoseStatisticsCannotBeWrittenKeepsTheOldImage) {
     EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
+// bench writes a small JSON and a large chart: when the chart cannot be written (a full disk), the
+// JSON, written first, must not have replaced the old one either.
+TEST_F(Commands, ABenchWhosePlotCannotBeWrittenKeepsTheOldJson) {
+    const std::string scene = ballScene().string();
+    const auto bench = [&](const fs::path& json, const fs::path& png) {
+        return run({"bench", "--scene", scene, "--size", "16x16", "--frames", "1", "--repeat",
+                    "1", "--json", json.string(), "--plot", png.string()});
+    };
+    ASSERT_EQ(bench(dir_ / "sized.json", dir_ / "sized.png").code, kExitOk);
+    const uintmax_t jsonSize = fs::file_size(dir_ / "sized.json");
+    const uintmax_t pngSize = fs::file_size(dir_ / "sized.png");
+    ASSERT_LT(2 * jsonSize, pngSize);
+    const fs::path json = write("old.json", "old json"), png = write("old.png", "old png");
+    Result r{};
+    {
+        const test::FileSizeLimit limit((jsonSize + pngSize) / 2);
+        r = bench(json, png);
+    }
+    EXPECT_EQ(r.code, kExitBadInput) << r.out << r.err;
+    EXPECT_NE(r.err.find("leapscope: " + png.string() + ": cannot write"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(test::readFile(json), "old json") << "the first output was published alone";
+    EXPECT_EQ(test::readFile(png), "old png");
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
 // The same for make-colon's three files: a detached header's data file, the header, the truth.
 TEST_F(Commands, AColonWhoseTruthCannotBeWrittenKeepsTheOldVolume) {
     // The smallest colon: 4 voxels a side, spaced for the generator's least extent (100 mm).
