@@ -1,5 +1,10 @@
 #include "app/bench.h"
 
+#include "app/plot.h"
+#include "navigation/default_path.h"
+#include "renderer/verify.h"
+
+#include <nlohmann/json.hpp>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
 
@@ -8,15 +13,10 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <numeric>
 #include <ostream>
 #include <sstream>
 #include <thread>
-
-#include "app/plot.h"
-#include "navigation/default_path.h"
-#include "renderer/verify.h"
 
 namespace leapscope {
 

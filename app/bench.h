@@ -5,12 +5,12 @@
 // achieves, and the pixels that differ from plain ray casting in every frame (which must be 0).
 #pragma once
 
+#include "app/scene.h"
+#include "navigation/recorded_path.h"
+
 #include <iosfwd>
 #include <string>
 #include <vector>
-
-#include "app/scene.h"
-#include "navigation/recorded_path.h"
 
 namespace leapscope {
 

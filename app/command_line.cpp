@@ -1,8 +1,8 @@
 #include "app/command_line.h"
 
+#include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
-#include <CLI/CLI.hpp>
 #include <new>
 #include <ostream>
 #include <stdexcept>

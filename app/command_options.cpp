@@ -1,12 +1,12 @@
 #include "app/command_options.h"
 
+#include "renderer/image.h"
+#include "renderer/util/atomic_file.h"
+
 #include <algorithm>
 #include <cmath>
 #include <ostream>
 #include <sstream>
-
-#include "renderer/image.h"
-#include "renderer/util/atomic_file.h"
 
 namespace leapscope {
 

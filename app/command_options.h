@@ -2,13 +2,14 @@
 // scene options of every rendering command, progress on stderr, the up-front output checks.
 #pragma once
 
+#include "app/scene.h"
+#include "renderer/util/progress.h"
+
 #include <CLI/CLI.hpp>
+
 #include <iosfwd>
 #include <mutex>
 #include <string>
-
-#include "app/scene.h"
-#include "renderer/util/progress.h"
 
 namespace leapscope {
 

@@ -2,16 +2,6 @@
 // (help texts, defaults and validators as `leapscope COMMAND --help` shows them), and run().
 #include "app/commands.h"
 
-#include <algorithm>
-#include <cctype>
-#include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <nlohmann/json.hpp>
-#include <ostream>
-#include <sstream>
-#include <stdexcept>
-
 #include "app/bench.h"
 #include "app/command_options.h"
 #include "app/scene.h"
@@ -23,6 +13,17 @@
 #include "renderer/image.h"
 #include "renderer/util/atomic_file.h"
 #include "renderer/verify.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <ostream>
+#include <sstream>
+#include <stdexcept>
 
 namespace leapscope {
 

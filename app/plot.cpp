@@ -1,5 +1,7 @@
 #include "app/plot.h"
 
+#include "renderer/image.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
@@ -8,8 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
-
-#include "renderer/image.h"
 
 namespace leapscope {
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <glm/vec3.hpp>
+
 #include <string>
 #include <utility>
 #include <vector>

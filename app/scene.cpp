@@ -1,14 +1,15 @@
 #include "app/scene.h"
 
-#include <algorithm>
-#include <cmath>
-#include <glm/geometric.hpp>
-#include <new>
-#include <stdexcept>
-
 #include "datasets/colon_cache.h"
 #include "datasets/volume_io.h"
 #include "renderer/util/json_reader.h"
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <new>
+#include <stdexcept>
 
 namespace leapscope {
 

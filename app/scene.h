@@ -16,16 +16,16 @@
 // folder. README.md lists every key.
 #pragma once
 
-#include <filesystem>
-#include <optional>
-#include <string>
-#include <vector>
-
 #include "datasets/synthetic.h"
 #include "renderer/camera.h"
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
 #include "renderer/volume.h"
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace leapscope {
 

@@ -1,14 +1,14 @@
 #include "app/tradeoff.h"
 
+#include "app/plot.h"
+#include "renderer/verify.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <ostream>
 #include <sstream>
-
-#include "app/plot.h"
-#include "renderer/verify.h"
 
 namespace leapscope {
 

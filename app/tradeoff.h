@@ -4,11 +4,11 @@
 // plain images are identical at every step: leaping moves the curve left, never up.
 #pragma once
 
+#include "app/scene.h"
+
 #include <iosfwd>
 #include <string>
 #include <vector>
-
-#include "app/scene.h"
 
 namespace leapscope {
 

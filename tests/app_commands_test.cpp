@@ -1,13 +1,4 @@
 // The headless commands as a user runs them: exit codes, messages, files written or not.
-#include <gtest/gtest.h>
-#include <sys/stat.h>
-
-#include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <sstream>
-
 #include "app/bench.h"
 #include "app/command_line.h"
 #include "app/commands.h"
@@ -17,6 +8,16 @@
 #include "navigation/recorded_path.h"
 #include "renderer/util/file_error.h"
 #include "test_util.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/stat.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 namespace leapscope {
 namespace {
@@ -388,8 +389,8 @@ TEST_F(Commands, ARenderWhoseStatisticsCannotBeWrittenKeepsTheOldImage) {
 TEST_F(Commands, ABenchWhosePlotCannotBeWrittenKeepsTheOldJson) {
     const std::string scene = ballScene().string();
     const auto bench = [&](const fs::path& json, const fs::path& png) {
-        return run({"bench", "--scene", scene, "--size", "16x16", "--frames", "1", "--repeat",
-                    "1", "--json", json.string(), "--plot", png.string()});
+        return run({"bench", "--scene", scene, "--size", "16x16", "--frames", "1", "--repeat", "1",
+                    "--json", json.string(), "--plot", png.string()});
     };
     ASSERT_EQ(bench(dir_ / "sized.json", dir_ / "sized.png").code, kExitOk);
     const uintmax_t jsonSize = fs::file_size(dir_ / "sized.json");

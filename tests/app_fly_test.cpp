@@ -1,13 +1,5 @@
 // The fly-through window's parts that need no window: key mapping, numbered files, the render
 // worker, the screenshot rule and the `fly` command's behaviour without the window linked.
-#include <gtest/gtest.h>
-#include <unistd.h>
-
-#include <filesystem>
-#include <fstream>
-#include <set>
-#include <sstream>
-
 #include "app/command_line.h"
 #include "app/fly/fly_command.h"
 #include "app/fly/keys.h"
@@ -15,6 +7,15 @@
 #include "app/fly/render_worker.h"
 #include "datasets/synthetic.h"
 #include "tests/fly/screenshot_check.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
 
 namespace leapscope {
 namespace {

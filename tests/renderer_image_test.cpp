@@ -18,7 +18,8 @@ Image gradientImage(int w, int h) {
     Image img;
     img.resize(w, h);
     for (int y = 0; y < h; ++y) {
-        for (int x = 0; x < w; ++x) img.at(x, y) = glm::vec4(x / float(w), y / float(h), 0.5f, 1.0f);
+        for (int x = 0; x < w; ++x)
+            img.at(x, y) = glm::vec4(x / float(w), y / float(h), 0.5f, 1.0f);
     }
     return img;
 }

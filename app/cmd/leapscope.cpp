@@ -4,14 +4,14 @@
 // The one file that sees both app/ (the command line, the headless commands) and app/fly/ (the
 // fly command and the window): it sits above them, as pbrt's cmd/ does, so that app/ itself
 // never includes app/fly/.
+#include "app/command_line.h"
+#include "app/commands.h"
+#include "app/fly/fly_command.h"
+
 #include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include "app/command_line.h"
-#include "app/commands.h"
-#include "app/fly/fly_command.h"
 #ifdef LEAPSCOPE_HAVE_FLY
 #include "app/fly/fly_app.h"
 #endif

@@ -19,13 +19,14 @@
 #include <GL/gl.h>
 #include <GLFW/glfw3.h>
 #include <imgui.h>
+
 #include <imgui_impl_glfw.h>
-#include <imgui_impl_opengl3.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <imgui_impl_opengl3.h>
 #include <memory>
 #include <ostream>
 #include <sstream>

@@ -2,9 +2,9 @@
 // texture behind the overlay, rendering on the render worker's thread.
 #pragma once
 
-#include <iosfwd>
-
 #include "app/fly/fly_options.h"
+
+#include <iosfwd>
 
 namespace leapscope {
 

@@ -1,11 +1,11 @@
 #include "app/fly/fly_command.h"
 
-#include <algorithm>
-#include <ostream>
-
 #include "app/command_options.h"
 #include "app/fly/keys.h"
 #include "datasets/volume_io.h"
+
+#include <algorithm>
+#include <ostream>
 
 namespace leapscope {
 

@@ -2,10 +2,10 @@
 // options are parsed here, without a window; the window itself is the runner it is given.
 #pragma once
 
-#include <string>
-
 #include "app/command_line.h"
 #include "app/fly/fly_options.h"
+
+#include <string>
 
 namespace leapscope {
 

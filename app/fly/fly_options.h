@@ -3,11 +3,11 @@
 // the executable's runner is runFly (fly_app.h, in leapscope_fly, linked only into it).
 #pragma once
 
+#include "app/scene.h"
+
 #include <functional>
 #include <iosfwd>
 #include <string>
-
-#include "app/scene.h"
 
 namespace leapscope {
 

@@ -3,12 +3,12 @@
 // frame's held keys and mouse drag produce) is unit-tested without a window.
 #pragma once
 
+#include "navigation/flight.h"
+#include "renderer/raycaster.h"
+
 #include <array>
 #include <cstddef>
 #include <vector>
-
-#include "navigation/flight.h"
-#include "renderer/raycaster.h"
 
 namespace leapscope {
 

@@ -1,12 +1,12 @@
 #include "app/fly/navigation_setup.h"
 
-#include <cmath>
-#include <exception>
-#include <ostream>
-
 #include "navigation/centerline.h"
 #include "navigation/lumen.h"
 #include "navigation/recorded_path.h"
+
+#include <cmath>
+#include <exception>
+#include <ostream>
 
 namespace leapscope {
 

@@ -2,12 +2,12 @@
 // following the colon's truth centreline or one extracted from the volume.
 #pragma once
 
+#include "app/scene.h"
+#include "navigation/flight.h"
+
 #include <iosfwd>
 #include <memory>
 #include <string>
-
-#include "app/scene.h"
-#include "navigation/flight.h"
 
 namespace leapscope {
 

@@ -1,12 +1,12 @@
 #include "app/fly/overlay.h"
 
+#include "app/scene.h"
+
 #include <imgui.h>
 
 #include <cmath>
 #include <cstdio>
 #include <exception>
-
-#include "app/scene.h"
 
 namespace leapscope {
 

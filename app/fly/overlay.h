@@ -3,13 +3,13 @@
 // fly_app.cpp hands the copy to the render worker.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include "app/fly/keys.h"
 #include "app/fly/render_worker.h"
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
+
+#include <string>
+#include <vector>
 
 namespace leapscope {
 

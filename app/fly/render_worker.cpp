@@ -1,10 +1,10 @@
 #include "app/fly/render_worker.h"
 
+#include "renderer/verify.h"
+
 #include <algorithm>
 #include <cmath>
 #include <exception>
-
-#include "renderer/verify.h"
 
 namespace leapscope {
 

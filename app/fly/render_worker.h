@@ -17,6 +17,11 @@
 // keeps the total over every verification frame it rendered, even those the GUI never showed.
 #pragma once
 
+#include "renderer/camera.h"
+#include "renderer/raycaster.h"
+#include "renderer/transfer_function.h"
+#include "renderer/volume.h"
+
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -25,11 +30,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include "renderer/camera.h"
-#include "renderer/raycaster.h"
-#include "renderer/transfer_function.h"
-#include "renderer/volume.h"
 
 namespace leapscope {
 

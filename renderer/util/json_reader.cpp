@@ -169,7 +169,9 @@ JsonFile::JsonFile(fs::path file, uintmax_t maxBytes) : file_(std::move(file)) {
                 break;
             }
             case json::parse_event_t::object_end:
-            case json::parse_event_t::array_end: open.pop_back(); break;
+            case json::parse_event_t::array_end:
+                open.pop_back();
+                break;
             case json::parse_event_t::value:
                 if (!open.empty() && open.back().array) ++open.back().elements;
                 break;

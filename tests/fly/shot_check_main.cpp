@@ -1,11 +1,11 @@
 // leapscope_shot_check FILE.png: exit 0 when the fly-through screenshot shows the colon and the
 // overlay (screenshot_check.h), 1 with the reasons otherwise, 2 when the file cannot be read.
+#include "tests/fly/screenshot_check.h"
+
 #include <OpenImageIO/imageio.h>
 
 #include <iostream>
 #include <memory>
-
-#include "tests/fly/screenshot_check.h"
 
 int main(int argc, char** argv) {
     if (argc != 2) {
