@@ -20,7 +20,7 @@ option(LEAPSCOPE_NATIVE "Compile for the building machine's CPU (-march=native; 
 add_library(leapscope_options INTERFACE)
 target_compile_options(leapscope_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter -ffp-contract=off)
-# -march=native: the ray-packet width follows the instruction set (renderer/simd.h), and AVX2
+# -march=native: the ray-packet width follows the instruction set (renderer/detail/simd.h), and AVX2
 # doubles it. Images do not depend on it (every lane does the scalar arithmetic); the binary
 # then runs only on CPUs like the one that built it, so turn it off for builds to ship.
 if(LEAPSCOPE_NATIVE)

@@ -77,7 +77,7 @@ void printStats(std::ostream& out, const RenderStats& s) {
 // The views of bench and tradeoff when no path is given: with no scene, the built-in colon's
 // shipped path; else spread along the scene's centreline, or the scene's camera.
 std::vector<Camera> defaultViews(const SceneOptions& options, const Scene& s, int frames) {
-    return options.scene.empty() ? benchCameras(shippedColonPath(s.truth->centerlineMm), frames)
+    return options.scene.empty() ? benchCameras(shippedColonPath(s.truthCenterline()), frames)
                                  : benchCameras(s, frames);
 }
 
@@ -432,7 +432,7 @@ struct MakePathCommand : Command {
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(outPath, false);
         const Scene s = SceneOptions{}.load(err);
-        const RecordedPath path = defaultColonFlightPath(s.truth->centerlineMm);
+        const RecordedPath path = defaultColonFlightPath(s.truthCenterline());
         writeRecordedPath(path, outPath);
         out << "wrote " << outPath << ": " << path.poses.size() << " poses, "
             << path.durationSeconds() << " s through the built-in colon\n";

@@ -290,4 +290,11 @@ Scene defaultColonScene(const ProgressCallback& progress) {
     return s;
 }
 
+const std::vector<glm::dvec3>& Scene::truthCenterline() const {
+    if (!truth) {
+        throw std::invalid_argument(volumeDescription + " has no ground-truth centreline");
+    }
+    return truth->centerlineMm;
+}
+
 }  // namespace leapscope

@@ -40,6 +40,10 @@ struct Scene {
     // What the user should hear about the loading, e.g. that the colon cache could not be
     // written (so the next run generates the colon again).
     std::vector<std::string> notes;
+
+    // The generator's centreline, for the built-in colon's shipped path. Throws
+    // std::invalid_argument when the volume has no ground truth (it is not a generated colon).
+    const std::vector<glm::dvec3>& truthCenterline() const;
 };
 
 // Reads and validates a scene file; generators run (and the colon is cached) as needed. Throws

@@ -11,6 +11,8 @@
 #include "renderer/util/catmull_rom.h"
 
 #include <glm/common.hpp>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
 #include <atomic>
@@ -19,8 +21,6 @@
 #include <limits>
 #include <mutex>
 #include <numbers>
-#include <oneapi/tbb/blocked_range.h>
-#include <oneapi/tbb/parallel_for.h>
 #include <stdexcept>
 
 namespace leapscope {

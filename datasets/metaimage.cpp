@@ -129,12 +129,7 @@ Fields readFields(const fs::path& file, const HeaderText& h, LineCursor& cursor)
 }
 
 // The voxel grid: a 3-D image of one binary channel, its sizes and its element type.
-struct Grid {
-    glm::i64vec3 dims{0};
-    VoxelType type = VoxelType::U8;
-};
-
-Grid parseGrid(const fs::path& file, const Fields& fields) {
+VolumeGrid parseGrid(const fs::path& file, const Fields& fields) {
     if (const std::string* ot = fields.find("ObjectType"); ot && toLower(*ot) != "image") {
         fail(file, "ObjectType " + quoteForMessage(*ot) +
                        " is not supported (leapscope reads "
@@ -144,7 +139,7 @@ Grid parseGrid(const fs::path& file, const Fields& fields) {
     if (parseInt(file, "NDims", ndims) != 3) {
         fail(file, "NDims " + ndims + " is not supported (leapscope reads 3-D volumes)");
     }
-    Grid grid;
+    VolumeGrid grid;
     const std::string& dimText = fields.require(file, "DimSize");
     const auto dimWords = splitWords(dimText);
     if (dimWords.size() != 3) fail(file, "DimSize " + dimText + " needs 3 values");
@@ -273,7 +268,7 @@ Volume loadMetaImage(const fs::path& file) {
     const HeaderText h = readHeaderText(file);
     LineCursor cursor(h.text);
     const Fields fields = readFields(file, h, cursor);
-    const Grid grid = parseGrid(file, fields);
+    const VolumeGrid grid = parseGrid(file, fields);
     const Geometry g = parseGeometry(file, fields, grid.dims);
     const DataLayout layout = parseLayout(file, fields, cursor.offset());
     // Everything is checked; readVolumeData checks the bytes against the file, then allocates.

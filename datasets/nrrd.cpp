@@ -287,13 +287,8 @@ Fields readFields(const fs::path& file, const HeaderText& h, LineCursor& cursor)
 }
 
 // Element type, dimension and sizes.
-struct Grid {
-    glm::i64vec3 dims{0};
-    VoxelType type = VoxelType::U8;
-};
-
-Grid parseGrid(const fs::path& file, const Fields& fields) {
-    Grid grid;
+VolumeGrid parseGrid(const fs::path& file, const Fields& fields) {
+    VolumeGrid grid;
     grid.type = parseType(file, fields.require(file, "type", "type"));
     const std::string& dimension = fields.require(file, "dimension", "dimension");
     if (parseInt(file, "dimension", trim(dimension)) != 3) {
@@ -381,7 +376,7 @@ Volume loadNrrd(const fs::path& file) {
     const HeaderText h = readHeaderText(file);
     LineCursor cursor(h.text);
     const Fields fields = readFields(file, h, cursor);
-    const Grid grid = parseGrid(file, fields);
+    const VolumeGrid grid = parseGrid(file, fields);
     DataLayout layout;
     parseEncoding(file, fields, grid.type, layout);
     const Geometry g = parseGeometry(file, fields, grid.dims);

@@ -26,8 +26,9 @@
 // the header. The savers taking an OutputSet stage their files into it for the caller to publish
 // with the command's other outputs.
 //
-// Every failure throws FileError naming the file and the problem: VolumeFileError, when loading,
-// for a file that is not a volume leapscope can read.
+// Every failure throws FileError naming the file and the problem: VolumeFileError for what is
+// wrong with a volume file or its name (a header, data, a detached data file that must not be
+// replaced), plain FileError for what the file system refuses (a full disk, a missing folder).
 #pragma once
 
 #include "renderer/util/atomic_file.h"
@@ -40,7 +41,7 @@
 
 namespace leapscope {
 
-// What the volume loaders and writers throw; what() is "<file>: <problem>".
+// A volume file leapscope cannot read or must not write; what() is "<file>: <problem>".
 class VolumeFileError : public FileError {
   public:
     using FileError::FileError;

@@ -10,8 +10,7 @@ add_library(leapscope_navigation STATIC
   recorded_path.cpp
 )
 target_link_libraries(leapscope_navigation
-  PUBLIC leapscope_renderer
-  PRIVATE nlohmann_json::nlohmann_json)
+  PUBLIC leapscope_renderer)
 # The shipped default path (shippedColonPath) is read from the source tree.
 target_compile_definitions(leapscope_navigation PRIVATE
   LEAPSCOPE_DATA_DIR="${PROJECT_SOURCE_DIR}/datasets")

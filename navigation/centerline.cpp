@@ -5,7 +5,6 @@
 #include "renderer/util/json_reader.h"
 
 #include <glm/geometric.hpp>
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -294,8 +293,6 @@ PolylineDeviation deviationFromPolyline(const std::vector<glm::dvec3>& points,
 
 void writeCenterlineJson(const std::vector<glm::dvec3>& points, const std::filesystem::path& file) {
     if (points.size() < 2) throw FileError(file, "points_mm: a centreline needs at least 2 points");
-    // nlohmann's dump: the shortest text that reads back as the same double.
-    const auto number = [](double v) { return nlohmann::json(v).dump(); };
     std::string text = "{\n  \"points_mm\": [\n";
     for (size_t i = 0; i < points.size(); ++i) {
         const glm::dvec3& p = points[i];
@@ -303,7 +300,7 @@ void writeCenterlineJson(const std::vector<glm::dvec3>& points, const std::files
             throw FileError(
                 file, "points_mm[" + std::to_string(i) + "]: cannot write a non-finite point");
         }
-        text += "    [" + number(p.x) + ", " + number(p.y) + ", " + number(p.z) +
+        text += "    [" + jsonNumber(p.x) + ", " + jsonNumber(p.y) + ", " + jsonNumber(p.z) +
                 (i + 1 < points.size() ? "],\n" : "]\n");
     }
     text += "  ]\n}\n";

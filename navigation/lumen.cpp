@@ -1,9 +1,10 @@
 #include "navigation/lumen.h"
 
-#include <algorithm>
-#include <cmath>
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <type_traits>

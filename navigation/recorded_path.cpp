@@ -6,7 +6,6 @@
 #include "renderer/util/json_reader.h"
 
 #include <glm/geometric.hpp>
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -56,9 +55,6 @@ std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
 std::string poseKey(size_t i, const std::string& key) {
     return "poses[" + std::to_string(i) + "]." + key;
 }
-
-// The shortest text that reads back as the same double.
-std::string number(double v) { return nlohmann::json(v).dump(); }
 
 void checkFormat(const JsonValue& root) {
     root.expectKeys({"format", "version", "poses"});
@@ -169,10 +165,11 @@ void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& fi
             throw FileError(file, poseKey(i, problem->key) + ": cannot write: " + problem->message);
         }
         const glm::dquat& q = p.orientation;
-        text += "    {\"t\": " + number(p.t) + ", \"position\": [" + number(p.position.x) + ", " +
-                number(p.position.y) + ", " + number(p.position.z) + "], \"orientation\": [" +
-                number(q.w) + ", " + number(q.x) + ", " + number(q.y) + ", " + number(q.z) +
-                "], \"fov_deg\": " + number(p.fovDeg) +
+        text += "    {\"t\": " + jsonNumber(p.t) + ", \"position\": [" + jsonNumber(p.position.x) +
+                ", " + jsonNumber(p.position.y) + ", " + jsonNumber(p.position.z) +
+                "], \"orientation\": [" + jsonNumber(q.w) + ", " + jsonNumber(q.x) + ", " +
+                jsonNumber(q.y) + ", " + jsonNumber(q.z) +
+                "], \"fov_deg\": " + jsonNumber(p.fovDeg) +
                 (i + 1 < path.poses.size() ? "},\n" : "}\n");
     }
     text += "  ]\n}\n";

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace leapscope {
+namespace leapscope::detail {
 
 ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
     const auto& pts = tf.points();
@@ -47,4 +47,4 @@ ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
     for (int e = n - 1; e >= 0; --e) nextOpaque_[e] = rgba_[e].a > 0.0f ? e : nextOpaque_[e + 1];
 }
 
-}  // namespace leapscope
+}  // namespace leapscope::detail

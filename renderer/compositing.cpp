@@ -85,7 +85,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
     // opacity and colour while other lanes walk on through transparent samples, until every
     // active lane has one waiting or kShadeWait steps have passed; then one shadePacket() serves
     // them all. Leap rays start at different depths, so visible samples rarely line up on
-    // their own (shaded lane steps per shaded sample on the default path: 1.37 -> 1.12).
+    // their own (docs/performance.md: shaded lane steps per shaded sample fall by a fifth).
     constexpr int kShadeWait = 2;
     Vi pend = splat(0);
     V3 pp{splat(0.0f), splat(0.0f), splat(0.0f)}, pcol = pp;

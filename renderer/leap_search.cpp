@@ -42,12 +42,12 @@ void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d,
     hi[2] = vol.cellOfPacket(2, p.z + delta.z, frac);
 }
 
-// A detector's (or block ray's) empty-space search, points (3) and (7) of the proof. Tests samples
-// [j0, min(j1, jLimit)) with boxes dilated by bias + slope * t, where [j0, j1) is the ray inside
-// the grown box, and returns the first index whose own box is not empty. Samples outside the
-// grown box count as proved (an adjacent ray is then outside the volume), but only up to
-// jLimit, the depth to which the dilation and the grown box are valid: the count never
-// exceeds jLimit.
+// A detector's (or block ray's) empty-space search, points (3) and (7) of the proof. Tests
+// samples [j0, min(j1, jLimit)) with boxes dilated by bias + slope * t, where [j0, j1) is the ray
+// inside the grown box, and returns the first index whose own box is not empty. Samples outside
+// the grown box count as proved (an adjacent ray is then outside the volume), but only up to
+// jLimit, the depth to which the dilation and the grown box are valid: the count never exceeds
+// jLimit.
 //
 // A sample whose box lies inside the last box proved empty needs no test (those are found
 // kLanes samples at a time, each box computed as boxAt() computes it). With a look-ahead
@@ -158,7 +158,7 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
     // Refills the lanes whose bit is set in `free`: those that take a ray start with no box
     // proved, the others go idle. (Lanes are visited by their bits, not by a loop over all
     // lanes with a test each: the finished lanes are unpredictable, and those branches
-    // mispredicted. Measured: search 8% faster.)
+    // mispredicted; docs/performance.md has the measurement.)
     auto refill = [&](unsigned free) {
         unsigned loaded = 0;
         for (unsigned m = free; m != 0; m &= m - 1) {
@@ -552,7 +552,6 @@ void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const
     const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
     scratch.blockStart.resize(size_t(bw) * bh);  // traceBlock() writes every block, on or off
     scratch.blockCount.resize(size_t(bw) * bh);
-    scratch.detectorCount.resize(size_t(w) * h);
     for (int n = 0; n < kBlockLevels; ++n) {
         const int size = kBlock << n;
         if (setup.blockLevel[n].on) {

@@ -108,8 +108,8 @@ class Volume {
     int64_t sanitize();
     int64_t sanitizedVoxels() const { return sanitized_; }
 
-    // World-space (mm) bounds of the voxels' extent: origin - spacing/2 .. origin +
-    // (n-1/2)*spacing.
+    // World-space (mm) bounds of the voxels' extent:
+    // origin - spacing / 2 .. origin + (n - 1/2) * spacing.
     glm::dvec3 boundsMinMm() const { return origin_ - 0.5 * spacing_; }
     glm::dvec3 boundsMaxMm() const { return origin_ + (glm::dvec3(dims_) - 0.5) * spacing_; }
 

@@ -4,11 +4,11 @@
 #include "navigation/distance_field.h"
 
 #include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
 
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <oneapi/tbb/global_control.h>
 #include <vector>
 
 namespace leapscope {

@@ -11,6 +11,8 @@
 namespace leapscope {
 namespace {
 
+using namespace detail;  // the sampler and its packet kernels are the renderer's internals
+
 Volume randomVolume(glm::i64vec3 dims, uint64_t seed) {
     Volume v(VoxelType::F32, dims);
     test::Rng rng(seed);

@@ -12,6 +12,9 @@
 namespace leapscope {
 namespace {
 
+using detail::ClassifiedTable;  // the renderer's internals
+using detail::VolumeView;
+
 TEST(TransferFunction, EvaluatesPiecewiseLinearAndClampsBeyondTheEnds) {
     const TransferFunction tf({{0, {0, 0, 0, 0}}, {10, {1, 0.5f, 0, 1}}});
     EXPECT_EQ(tf.evaluate(-5), glm::vec4(0.0f));

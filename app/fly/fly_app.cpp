@@ -19,14 +19,13 @@
 #include <GL/gl.h>
 #include <GLFW/glfw3.h>
 #include <imgui.h>
-
 #include <imgui_impl_glfw.h>
+#include <imgui_impl_opengl3.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <imgui_impl_opengl3.h>
 #include <memory>
 #include <ostream>
 #include <sstream>
@@ -421,7 +420,7 @@ FlyState startState(const FlyOptions& opt, const Scene& scene, const FlyNavigati
         s.havePlayPath = true;
     } else if (opt.builtInColon) {
         // F6 plays the shipped path until one is recorded.
-        s.playPath = shippedColonPath(scene.truth->centerlineMm);
+        s.playPath = shippedColonPath(scene.truthCenterline());
         s.havePlayPath = true;
     }
     return s;
@@ -610,7 +609,15 @@ class FlyLoop {
         try {
             const fs::path p = batchShot ? fs::path(opt_.screenshot)
                                          : reserveNumberedFile(".", "leapscope-shot", ".png");
-            writeImage(readBackBuffer(fbw, fbh), p);
+            try {
+                writeImage(readBackBuffer(fbw, fbh), p);
+            } catch (...) {
+                // A reserved number's empty placeholder goes again; --screenshot's file was
+                // never touched.
+                std::error_code ec;
+                if (!batchShot) fs::remove(p, ec);
+                throw;
+            }
             say(s_, out_, "saved " + p.string());
         } catch (const std::exception& e) {
             say(s_, err_, std::string("screenshot not saved: ") + e.what(), true);

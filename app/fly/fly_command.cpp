@@ -85,11 +85,16 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     f.screenshot = screenshot;
     f.verify = verify;
     f.adaptive = !noAdaptive;
-    f.loadScene = [this](std::ostream& e) { return load(e); };  // called during runner()
+    // The scene's choices by value: the window may load the scene whenever it is ready.
+    f.loadScene = [scene = scene, volume = volume, step = step, shading = shading,
+                   leap = leap](std::ostream& e) {
+        return loadFlyScene(scene, volume, step, shading, leap, e);
+    };
     return runner(f, out, err);
 }
 
-Scene FlyCommand::load(std::ostream& err) const {
+Scene loadFlyScene(const std::string& scene, const std::string& volume, double step,
+                   const std::string& shading, const std::string& leap, std::ostream& err) {
     Scene s = volume.empty() ? loadSceneOrColon(scene, err) : bareVolumeScene(volume);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";

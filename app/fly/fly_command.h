@@ -22,10 +22,12 @@ struct FlyCommand : Command {
     CLI::App* add(CLI::App& root) override;
     int run(std::ostream& out, std::ostream& err) override;
     int threads() const override { return threadCount; }
-
-  private:
-    Scene load(std::ostream& err) const;
 };
+
+// The scene `fly` flies: a scene file, a bare volume (with the colon preset), or the built-in
+// colon, with the options that override it.
+Scene loadFlyScene(const std::string& scene, const std::string& volume, double step,
+                   const std::string& shading, const std::string& leap, std::ostream& err);
 
 // The `fly --help` footer: every key of the window (keys.h) and the headless alternatives.
 std::string flyKeysFooter();

@@ -49,6 +49,12 @@ double parseDouble(const fs::path& file, std::string_view what, std::string_view
 std::vector<double> parseDoubles(const fs::path& file, std::string_view what, std::string_view text,
                                  size_t n);
 
+// What a header says of the voxel grid: its sizes and the voxel type.
+struct VolumeGrid {
+    glm::i64vec3 dims{0};
+    VoxelType type = VoxelType::U8;
+};
+
 // Positive sizes and their byte count with overflow checks.
 void checkSizes(const fs::path& file, std::string_view what, const glm::i64vec3& dims);
 uint64_t checkedByteCount(const fs::path& file, const glm::i64vec3& dims, VoxelType type);

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace leapscope {
+namespace leapscope::detail {
 
 // Entry e holds the step-corrected RGBA at value lo + e / scale.
 class ClassifiedTable {
@@ -135,4 +135,4 @@ class ClassifiedTable {
     int lastSegment_ = 0;
 };
 
-}  // namespace leapscope
+}  // namespace leapscope::detail

@@ -80,8 +80,8 @@ class ScratchLease {
 };
 
 // Phase 1 of a leap-buffer frame: every detector pixel's count, in scratch.lb (where the fill
-// spreads it) and scratch.detectorCount (where its own ray starts). scratch.lb must be sized to
-// the image. Adds the block rays, detector rays and their tests to `st`. Instantiated for every
+// spreads it) and scratch.detectorCount (where its own ray starts), both sized to the image
+// by the caller. Adds the block rays, detector rays and their tests to `st`. Instantiated for every
 // voxel type and both projections (leap_search.cpp).
 template <typename T, Projection P>
 void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,

@@ -21,7 +21,7 @@
 #include <emmintrin.h>
 #endif
 
-namespace leapscope {
+namespace leapscope::detail {
 
 // Inclusive cell-index box.
 struct CellBox {
@@ -59,9 +59,9 @@ struct RangeAccumulator {
 
 // Whether the packet kernels' sample and gradient loads (two 16-bit voxels per lane and row)
 // use AVX2 gathers by default, or eight scalar loads. Same values either way; the speed depends
-// on the processor. On this project's AMD EPYC (Zen 5) scalar loads made the cast about 5%
-// faster (in-process A/B on the default colon path); on an Intel Xeon an earlier measurement
-// found gathers faster. Box ranges and transfer-function lookups gather on both.
+// on the processor: on the AMD EPYC (Zen 5) of docs/performance.md scalar loads make the cast
+// faster, on an Intel Xeon gathers measured faster. Box ranges and transfer-function lookups
+// gather on both.
 inline bool pairGathersByDefault() {
 #if defined(__x86_64__) || defined(__i386__)
     static const bool intel = __builtin_cpu_is("intel");
@@ -468,9 +468,9 @@ class VolumeView {
 #if defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__BMI2__)
     // smallBoxRangePacket() with AVX-512: each row of every lane's box (2 or 3 voxels from lo) in
     // one 64-bit gather of four voxels instead of two 32-bit gathers of two, and 16-bit min and
-    // max with the words past the row's end masked out (in-process A/B on the default colon
-    // path: 7% less search time on a Zen 5 EPYC). Declines (returns false) when a lane's last
-    // row would read past the array's end.
+    // max with the words past the row's end masked out (less search time on the Zen 5 EPYC of
+    // docs/performance.md). Declines (returns false) when a lane's last row would read past the
+    // array's end.
     bool quadBoxRange(const simd::Vi lo[3], const simd::Vi v1[3], const simd::Vi ys[3],
                       const simd::Vi zs[3], simd::Vf& mn, simd::Vf& mx) const {
         using namespace simd;
@@ -635,4 +635,4 @@ class VolumeView {
     glm::ivec3 maxCell_;
 };
 
-}  // namespace leapscope
+}  // namespace leapscope::detail

@@ -1,12 +1,12 @@
 // Float and int vectors for the ray-packet kernels (GCC/Clang vector extensions).
 //
 // The packet kernels (sampler.h samplePacket / centralDifferencePacket / smallBoxRangePacket,
-// transfer_function.h placePacket / rangeIsEmptyPacket, raycaster.cpp march / detectLanes) run
-// kLanes rays side by side, one per lane. Every lane computes exactly the operations, in exactly
-// the order, of the scalar code it mirrors: the vector operators below are IEEE per lane, the
-// project builds with -ffp-contract=off (no fused multiply-add), and there is no reduction
-// across lanes. So a lane's result is bit-identical to the scalar result and does not depend on
-// which rays share its packet; the sampler and transfer-function tests check it.
+// classified_table.h placePacket / rangeIsEmptyPacket, compositing.cpp march, leap_search.cpp
+// detectLanes) run kLanes rays side by side, one per lane. Every lane computes exactly the
+// operations, in exactly the order, of the scalar code it mirrors: the vector operators below are
+// IEEE per lane, the project builds with -ffp-contract=off (no fused multiply-add), and there is no
+// reduction across lanes. So a lane's result is bit-identical to the scalar result and does not
+// depend on which rays share its packet; the sampler and transfer-function tests check it.
 //
 // The extensions compile to AVX2 or SSE2 on x86-64 (elsewhere to what the target offers, with
 // plain loops for the mask helpers; only x86-64 is built and tested here). The width is fixed at

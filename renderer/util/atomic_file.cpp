@@ -69,7 +69,8 @@ void checkWritable(const fs::path& target) {
 
 StagedFile::StagedFile(fs::path target, const std::string& suffix)
     : target_(std::move(target)), temp_(temporaryBeside(target_, suffix)) {
-    fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    // 0666 less the umask, the mode any newly created file gets.
+    fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd_ < 0) {
         throw FileError(target_, "cannot create a temporary file beside it: " + errnoText(errno));
     }
@@ -140,13 +141,19 @@ void OutputSet::publish() {
             throw FileError(f->target(), "cannot replace it: it is a folder");
         }
     }
-    // Should a rename still fail, the files this set created anew are removed again, so that
-    // no part of the set (a volume's data file without its header) is left on its own.
+    // Should a rename (or the flush of the folder after it) still fail, the files this set
+    // created anew are removed again, so that no part of the set (a volume's data file without
+    // its header) is left on its own.
     std::vector<fs::path> created;
     try {
         for (auto& f : files_) {
             const bool existed = fs::exists(fs::symlink_status(f->target(), ec));
-            f->publish();
+            try {
+                f->publish();
+            } catch (...) {
+                if (f->published() && !existed) created.push_back(f->target());
+                throw;
+            }
             if (!existed) created.push_back(f->target());
         }
     } catch (...) {

@@ -42,7 +42,6 @@ void JsonValue::failAt(const std::string& where, std::string_view problem) const
 
 void JsonValue::fail(std::string_view problem) const { failAt(where_, problem); }
 
-bool JsonValue::isObject() const { return j_->is_object(); }
 bool JsonValue::isArray() const { return j_->is_array(); }
 bool JsonValue::isNumber() const { return j_->is_number(); }
 bool JsonValue::isString() const { return j_->is_string(); }
@@ -198,6 +197,8 @@ JsonFile::JsonFile(fs::path file, uintmax_t maxBytes) : file_(std::move(file)) {
 }
 
 JsonFile::~JsonFile() = default;
+
+std::string jsonNumber(double v) { return json(v).dump(); }
 
 JsonValue JsonFile::root() const { return JsonValue(*doc_, file_, ""); }
 

@@ -38,7 +38,6 @@ class JsonValue {
     // Throws FileError "FILE: WHERE: problem" ("FILE: problem" at the root).
     [[noreturn]] void fail(std::string_view problem) const;
 
-    bool isObject() const;
     bool isArray() const;
     bool isNumber() const;
     bool isString() const;
@@ -74,6 +73,10 @@ class JsonValue {
     const std::filesystem::path* file_;
     std::string where_;
 };
+
+// How the JSON files leapscope writes spell a number: the shortest text that reads back as the
+// same double ("0.35", "1.0", "1e-07").
+std::string jsonNumber(double v);
 
 class JsonFile {
   public:
