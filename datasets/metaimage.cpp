@@ -162,15 +162,9 @@ VolumeGrid parseGrid(const fs::path& file, const Fields& fields) {
     return grid;
 }
 
-struct Geometry {
-    glm::dvec3 spacing{1.0};
-    glm::dvec3 origin{0.0};
-    glm::bvec3 flip{false};
-};
-
 // Spacing, origin and reversed axes. TransformMatrix may only flip axes: Volume is axis-aligned.
-Geometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i64vec3& dims) {
-    Geometry g;
+VolumeGeometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i64vec3& dims) {
+    VolumeGeometry g;
     // ElementSize (a voxel's extent) stands in for a missing ElementSpacing; with both, the
     // spacing is the spacing (they differ legitimately when voxels leave gaps).
     const char* spacingKey = "ElementSpacing";
@@ -269,7 +263,7 @@ Volume loadMetaImage(const fs::path& file) {
     LineCursor cursor(h.text);
     const Fields fields = readFields(file, h, cursor);
     const VolumeGrid grid = parseGrid(file, fields);
-    const Geometry g = parseGeometry(file, fields, grid.dims);
+    const VolumeGeometry g = parseGeometry(file, fields, grid.dims);
     const DataLayout layout = parseLayout(file, fields, cursor.offset());
     // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
     Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);

@@ -171,15 +171,9 @@ uint64_t skipLines(const fs::path& header, const fs::path& file, uint64_t offset
     return offset;
 }
 
-struct Geometry {
-    glm::dvec3 spacing{1.0};
-    glm::dvec3 origin{0.0};
-    glm::bvec3 flip{false};
-};
-
 // Spacing and origin from "spacings" or "space directions", "space origin" or "axis mins".
-Geometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i64vec3& dims) {
-    Geometry g;
+VolumeGeometry parseGeometry(const fs::path& file, const Fields& fields, const glm::i64vec3& dims) {
+    VolumeGeometry g;
     const std::string* spacings = fields.find("spacings");
     const std::string* directions = fields.find("spacedirections");
     if (spacings && directions) {
@@ -379,7 +373,7 @@ Volume loadNrrd(const fs::path& file) {
     const VolumeGrid grid = parseGrid(file, fields);
     DataLayout layout;
     parseEncoding(file, fields, grid.type, layout);
-    const Geometry g = parseGeometry(file, fields, grid.dims);
+    const VolumeGeometry g = parseGeometry(file, fields, grid.dims);
     locateData(file, fields, cursor.offset(), layout);
     // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
     Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);

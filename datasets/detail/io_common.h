@@ -55,6 +55,14 @@ struct VolumeGrid {
     VoxelType type = VoxelType::U8;
 };
 
+// Where a header puts the voxels in the world: spacing and origin (mm), and the axes whose
+// direction points backwards (flipAxes() reverses them on load).
+struct VolumeGeometry {
+    glm::dvec3 spacing{1.0};
+    glm::dvec3 origin{0.0};
+    glm::bvec3 flip{false};
+};
+
 // Positive sizes and their byte count with overflow checks.
 void checkSizes(const fs::path& file, std::string_view what, const glm::i64vec3& dims);
 uint64_t checkedByteCount(const fs::path& file, const glm::i64vec3& dims, VoxelType type);
