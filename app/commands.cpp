@@ -6,6 +6,7 @@
 #include "app/command_options.h"
 #include "app/scene.h"
 #include "app/tradeoff.h"
+#include "datasets/colon_cache.h"
 #include "datasets/volume_io.h"
 #include "navigation/centerline.h"
 #include "navigation/default_path.h"
@@ -31,11 +32,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-// An image output of a command, staged with the target's extension (the writer's format).
-StagedFile& stageImage(OutputSet& outputs, const std::string& path) {
-    return outputs.stage(path, fs::path(path).extension().string());
-}
 
 json statsJson(const RenderStats& s, const Scene& scene) {
     json j;
@@ -197,8 +193,7 @@ struct MakeColonCommand : Command {
         }
         VolumeSaveOptions opt;
         opt.compress = gzip;
-        fs::path truth = file;
-        truth.replace_extension(".truth.json");
+        const fs::path truth = colonTruthPath(file);
         checkOutput(outPath, false);
         checkOutput(truth.string(), false);
         checkVolumeSave(file, opt);

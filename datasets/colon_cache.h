@@ -18,7 +18,7 @@ namespace leapscope {
 // Throws std::runtime_error when none of the environment variables is set.
 std::filesystem::path colonCacheDir();
 std::string colonCacheName(const ColonParams& params);
-// NAME.truth.json beside NAME.nrrd.
+// NAME.truth.json beside a colon's volume file NAME.nrrd (or .nhdr, .mhd, .mha).
 std::filesystem::path colonTruthPath(const std::filesystem::path& nrrd);
 
 // The cached NRRD's path, generating and saving the colon first when it is not cached yet.

@@ -275,7 +275,6 @@ void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveO
                    OutputSet& outputs) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
     const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
-    const bool detached = !dataFile.empty();
     const glm::i64vec3 n = volume.dims();
     const glm::dvec3 s = volume.spacing();
     const glm::dvec3 o = volume.origin();
@@ -293,19 +292,10 @@ void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveO
               std::to_string(n.z) + "\n";
     header += std::string("ElementType = ") + elementTypeName(volume.type()) + "\n";
 
-    const Stream stream = options.compress ? Stream::Zlib : Stream::Raw;
-    if (detached) {
-        checkVolumeSave(file, options);
-        // The data first: published in staging order, a header never names missing data.
-        writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
-                        options.compressionLevel);
-        outputs.stage(file).write(header + "ElementDataFile = " + dataFile.filename().string() +
-                                  "\n");
-        return;
-    }
-    StagedFile& out = outputs.stage(file);
-    out.write(header + "ElementDataFile = LOCAL\n");
-    writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
+    header += "ElementDataFile = " +
+              (dataFile.empty() ? std::string("LOCAL") : dataFile.filename().string()) + "\n";
+    stageVolume(outputs, volume, file, dataFile, header,
+                options.compress ? Stream::Zlib : Stream::Raw, options);
 }
 
 void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {

@@ -391,7 +391,6 @@ void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOption
               OutputSet& outputs) {
     if (volume.voxelCount() <= 0) fail(file, "cannot save an empty volume");
     const fs::path dataFile = detachedDataFile(file, options);  // empty: attached
-    const bool detached = !dataFile.empty();
     const glm::i64vec3 n = volume.dims();
     const glm::dvec3 s = volume.spacing();
     const glm::dvec3 o = volume.origin();
@@ -410,19 +409,9 @@ void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOption
     header += options.compress ? "encoding: gzip\n" : "encoding: raw\n";
     header += "space origin: (" + f(o.x) + "," + f(o.y) + "," + f(o.z) + ")\n";
 
-    const Stream stream = options.compress ? Stream::Gzip : Stream::Raw;
-    if (detached) {
-        checkVolumeSave(file, options);
-        header += "data file: " + dataFile.filename().string() + "\n";
-        // The data first: published in staging order, a header never names missing data.
-        writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
-                        options.compressionLevel);
-        outputs.stage(file).write(header);
-        return;
-    }
-    StagedFile& out = outputs.stage(file);
-    out.write(header + "\n");
-    writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
+    header += dataFile.empty() ? "\n" : "data file: " + dataFile.filename().string() + "\n";
+    stageVolume(outputs, volume, file, dataFile, header,
+                options.compress ? Stream::Gzip : Stream::Raw, options);
 }
 
 void saveNrrd(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options) {

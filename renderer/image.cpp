@@ -77,10 +77,14 @@ void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
     file.finish();
 }
 
+StagedFile& stageImage(OutputSet& outputs, const std::filesystem::path& path) {
+    return outputs.stage(path, path.extension().string());
+}
+
 void writeImage(const Image& image, const std::filesystem::path& path, glm::vec3 background) {
-    StagedFile file(path, path.extension().string());
-    writeImage(image, file, background);
-    file.publish();
+    OutputSet outputs;
+    writeImage(image, stageImage(outputs, path), background);
+    outputs.publish();
 }
 
 }  // namespace leapscope

@@ -10,6 +10,7 @@
 
 namespace leapscope {
 
+class OutputSet;
 class StagedFile;
 
 struct Image {
@@ -30,9 +31,13 @@ struct Image {
 // Throws FileError naming the file on failure.
 void writeImage(const Image& image, const std::filesystem::path& path,
                 glm::vec3 background = glm::vec3(0.0f));
-// The same into a staged output (stage it with the target's extension as suffix), which the
-// caller publishes, for commands whose outputs are published together.
+// The same into a staged output (stageImage()), which the caller publishes with a command's other
+// outputs.
 void writeImage(const Image& image, StagedFile& out, glm::vec3 background = glm::vec3(0.0f));
+
+// An image output staged in `outputs`, its temporary named with the target's extension (a writer
+// that opens the file by name picks its format from it).
+StagedFile& stageImage(OutputSet& outputs, const std::filesystem::path& path);
 
 // Throws writeImage()'s FileError when no writer handles the path's extension, so commands that
 // work long before they write can fail first.

@@ -66,12 +66,7 @@ void expectSameVolume(const Volume& a, const Volume& b) {
     EXPECT_EQ(bytesOf(a), bytesOf(b)) << "voxel bytes differ";
 }
 
-// The files a save produced, hidden temporaries included.
-std::set<std::string> listing(const fs::path& dir) {
-    std::set<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
-    return names;
-}
+using test::listing;  // the files a save produced, hidden temporaries included
 
 // ---- Round trips -----------------------------------------------------------------------------
 

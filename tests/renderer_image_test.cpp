@@ -53,9 +53,7 @@ TEST(ImageWrite, AFullDiskFailsAndKeepsTheOldFile) {
         }
         EXPECT_EQ(test::readFile(p), "old") << ext;
     }
-    size_t files = 0;
-    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
-    EXPECT_EQ(files, std::size(kFormats)) << "temporary files left behind";
+    EXPECT_EQ(test::listing(dir).size(), std::size(kFormats)) << "temporary files left behind";
 }
 
 TEST(ImageWrite, RefusesWhatItCannotWrite) {

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -83,6 +84,15 @@ class FileSizeLimit {
     rlimit old_{};
     void (*oldHandler_)(int) = nullptr;
 };
+
+// The names in a folder, hidden temporaries included.
+inline std::set<std::string> listing(const std::filesystem::path& dir) {
+    std::set<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+        names.insert(e.path().filename().string());
+    }
+    return names;
+}
 
 // The whole content of a file ("" when it cannot be read).
 inline std::string readFile(const std::filesystem::path& path) {

@@ -11,15 +11,10 @@ namespace leapscope {
 namespace {
 
 namespace fs = std::filesystem;
+using test::listing;
 using test::readFile;
 using test::testDir;
 using test::writeFile;
-
-std::set<std::string> listing(const fs::path& dir) {
-    std::set<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
-    return names;
-}
 
 TEST(AtomicFile, WritesAndReplacesTheTarget) {
     const fs::path dir = testDir();

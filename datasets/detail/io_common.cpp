@@ -468,4 +468,19 @@ void writeVolumeData(StagedFile& out, const Volume& volume, ByteOrder order, Str
     } while (done < bytes);
 }
 
+void stageVolume(OutputSet& outputs, const Volume& volume, const fs::path& file,
+                 const fs::path& dataFile, const std::string& header, Stream stream,
+                 const VolumeSaveOptions& options) {
+    if (!dataFile.empty()) {
+        checkVolumeSave(file, options);
+        writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
+                        options.compressionLevel);
+        outputs.stage(file).write(header);
+        return;
+    }
+    StagedFile& out = outputs.stage(file);
+    out.write(header);
+    writeVolumeData(out, volume, options.byteOrder, stream, options.compressionLevel);
+}
+
 }  // namespace leapscope::detail

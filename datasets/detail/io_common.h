@@ -124,4 +124,12 @@ enum class Stream { Raw, Zlib, Gzip };
 void writeVolumeData(StagedFile& out, const Volume& volume, ByteOrder order, Stream stream,
                      int level);
 
+// Stages a volume's files into `outputs`: with a detached data file (dataFile not empty), the data
+// file first, then `header`, so that published in staging order a header never names missing
+// data; else `header` with the data after it in one file. `header` is the whole header text.
+// Refuses (checkVolumeSave) a detached data file that belongs to something else.
+void stageVolume(OutputSet& outputs, const Volume& volume, const fs::path& file,
+                 const fs::path& dataFile, const std::string& header, Stream stream,
+                 const VolumeSaveOptions& options);
+
 }  // namespace leapscope::detail

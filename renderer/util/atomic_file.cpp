@@ -24,9 +24,9 @@ fs::path folderOf(const fs::path& target) {
     return target.parent_path().empty() ? fs::path(".") : target.parent_path();
 }
 
-// fsync of a file or folder by name; returns errno, 0 on success.
-int syncByName(const fs::path& p, int flags) {
-    const int fd = ::open(p.c_str(), flags | O_CLOEXEC);
+// fsync of a folder; returns errno, 0 on success.
+int syncFolder(const fs::path& p) {
+    const int fd = ::open(p.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0) return errno;
     const int rc = ::fsync(fd) == 0 ? 0 : errno;
     ::close(fd);
@@ -102,9 +102,7 @@ void StagedFile::finish() {
     int err = ::fsync(fd_) == 0 ? 0 : errno;
     if (::close(fd_) != 0 && err == 0) err = errno;
     fd_ = -1;
-    // A writer that opened the file by name wrote through its own descriptor; fsync flushes the
-    // file whoever wrote it, but sync it by name too in case the writer replaced the file.
-    if (err == 0) err = syncByName(temp_, O_RDONLY);
+    // fsync flushes the file whoever wrote it, a writer that opened it by name included.
     if (err != 0) throw FileError(target_, "cannot write: " + errnoText(err));
 }
 
@@ -116,7 +114,7 @@ void StagedFile::publish() {
     }
     published_ = true;
     // The rename itself lives in the folder: flush it so the new name survives a crash.
-    if (const int err = syncByName(folderOf(target_), O_RDONLY | O_DIRECTORY)) {
+    if (const int err = syncFolder(folderOf(target_))) {
         throw FileError(target_, "saved, but its folder cannot be flushed: " + errnoText(err));
     }
 }

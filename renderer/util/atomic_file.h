@@ -46,8 +46,8 @@ class StagedFile {
     StagedFile& operator=(const StagedFile&) = delete;
 
     const std::filesystem::path& target() const { return target_; }
-    // For writers that open the file by its name (OpenImageIO): they write here, then call
-    // finish() or publish(), which flush whatever the file then holds.
+    // For writers that open the file by its name (OpenImageIO): they write here (truncating,
+    // not replacing it), then call finish() or publish(), which flush whatever it then holds.
     const std::filesystem::path& temporary() const { return temp_; }
 
     void write(const void* data, size_t n);
