@@ -46,6 +46,24 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
+# GDCM (DICOM) and NIfTI: Debian 12's CMake package files of both name files their -dev packages
+# do not install (GDCM's command-line tools; NIfTI's libraries under /usr/lib instead of the
+# multiarch folder), so the headers and libraries are found directly.
+find_path(GDCM_INCLUDE_DIR gdcmImageReader.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
+find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
+find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
+find_library(GDCM_DICT_LIBRARY gdcmDICT REQUIRED)
+find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
+add_library(leapscope_gdcm INTERFACE)
+target_include_directories(leapscope_gdcm SYSTEM INTERFACE ${GDCM_INCLUDE_DIR})
+target_link_libraries(leapscope_gdcm INTERFACE ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY}
+  ${GDCM_DICT_LIBRARY} ${GDCM_COMMON_LIBRARY})
+find_path(NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
+find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
+add_library(leapscope_nifti INTERFACE)
+target_include_directories(leapscope_nifti SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
+target_link_libraries(leapscope_nifti INTERFACE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ZLIB::ZLIB m)
 
 add_subdirectory(renderer)
 add_subdirectory(datasets)

@@ -8,4 +8,4 @@ add_library(leapscope_datasets STATIC
   colon.cpp
   colon_cache.cpp
 )
-target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json leapscope_gdcm leapscope_nifti)

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <utility>
 
 namespace leapscope {
 
@@ -258,7 +259,7 @@ DataLayout parseLayout(const fs::path& file, const Fields& fields, uint64_t head
 
 }  // namespace
 
-Volume loadMetaImage(const fs::path& file) {
+LoadedVolume readMetaImage(const fs::path& file) {
     const HeaderText h = readHeaderText(file);
     LineCursor cursor(h.text);
     const Fields fields = readFields(file, h, cursor);
@@ -268,7 +269,7 @@ Volume loadMetaImage(const fs::path& file) {
     // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
     Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);
     if (g.flip.x || g.flip.y || g.flip.z) flipAxes(volume, g.flip);
-    return volume;
+    return LoadedVolume{std::move(volume), "MetaImage", {}, {}};
 }
 
 void saveMetaImage(const Volume& volume, const fs::path& file, const VolumeSaveOptions& options,

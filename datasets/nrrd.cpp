@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <utility>
 
 namespace leapscope {
 
@@ -366,7 +367,7 @@ void locateData(const fs::path& file, const Fields& fields, uint64_t headerEnd,
 
 }  // namespace
 
-Volume loadNrrd(const fs::path& file) {
+LoadedVolume readNrrd(const fs::path& file) {
     const HeaderText h = readHeaderText(file);
     LineCursor cursor(h.text);
     const Fields fields = readFields(file, h, cursor);
@@ -378,7 +379,7 @@ Volume loadNrrd(const fs::path& file) {
     // Everything is checked; readVolumeData checks the bytes against the file, then allocates.
     Volume volume = readVolumeData(file, layout, grid.type, grid.dims, g.spacing, g.origin);
     if (g.flip.x || g.flip.y || g.flip.z) flipAxes(volume, g.flip);
-    return volume;
+    return LoadedVolume{std::move(volume), "NRRD", {}, {}};
 }
 
 void saveNrrd(const Volume& volume, const fs::path& file, bool gzip) {

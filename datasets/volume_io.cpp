@@ -18,9 +18,20 @@ Format formatOf(const std::filesystem::path& file) {
 
 }  // namespace
 
-Volume loadVolume(const std::filesystem::path& file) {
-    return formatOf(file) == Format::Nrrd ? loadNrrd(file) : loadMetaImage(file);
+LoadedVolume readVolume(const std::filesystem::path& file, const VolumeLoadOptions& options) {
+    LoadedVolume loaded = formatOf(file) == Format::Nrrd ? readNrrd(file) : readMetaImage(file);
+    if (options.progress) options.progress(1.0);
+    if (const int64_t n = loaded.volume.sanitizedVoxels(); n > 0) {
+        loaded.notes.push_back(std::to_string(n) +
+                               " f32 voxels were not finite or beyond +-1e18 and were clamped "
+                               "(NaN and -Inf to -1e18, +Inf to +1e18)");
+    }
+    return loaded;
 }
+
+Volume loadVolume(const std::filesystem::path& file) { return readVolume(file).volume; }
+Volume loadNrrd(const std::filesystem::path& file) { return readNrrd(file).volume; }
+Volume loadMetaImage(const std::filesystem::path& file) { return readMetaImage(file).volume; }
 
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options, OutputSet& outputs) {

@@ -33,11 +33,13 @@
 
 #include "renderer/util/atomic_file.h"
 #include "renderer/util/file_error.h"
+#include "renderer/util/progress.h"
 #include "renderer/volume.h"
 
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace leapscope {
 
@@ -57,7 +59,29 @@ struct VolumeSaveOptions {
     int compressionLevel = 6;
 };
 
-// Loads by extension (case-insensitive): .nrrd and .nhdr as NRRD, .mhd and .mha as MetaImage.
+// What a loader read, and what whoever reads the scan should know about it.
+struct LoadedVolume {
+    Volume volume;
+    std::string format;     // "NRRD", "MetaImage", "NIfTI-1", "NIfTI-2", "DICOM"
+    std::string seriesUid;  // DICOM: the series that was read; else empty
+    // What the loader changed or assumed, one sentence each: an axis reversed, a grid
+    // resampled, padding turned to air, voxels sanitized, files ignored.
+    std::vector<std::string> notes;
+};
+
+struct VolumeLoadOptions {
+    std::string seriesUid;      // DICOM: the series to read; empty takes the default rule
+    ProgressCallback progress;  // may be empty
+};
+
+// Reads by extension (case-insensitive): .nrrd and .nhdr as NRRD, .mhd and .mha as MetaImage.
+// Adds a note when f32 voxels were sanitized.
+LoadedVolume readVolume(const std::filesystem::path& file,
+                        const VolumeLoadOptions& options = VolumeLoadOptions());
+LoadedVolume readNrrd(const std::filesystem::path& file);
+LoadedVolume readMetaImage(const std::filesystem::path& file);
+
+// The volume of readVolume(), readNrrd(), readMetaImage(), without the notes.
 Volume loadVolume(const std::filesystem::path& file);
 Volume loadNrrd(const std::filesystem::path& file);
 Volume loadMetaImage(const std::filesystem::path& file);

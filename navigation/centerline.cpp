@@ -47,7 +47,7 @@ LumenGraph buildGraph(const Lumen& lumen) {
             for (int di = -1; di <= 1; ++di) {
                 if (di == 0 && dj == 0 && dk == 0) continue;
                 g.offset[n] = field.index(di, dj, dk);
-                g.length[n] = glm::length(glm::dvec3(di, dj, dk) * field.spacing);
+                g.length[n] = glm::length(glm::dvec3(di, dj, dk) * field.grid.spacing);
                 ++n;
             }
         }
@@ -122,7 +122,8 @@ std::vector<glm::dvec3> smooth(const std::vector<glm::dvec3>& p, const std::vect
     if (widthMm <= 0.0 || p.size() < 3) return p;
     const std::vector<double> s = arcLengths(p);
     const double sigma = 0.5 * widthMm;
-    const double voxel = std::max({field.spacing.x, field.spacing.y, field.spacing.z});
+    const double voxel =
+        std::max({field.grid.spacing.x, field.grid.spacing.y, field.grid.spacing.z});
     std::vector<glm::dvec3> out(p.size());
     size_t lo = 0;
     for (size_t i = 0; i < p.size(); ++i) {
@@ -236,7 +237,7 @@ std::vector<glm::dvec3> extractCenterline(const Lumen& lumen, const CenterlineSe
         const int64_t w = g.voxel[size_t(v)];
         const glm::i64vec3 ijk(w % field.dims.x, (w / field.dims.x) % field.dims.y,
                                w / (field.dims.x * field.dims.y));
-        path.push_back(field.origin + glm::dvec3(ijk) * field.spacing);
+        path.push_back(field.grid.indexToWorld(glm::dvec3(ijk)));
         dfb.push_back(field.distanceMm[size_t(w)]);
     }
     std::reverse(path.begin(), path.end());
@@ -248,7 +249,8 @@ std::vector<glm::dvec3> extractCenterline(const Lumen& lumen, const CenterlineSe
     }
 
     if (settings.trimEnds && path.size() > 2) {
-        const double voxel = std::max({field.spacing.x, field.spacing.y, field.spacing.z});
+        const double voxel =
+            std::max({field.grid.spacing.x, field.grid.spacing.y, field.grid.spacing.z});
         const size_t mid = path.size() / 2;
         const size_t first = capCentre(path, dfb, 0, 0, mid, voxel);
         const size_t last = capCentre(path, dfb, path.size() - 1, mid, path.size(), voxel);

@@ -149,18 +149,18 @@ std::vector<float> euclideanDistanceMm(const std::vector<uint8_t>& mask, glm::i6
 }
 
 DistanceField makeDistanceField(const std::vector<uint8_t>& mask, glm::i64vec3 dims,
-                                glm::dvec3 spacingMm, glm::dvec3 originMm) {
+                                const GridPlacement& grid) {
     DistanceField field;
-    field.distanceMm = euclideanDistanceMm(mask, dims, spacingMm);
+    field.distanceMm = euclideanDistanceMm(mask, dims, grid.spacing);
     field.dims = dims;
-    field.spacing = spacingMm;
-    field.origin = originMm;
+    field.grid = grid;
     return field;
 }
 
 bool DistanceField::nearestVoxel(const glm::dvec3& pMm, glm::i64vec3& voxel) const {
+    const glm::dvec3 ijk = grid.worldToIndex(pMm);
     for (int a = 0; a < 3; ++a) {
-        const double u = (pMm[a] - origin[a]) / spacing[a];
+        const double u = ijk[a];
         if (!(u >= -0.5 && u <= double(dims[a]) - 0.5)) return false;
         voxel[a] = std::clamp<int64_t>(int64_t(std::floor(u + 0.5)), 0, dims[a] - 1);
     }
@@ -170,8 +170,9 @@ bool DistanceField::nearestVoxel(const glm::dvec3& pMm, glm::i64vec3& voxel) con
 double DistanceField::sample(const glm::dvec3& pMm) const {
     int64_t i0[3];
     double t[3];
+    const glm::dvec3 ijk = grid.worldToIndex(pMm);
     for (int a = 0; a < 3; ++a) {
-        double u = (pMm[a] - origin[a]) / spacing[a];
+        double u = ijk[a];
         if (!(u >= -0.5 && u <= double(dims[a]) - 0.5)) return 0.0;
         u = std::clamp(u, 0.0, double(dims[a] - 1));
         i0[a] = std::min<int64_t>(int64_t(u), std::max<int64_t>(dims[a] - 2, 0));
@@ -194,13 +195,14 @@ double DistanceField::sample(const glm::dvec3& pMm) const {
 }
 
 glm::dvec3 DistanceField::gradient(const glm::dvec3& pMm) const {
-    glm::dvec3 g(0.0);
+    glm::dvec3 g(0.0);  // along the grid's axes
     for (int a = 0; a < 3; ++a) {
         glm::dvec3 h(0.0);
-        h[a] = 0.5 * spacing[a];
-        g[a] = (sample(pMm + h) - sample(pMm - h)) / spacing[a];
+        h[a] = 0.5 * grid.spacing[a];
+        h = grid.toWorldAxes(h);
+        g[a] = (sample(pMm + h) - sample(pMm - h)) / grid.spacing[a];
     }
-    return g;
+    return grid.toWorldAxes(g);
 }
 
 }  // namespace leapscope

@@ -16,6 +16,8 @@
 // evaluation in double (relative error below 2^-23).
 #pragma once
 
+#include "renderer/grid_placement.h"
+
 #include <glm/ext/vector_int3_sized.hpp>
 #include <glm/vec3.hpp>
 
@@ -30,12 +32,10 @@ namespace leapscope {
 std::vector<float> euclideanDistanceMm(const std::vector<uint8_t>& mask, glm::i64vec3 dims,
                                        glm::dvec3 spacingMm);
 
-// A distance grid placed in the world like a Volume: voxel (i, j, k) at origin + (i, j, k) *
-// spacing (mm), x fastest.
+// A distance grid placed in the world like a Volume (renderer/grid_placement.h), x fastest.
 struct DistanceField {
     glm::i64vec3 dims{0, 0, 0};
-    glm::dvec3 spacing{1.0};  // mm
-    glm::dvec3 origin{0.0};   // mm
+    GridPlacement grid;
     std::vector<float> distanceMm;
 
     int64_t index(int64_t i, int64_t j, int64_t k) const { return i + dims.x * (j + dims.y * k); }
@@ -56,8 +56,8 @@ struct DistanceField {
     glm::dvec3 gradient(const glm::dvec3& pMm) const;
 };
 
-// The distance field of a mask (euclideanDistanceMm placed at `originMm`).
+// The distance field of a mask (euclideanDistanceMm placed as `grid` says).
 DistanceField makeDistanceField(const std::vector<uint8_t>& mask, glm::i64vec3 dims,
-                                glm::dvec3 spacingMm, glm::dvec3 originMm = glm::dvec3(0.0));
+                                const GridPlacement& grid);
 
 }  // namespace leapscope

@@ -69,7 +69,7 @@ FlightController::FlightController(std::shared_ptr<const DistanceField> wall,
                                    const FlightSettings& settings)
     : wall_(std::move(wall)), path_(centerlineMm) {
     if (!wall_ || wall_->empty()) throw std::invalid_argument("flight: no distance field");
-    const glm::dvec3 sp = wall_->spacing;
+    const glm::dvec3 sp = wall_->grid.spacing;
     halfVoxelMm_ = 0.5 * std::max({sp.x, sp.y, sp.z});
     subStepMm_ = 0.25 * std::min({sp.x, sp.y, sp.z});
     setSettings(settings);

@@ -173,8 +173,10 @@ Lumen segmentLumen(const Volume& volume, const LumenSettings& settings,
     Lumen lumen;
     lumen.downsample = f;
     lumen.distance.dims = work;
-    lumen.distance.spacing = volume.spacing() * double(f);
-    lumen.distance.origin = volume.origin() + 0.5 * double(f - 1) * volume.spacing();
+    lumen.distance.grid = volume.placement();
+    lumen.distance.grid.spacing = volume.spacing() * double(f);
+    // The centre of the first f x f x f block.
+    lumen.distance.grid.origin = volume.placement().indexToWorld(glm::dvec3(0.5 * double(f - 1)));
 
     std::vector<uint8_t> mask = thresholdBlocks(volume, f, work, settings.airThresholdHu);
     report(0.25);
@@ -184,7 +186,7 @@ Lumen segmentLumen(const Volume& volume, const LumenSettings& settings,
     // One transform serves both the seed and the result: for a voxel of the component, the
     // nearest non-component voxel is always a non-air one (any other air component lies behind
     // wall that is at least as close, within the box between the two voxels).
-    lumen.distance.distanceMm = euclideanDistanceMm(mask, work, lumen.distance.spacing);
+    lumen.distance.distanceMm = euclideanDistanceMm(mask, work, lumen.distance.grid.spacing);
     std::vector<float>& dist = lumen.distance.distanceMm;
     report(0.8);
 

@@ -17,6 +17,15 @@ bool finite(const glm::dvec3& v) {
 }
 }  // namespace
 
+Camera cameraInGridAxes(const Camera& camera, const GridPlacement& grid) {
+    if (grid.axisAligned()) return camera;
+    Camera c = camera;
+    c.eye = grid.origin + grid.toGridAxes(camera.eye - grid.origin);
+    c.lookAt = grid.origin + grid.toGridAxes(camera.lookAt - grid.origin);
+    c.up = grid.toGridAxes(camera.up);
+    return c;
+}
+
 CameraFrame::CameraFrame(const Camera& c, int width, int height)
     : projection_(c.projection), width_(width), height_(height), eye_(c.eye) {
     if (width <= 0 || height <= 0) throw std::invalid_argument("image size must be positive");

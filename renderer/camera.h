@@ -7,6 +7,8 @@
 // the plain ray would have visited after its leap.
 #pragma once
 
+#include "renderer/grid_placement.h"
+
 #include <glm/vec3.hpp>
 
 namespace leapscope {
@@ -23,6 +25,12 @@ struct Camera {
     double fovYDeg = 60.0;         // perspective: vertical field of view, (0, 180)
     double orthoHeightMm = 100.0;  // orthographic: height of the image in mm
 };
+
+// The camera that sees an axis-aligned copy of a rotated grid (same origin and spacing, identity
+// direction) as `camera` sees the grid: eye and look-at turned about the grid's origin by the
+// inverse rotation, up turned with them. The ray caster works with it, once per frame. An
+// axis-aligned grid returns `camera` itself, unchanged to the bit.
+Camera cameraInGridAxes(const Camera& camera, const GridPlacement& grid);
 
 // A camera made concrete for one image size: an orthonormal basis and the ray of every pixel.
 class CameraFrame {

@@ -45,7 +45,7 @@ void latticeRange(bool hit, double t0, double t1, double dt, int32_t& j0, int32_
 
 Frame::Frame(const Camera& camera, int width, int height, const Volume& volume,
              const RenderSettings& settings)
-    : cam(camera, width, height),
+    : cam(cameraInGridAxes(camera, volume.placement()), width, height),
       origin(volume.origin()),
       spacing(volume.spacing()),
       invSpacing(1.0 / spacing),

@@ -1,5 +1,9 @@
 #include "renderer/volume.h"
 
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -37,8 +41,43 @@ size_t voxelTypeSize(VoxelType type) {
     return 1;
 }
 
-Volume::Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm, glm::dvec3 originMm)
-    : type_(type), dims_(dims), spacing_(spacingMm), origin_(originMm) {
+glm::dmat3 checkedRotation(const glm::dmat3& d) {
+    for (int c = 0; c < 3; ++c) {
+        for (int r = 0; r < 3; ++r) {
+            if (!std::isfinite(d[c][r])) {
+                throw std::invalid_argument("volume direction has a non-finite entry");
+            }
+        }
+    }
+    const double kTolerance = 1e-6;
+    const glm::dmat3 gram = glm::transpose(d) * d;
+    double worst = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        for (int r = 0; r < 3; ++r) worst = std::max(worst, std::abs(gram[c][r] - (r == c)));
+    }
+    if (worst > kTolerance) {
+        std::ostringstream msg;
+        msg << "volume direction is not a rotation: its axes are not orthonormal (off by " << worst
+            << "); sheared grids must be resampled first";
+        throw std::invalid_argument(msg.str());
+    }
+    if (glm::determinant(d) < 0.0) {
+        throw std::invalid_argument(
+            "volume direction is a reflection (determinant -1), not a rotation: reverse one axis "
+            "of the voxels first");
+    }
+    if (d == glm::dmat3(1.0)) return d;
+    // Gram-Schmidt on i and j; k completes the right-handed frame.
+    const glm::dvec3 i = glm::normalize(d[0]);
+    const glm::dvec3 j = glm::normalize(d[1] - glm::dot(d[1], i) * i);
+    return glm::dmat3(i, j, glm::cross(i, j));
+}
+
+Volume::Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm, glm::dvec3 originMm,
+               const glm::dmat3& direction)
+    : type_(type), dims_(dims) {
+    placement_.spacing = spacingMm;
+    placement_.origin = originMm;
     for (int a = 0; a < 3; ++a) {
         if (dims[a] <= 0) {
             std::ostringstream msg;
@@ -67,7 +106,42 @@ Volume::Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm, glm::dve
         dims.x * dims.y * dims.z > kMax / elem) {
         throw std::invalid_argument("volume size overflows 64-bit byte count");
     }
+    placement_.direction = checkedRotation(direction);
     bytes_.assign(static_cast<size_t>(dims.x * dims.y * dims.z * elem), std::byte{0});
+}
+
+namespace {
+
+// The world box around the eight corners of a rotated grid's extent; bit-exact axis-aligned
+// bounds when the grid is axis-aligned.
+void worldBounds(const GridPlacement& g, glm::i64vec3 dims, glm::dvec3& lo, glm::dvec3& hi) {
+    if (g.axisAligned()) {
+        lo = g.origin - 0.5 * g.spacing;
+        hi = g.origin + (glm::dvec3(dims) - 0.5) * g.spacing;
+        return;
+    }
+    lo = glm::dvec3(std::numeric_limits<double>::infinity());
+    hi = -lo;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 corner(c & 1 ? dims.x - 0.5 : -0.5, c & 2 ? dims.y - 0.5 : -0.5,
+                                c & 4 ? dims.z - 0.5 : -0.5);
+        lo = glm::min(lo, g.indexToWorld(corner));
+        hi = glm::max(hi, g.indexToWorld(corner));
+    }
+}
+
+}  // namespace
+
+glm::dvec3 Volume::boundsMinMm() const {
+    glm::dvec3 lo, hi;
+    worldBounds(placement_, dims_, lo, hi);
+    return lo;
+}
+
+glm::dvec3 Volume::boundsMaxMm() const {
+    glm::dvec3 lo, hi;
+    worldBounds(placement_, dims_, lo, hi);
+    return hi;
 }
 
 void Volume::checkType(VoxelType t) const {

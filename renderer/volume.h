@@ -1,8 +1,10 @@
 // A regular scalar volume: voxels of one type on a 3-D grid with anisotropic spacing.
 //
-// Coordinates. Voxel (i, j, k) sits at world position origin + (i, j, k) * spacing, in
-// millimetres. "Index space" is the same grid in voxel units: p_index = (p_world - origin) /
-// spacing. x is the fastest-varying axis in memory.
+// Coordinates. Voxel (i, j, k) sits at world position origin + direction * ((i, j, k) * spacing),
+// in millimetres of patient space (see grid_placement.h): the direction is a rotation, the
+// identity for an axis-aligned volume. "Index space" is the same grid in voxel units. x is the
+// fastest-varying axis in memory. The renderer works in index space and moves the camera there
+// once per frame.
 //
 // Border policy (used by every sampler in the renderer). The volume occupies the index-space box
 // [-0.5, n - 0.5] on each axis, the extent of its voxels. Inside that box a sample is trilinear
@@ -16,6 +18,8 @@
 // to that range. The bound keeps differences and squared gradients finite in float; the change
 // is counted in sanitizedVoxels() so loaders can tell the user.
 #pragma once
+
+#include "renderer/grid_placement.h"
 
 #include <glm/ext/vector_int3_sized.hpp>
 #include <glm/vec3.hpp>
@@ -68,14 +72,17 @@ class Volume {
 
     // Allocates a zero-filled volume. Throws std::invalid_argument on a non-positive size, an
     // axis longer than kMaxAxisVoxels, a spacing outside [kMinSpacingMm, kMaxSpacingMm] (or not
-    // a number), a non-finite origin, or a byte count that overflows.
+    // a number), a non-finite origin, a direction that is not a rotation (checkedRotation), or
+    // a byte count that overflows.
     Volume(VoxelType type, glm::i64vec3 dims, glm::dvec3 spacingMm = glm::dvec3(1.0),
-           glm::dvec3 originMm = glm::dvec3(0.0));
+           glm::dvec3 originMm = glm::dvec3(0.0), const glm::dmat3& direction = glm::dmat3(1.0));
 
     VoxelType type() const { return type_; }
     glm::i64vec3 dims() const { return dims_; }
-    glm::dvec3 spacing() const { return spacing_; }
-    glm::dvec3 origin() const { return origin_; }
+    glm::dvec3 spacing() const { return placement_.spacing; }
+    glm::dvec3 origin() const { return placement_.origin; }
+    const glm::dmat3& direction() const { return placement_.direction; }
+    const GridPlacement& placement() const { return placement_; }
     int64_t voxelCount() const { return dims_.x * dims_.y * dims_.z; }
     size_t byteCount() const { return bytes_.size(); }
 
@@ -108,10 +115,10 @@ class Volume {
     int64_t sanitize();
     int64_t sanitizedVoxels() const { return sanitized_; }
 
-    // World-space (mm) bounds of the voxels' extent:
-    // origin - spacing / 2 .. origin + (n - 1/2) * spacing.
-    glm::dvec3 boundsMinMm() const { return origin_ - 0.5 * spacing_; }
-    glm::dvec3 boundsMaxMm() const { return origin_ + (glm::dvec3(dims_) - 0.5) * spacing_; }
+    // World-space (mm) axis-aligned bounds of the voxels' extent, the index box [-1/2, n - 1/2]
+    // placed in the world: origin - spacing / 2 .. origin + (n - 1/2) * spacing when axis-aligned.
+    glm::dvec3 boundsMinMm() const;
+    glm::dvec3 boundsMaxMm() const;
 
     // Smallest and largest voxel value (computed on demand).
     void valueRange(double& lo, double& hi) const;
@@ -121,8 +128,7 @@ class Volume {
 
     VoxelType type_ = VoxelType::U8;
     glm::i64vec3 dims_{0, 0, 0};
-    glm::dvec3 spacing_{1.0};
-    glm::dvec3 origin_{0.0};
+    GridPlacement placement_;
     std::vector<std::byte> bytes_;
     int64_t sanitized_ = 0;
 };

@@ -4,6 +4,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config
   libglm-dev libtbb-dev libopenimageio-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
+  libgdcm-dev libnifti2-dev
   libgtest-dev fonts-dejavu-core
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth
 )

@@ -171,8 +171,8 @@ TEST(NavigationLumen, DownsamplingKeepsWorldCoordinates) {
     EXPECT_EQ(workGridFactor(tube.dims(), lumen), 2);
     const Lumen l = segmentLumen(tube, lumen);
     EXPECT_EQ(l.distance.dims, glm::i64vec3(32, 16, 16));
-    EXPECT_EQ(l.distance.spacing, glm::dvec3(1.0));
-    EXPECT_EQ(l.distance.origin, glm::dvec3(0.25));  // the centre of the first 2x2x2 block
+    EXPECT_EQ(l.distance.grid.spacing, glm::dvec3(1.0));
+    EXPECT_EQ(l.distance.grid.origin, glm::dvec3(0.25));  // the centre of the first 2x2x2 block
     CenterlineSettings s;
     s.lumen = lumen;
     // The axis at y = z = 8 mm lies between work voxel centres 7.25 and 8.25: half a work

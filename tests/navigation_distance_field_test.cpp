@@ -118,7 +118,8 @@ TEST(NavigationDistanceField, SamplesTrilinearlyAndIsZeroOutsideTheGrid) {
     std::vector<uint8_t> mask(size_t(n.x * n.y * n.z), 1);
     for (int64_t k = 0; k < n.z; ++k)
         for (int64_t j = 0; j < n.y; ++j) mask[size_t(n.x * (j + n.y * k))] = 0;
-    const DistanceField f = makeDistanceField(mask, n, {2.0, 1.0, 1.0}, {10.0, 0.0, 0.0});
+    const DistanceField f =
+        makeDistanceField(mask, n, GridPlacement{{10.0, 0.0, 0.0}, {2.0, 1.0, 1.0}});
     // Between voxels 2 (4 mm) and 3 (6 mm), a quarter of the way: 4.5 mm; exact in double.
     EXPECT_DOUBLE_EQ(f.sample({10.0 + 2.0 * 2.25, 1.0, 1.0}), 4.5);
     EXPECT_DOUBLE_EQ(f.gradient({10.0 + 2.0 * 2.5, 1.0, 1.0}).x, 1.0);

@@ -18,8 +18,8 @@ std::shared_ptr<const DistanceField> openSpace(const Volume& v) {
     auto f = std::make_shared<DistanceField>();
     const glm::dvec3 lo = v.boundsMinMm(), hi = v.boundsMaxMm(), size = hi - lo;
     f->dims = {8, 8, 8};
-    f->spacing = glm::max(size * (10.0 / 7.0), glm::dvec3(1.0));
-    f->origin = lo - 4.5 * size;
+    f->grid.spacing = glm::max(size * (10.0 / 7.0), glm::dvec3(1.0));
+    f->grid.origin = lo - 4.5 * size;
     f->distanceMm.assign(8 * 8 * 8, 1.0e6f);
     return f;
 }

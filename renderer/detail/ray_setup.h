@@ -34,7 +34,7 @@ constexpr int kRayW = 2;
 // One ray in index space.
 struct Ray {
     glm::vec3 o, d;                // index-space origin and direction (per mm of t)
-    glm::vec3 dirWorld;            // unit direction in world space (for the headlight)
+    glm::vec3 dirWorld;            // unit direction in grid axes, mm (for the headlight)
     int32_t jBegin = 0, jEnd = 0;  // lattice samples [jBegin, jEnd) inside the volume
     glm::vec3 position(int32_t j, float dt) const {
         const float t = static_cast<float>(j) * dt;
@@ -57,7 +57,7 @@ struct Frame {
     Frame(const Camera& camera, int width, int height, const Volume& volume,
           const RenderSettings& settings);
 
-    CameraFrame cam;
+    CameraFrame cam;  // in the volume's grid axes (cameraInGridAxes): world = grid for the rays
     glm::dvec3 origin, spacing, invSpacing;  // the volume's, in mm
     glm::dvec3 boxLo, boxHi;                 // the volume's extent in index space
     double dtD;                              // the step, mm
