@@ -2,10 +2,13 @@
 add_library(leapscope_datasets STATIC
   volume_io.cpp
   detail/io_common.cpp
+  detail/resample.cpp
+  dicom.cpp
+  dicom_series.cpp
   nrrd.cpp
   metaimage.cpp
   synthetic.cpp
   colon.cpp
   colon_cache.cpp
 )
-target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json leapscope_gdcm leapscope_nifti)
+target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE TBB::tbb ZLIB::ZLIB nlohmann_json::nlohmann_json leapscope_gdcm leapscope_nifti)

@@ -1,6 +1,7 @@
 #include "datasets/volume_io.h"
 
 #include "datasets/detail/io_common.h"
+#include "datasets/dicom.h"
 
 namespace leapscope {
 
@@ -19,8 +20,13 @@ Format formatOf(const std::filesystem::path& file) {
 }  // namespace
 
 LoadedVolume readVolume(const std::filesystem::path& file, const VolumeLoadOptions& options) {
-    LoadedVolume loaded = formatOf(file) == Format::Nrrd ? readNrrd(file) : readMetaImage(file);
-    if (options.progress) options.progress(1.0);
+    LoadedVolume loaded;
+    if (isDicomInput(file)) {
+        loaded = readDicom(file, options);
+    } else {
+        loaded = formatOf(file) == Format::Nrrd ? readNrrd(file) : readMetaImage(file);
+        if (options.progress) options.progress(1.0);
+    }
     if (const int64_t n = loaded.volume.sanitizedVoxels(); n > 0) {
         loaded.notes.push_back(std::to_string(n) +
                                " f32 voxels were not finite or beyond +-1e18 and were clamped "

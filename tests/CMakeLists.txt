@@ -7,10 +7,10 @@ target_link_libraries(leapscope_shot_rule PUBLIC leapscope_options)
 
 # Every tests/<module>_<topic>_test.cpp is part of the one test binary.
 file(GLOB LEAPSCOPE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES})
+add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES} dicom_writer.cpp)
 target_link_libraries(leapscope_tests PRIVATE leapscope_app_core leapscope_navigation leapscope_datasets
   leapscope_renderer leapscope_renderer_test_seams
-  nlohmann_json::nlohmann_json PkgConfig::OIIO GTest::gtest_main)
+  nlohmann_json::nlohmann_json PkgConfig::OIIO leapscope_gdcm GTest::gtest_main)
 target_compile_definitions(leapscope_tests PRIVATE
   LEAPSCOPE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 include(GoogleTest)
