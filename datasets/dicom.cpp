@@ -9,7 +9,9 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <gdcmExplicitDataElement.h>
 #include <gdcmImageReader.h>
+#include <gdcmImplicitDataElement.h>
 #include <gdcmPixelFormat.h>
 
 #include <algorithm>
@@ -132,6 +134,19 @@ ValueCounts convert(const char* buffer, int64_t count, const RawPixel& raw, cons
     return c;
 }
 
+// GDCM pads uncompressed pixel data that a truncated file cuts short (with a warning, not a
+// failure): the lengths of what it read must fit in the file.
+void checkComplete(const gdcm::File& f, const fs::path& file, uintmax_t fileBytes) {
+    const bool implicit = f.GetHeader().GetDataSetTransferSyntax().IsImplicit();
+    const uint64_t dataSet = implicit ? f.GetDataSet().GetLength<gdcm::ImplicitDataElement>()
+                                      : f.GetDataSet().GetLength<gdcm::ExplicitDataElement>();
+    const uint64_t needed = uint64_t(f.GetHeader().GetFullLength()) + dataSet;
+    if (needed > fileBytes) {
+        fail(file, "truncated: its data elements need " + std::to_string(needed) +
+                       " bytes, the file has " + std::to_string(fileBytes));
+    }
+}
+
 // Decodes one file into `out` (its frames' voxels, x fastest).
 template <typename T>
 ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out) {
@@ -151,6 +166,7 @@ ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out)
     if (image.GetBufferLength() != uint64_t(count * raw.bytes)) {
         fail(file, "its pixel data are not the size its header says");
     }
+    checkComplete(reader.GetFile(), file, slice.bytes);
     std::vector<char> buffer(size_t(count * raw.bytes));
     if (!image.GetBuffer(buffer.data())) {
         fail(file, "its pixel data cannot be decoded (truncated, or an unsupported encoding)");
