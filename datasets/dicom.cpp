@@ -108,29 +108,70 @@ void readPadding(const gdcm::DataSet& ds, const RawPixel& raw, ValueMap& map) {
     }
 }
 
+// One stored value's output and what happened to it (kKept, kPadded, kFilled, kOutOfRange).
+enum : uint8_t { kKept, kPadded, kFilled, kOutOfRange };
+
+template <typename T>
+uint8_t mapValue(int64_t v, const ValueMap& map, T& out) {
+    double hu = double(v) * map.slope + map.intercept;
+    uint8_t what = kKept;
+    if (map.padding && v >= map.padLo && v <= map.padHi) {
+        hu = map.ct ? kAirHu : 0.0;
+        what = kPadded;
+    } else if (map.ct && hu < kFillBelowHu) {
+        hu = kAirHu;
+        what = kFilled;
+    }
+    if constexpr (std::is_same_v<T, int16_t>) {
+        if (!(hu >= -32768.0 && hu <= 32767.0) || hu != std::floor(hu)) {
+            out = 0;
+            return kOutOfRange;
+        }
+    }
+    out = T(hu);
+    return what;
+}
+
+void addCount(ValueCounts& c, uint8_t what, int64_t n) {
+    if (what == kPadded) c.padded += n;
+    if (what == kFilled) c.filled += n;
+    if (what == kOutOfRange) c.outOfRange += n;
+}
+
+// Pixels of at most 16 bits go through a table of every stored bit pattern (4096 entries for
+// the usual 12 bits): one load per pixel instead of the rescale and its checks.
+template <typename T, typename Stored>
+ValueCounts convertByTable(const char* buffer, int64_t count, const RawPixel& raw,
+                           const ValueMap& map, T* out) {
+    const uint32_t patterns = uint32_t(1) << raw.bitsStored;
+    std::vector<T> table(patterns);
+    std::vector<uint8_t> what(patterns);
+    for (uint32_t r = 0; r < patterns; ++r) {
+        const int64_t v = raw.isSigned && (r >> (raw.bitsStored - 1)) & 1
+                              ? int64_t(r) - (int64_t(1) << raw.bitsStored)
+                              : int64_t(r);
+        what[r] = mapValue(v, map, table[r]);
+    }
+    int64_t seen[4] = {0, 0, 0, 0};
+    const Stored* in = reinterpret_cast<const Stored*>(buffer);
+    const uint32_t mask = patterns - 1;
+    for (int64_t n = 0; n < count; ++n) {
+        const uint32_t r = (uint32_t(in[n]) >> raw.shift) & mask;
+        out[n] = table[r];
+        ++seen[what[r]];
+    }
+    ValueCounts c;
+    for (uint8_t w = kPadded; w <= kOutOfRange; ++w) addCount(c, w, seen[w]);
+    return c;
+}
+
 template <typename T>
 ValueCounts convert(const char* buffer, int64_t count, const RawPixel& raw, const ValueMap& map,
                     T* out) {
+    if (raw.bytes == 1) return convertByTable<T, uint8_t>(buffer, count, raw, map, out);
+    if (raw.bytes == 2) return convertByTable<T, uint16_t>(buffer, count, raw, map, out);
     ValueCounts c;
-    for (int64_t n = 0; n < count; ++n) {
-        const int64_t v = raw.at(buffer, n);
-        double hu = double(v) * map.slope + map.intercept;
-        if (map.padding && v >= map.padLo && v <= map.padHi) {
-            hu = map.ct ? kAirHu : 0.0;
-            ++c.padded;
-        } else if (map.ct && hu < kFillBelowHu) {
-            hu = kAirHu;
-            ++c.filled;
-        }
-        if constexpr (std::is_same_v<T, int16_t>) {
-            if (!(hu >= -32768.0 && hu <= 32767.0) || hu != std::floor(hu)) {
-                ++c.outOfRange;
-                out[n] = 0;
-                continue;
-            }
-        }
-        out[n] = T(hu);
-    }
+    for (int64_t n = 0; n < count; ++n) addCount(c, mapValue(raw.at(buffer, n), map, out[n]), 1);
     return c;
 }
 

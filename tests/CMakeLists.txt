@@ -35,3 +35,7 @@ if(LEAPSCOPE_HAVE_FLY)
                        TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()
+
+# Loading time of a 512 x 512 x 500 DICOM series (a benchmark run by hand, not by CTest).
+add_executable(leapscope_dicom_bench bench/dicom_load_bench.cpp dicom_writer.cpp)
+target_link_libraries(leapscope_dicom_bench PRIVATE leapscope_datasets leapscope_gdcm TBB::tbb)
