@@ -6,11 +6,13 @@
 #include "tests/test_util.h"
 
 #include <glm/geometric.hpp>
+#include <glm/vec4.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -362,6 +364,55 @@ TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
     EXPECT_GE(out.allBlockLevels, 20) << "too few views ran all three block levels";
     std::printf("realistic: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
                 int(out.leapedRays), int(out.limited), int(out.dropped), int(out.allBlockLevels));
+}
+
+// A random rotation: sometimes an exact axis permutation with signs (0 and +-1 entries, as most
+// scans have), else from a random unit quaternion.
+glm::dmat3 randomRotation(Rng& rng) {
+    if (rng.chance(0.3)) {
+        int p[3] = {0, 1, 2};
+        for (int a = 2; a > 0; --a) std::swap(p[a], p[rng.integer(0, a)]);
+        glm::dmat3 m(0.0);
+        for (int c = 0; c < 2; ++c) m[c][p[c]] = rng.chance(0.5) ? 1.0 : -1.0;
+        m[2] = glm::cross(m[0], m[1]);
+        return m;
+    }
+    glm::dvec4 q;
+    do {
+        q = {rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)};
+    } while (glm::length(q) < 0.1 || glm::length(q) > 1.0);
+    q = glm::normalize(q);
+    const double w = q.w, x = q.x, y = q.y, z = q.z;
+    return glm::dmat3(
+        glm::dvec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)),
+        glm::dvec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)),
+        glm::dvec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)));
+}
+
+// Rotated volumes (patient orientation): the same random scenes with the volume given a random
+// direction and the camera carried along rigidly about the origin. The renderer turns the camera
+// into the volume's axes once per frame; leaping must stay exact for it.
+TEST(LeapExactnessRotated, BufferAndOracleEqualPlainOnRotatedVolumes) {
+    Outcome out;
+    for (int i = 0; i < 120; ++i) {
+        const uint64_t seed = 510000 + i;
+        Scene s = randomScene(seed, i % 2 == 0);
+        Rng rng(seed * 31 + 7);
+        const glm::dmat3 r = randomRotation(rng);
+        Volume rotated(s.volume.type(), s.volume.dims(), s.volume.spacing(), s.volume.origin(), r);
+        std::memcpy(rotated.rawData(), s.volume.rawData(), s.volume.byteCount());
+        const glm::dvec3 o = s.volume.origin();
+        s.camera.eye = o + r * (s.camera.eye - o);
+        s.camera.lookAt = o + r * (s.camera.lookAt - o);
+        s.camera.up = r * s.camera.up;
+        s.volume = std::move(rotated);
+        s.what += "; rotated";
+        checkScene(s, seed, out);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+    EXPECT_GE(out.leapedRays, 30);
+    std::printf("rotated: %d scenes leaped, %d limited, %d dropped\n", int(out.leapedRays),
+                int(out.limited), int(out.dropped));
 }
 
 TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
