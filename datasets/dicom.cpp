@@ -208,8 +208,15 @@ ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out)
         fail(file, "its pixel data are not the size its header says");
     }
     checkComplete(reader.GetFile(), file, slice.bytes);
-    std::vector<char> buffer(size_t(count * raw.bytes));
-    if (!image.GetBuffer(buffer.data())) {
+    // Pixels as wide as the output are decoded into it and converted in place (the table reads
+    // each pixel before writing it); others go through a buffer kept by the thread.
+    thread_local std::vector<char> scratch;
+    char* buffer = reinterpret_cast<char*>(out);
+    if (size_t(raw.bytes) != sizeof(T)) {
+        scratch.resize(size_t(count * raw.bytes));
+        buffer = scratch.data();
+    }
+    if (!image.GetBuffer(buffer)) {
         fail(file, "its pixel data cannot be decoded (truncated, or an unsupported encoding)");
     }
     std::error_code ec;
@@ -219,7 +226,7 @@ ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out)
     map.intercept = slice.intercept;
     map.ct = series.summary.modality == "CT";
     readPadding(reader.GetFile().GetDataSet(), raw, map);
-    return convert(buffer.data(), count, raw, map, out);
+    return convert(buffer, count, raw, map, out);
 }
 
 }  // namespace

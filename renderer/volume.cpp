@@ -1,17 +1,52 @@
 #include "renderer/volume.h"
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <new>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
 
 namespace leapscope {
+
+namespace {
+constexpr size_t kHugePage = size_t(2) << 20;
+constexpr size_t kHugeFrom = size_t(8) << 20;  // smaller buffers use the ordinary heap
+
+size_t roundedUp(size_t bytes) { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
+}  // namespace
+
+template <typename T>
+void* VoxelAllocator<T>::allocateVoxels(size_t bytes) {
+    if (bytes < kHugeFrom) return ::operator new(bytes);
+    void* p = std::aligned_alloc(kHugePage, roundedUp(bytes));
+    if (!p) throw std::bad_alloc();
+#if defined(__linux__)
+    madvise(p, roundedUp(bytes), MADV_HUGEPAGE);  // a hint: without huge pages all still works
+#endif
+    return p;
+}
+
+template <typename T>
+void VoxelAllocator<T>::freeVoxels(void* p, size_t bytes) {
+    if (bytes < kHugeFrom) {
+        ::operator delete(p);
+    } else {
+        std::free(p);
+    }
+}
+
+template struct VoxelAllocator<std::byte>;
 
 const char* voxelTypeName(VoxelType type) {
     switch (type) {

@@ -66,6 +66,31 @@ struct VoxelTypeOf<float> {
     static constexpr VoxelType value = VoxelType::F32;
 };
 
+// Voxel storage. Volumes of CT size (hundreds of MB) are placed in 2 MB-aligned memory that the
+// kernel is asked to back with transparent huge pages: 512 times fewer page faults when the
+// voxels are first written (on a virtual machine the faults of 4 KB pages cost more than the
+// writing), and fewer TLB misses when rays sample them.
+template <typename T>
+struct VoxelAllocator {
+    using value_type = T;
+    VoxelAllocator() = default;
+    template <typename U>
+    VoxelAllocator(const VoxelAllocator<U>&) {}
+    T* allocate(size_t n) { return static_cast<T*>(allocateVoxels(n * sizeof(T))); }
+    void deallocate(T* p, size_t n) { freeVoxels(p, n * sizeof(T)); }
+    template <typename U>
+    bool operator==(const VoxelAllocator<U>&) const {
+        return true;
+    }
+    template <typename U>
+    bool operator!=(const VoxelAllocator<U>&) const {
+        return false;
+    }
+
+    static void* allocateVoxels(size_t bytes);
+    static void freeVoxels(void* p, size_t bytes);
+};
+
 class Volume {
   public:
     Volume() = default;
@@ -129,7 +154,7 @@ class Volume {
     VoxelType type_ = VoxelType::U8;
     glm::i64vec3 dims_{0, 0, 0};
     GridPlacement placement_;
-    std::vector<std::byte> bytes_;
+    std::vector<std::byte, VoxelAllocator<std::byte>> bytes_;
     int64_t sanitized_ = 0;
 };
 

@@ -3,6 +3,7 @@
 // pixels) into a folder with the tests' GDCM writer, then times readVolume() on it three times.
 // A benchmark, not a test: it prints figures and asserts nothing.
 //   leapscope_dicom_bench [FOLDER] [--threads N]
+#include "datasets/dicom.h"
 #include "datasets/volume_io.h"
 #include "tests/dicom_writer.h"
 
@@ -56,14 +57,20 @@ int main(int argc, char** argv) {
         test::writeDicomSeries(syntheticCt(), dir, o);
     }
     for (int run = 0; run < 3; ++run) {
+        const auto s0 = std::chrono::steady_clock::now();
+        scanDicom(dir);
+        const double scan =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
         const auto t0 = std::chrono::steady_clock::now();
         const LoadedVolume v = readVolume(dir);
         const double s =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::printf("run %d: %lld x %lld x %lld %s, %.0f MB, %.2f s, %d threads\n", run + 1,
-                    (long long)v.volume.dims().x, (long long)v.volume.dims().y,
-                    (long long)v.volume.dims().z, voxelTypeName(v.volume.type()),
-                    double(v.volume.byteCount()) / 1e6, s, threads);
+        std::printf(
+            "run %d: %lld x %lld x %lld %s, %.0f MB, %.2f s (the tag scan alone %.2f s), %d "
+            "threads\n",
+            run + 1, (long long)v.volume.dims().x, (long long)v.volume.dims().y,
+            (long long)v.volume.dims().z, voxelTypeName(v.volume.type()),
+            double(v.volume.byteCount()) / 1e6, s, scan, threads);
     }
     return 0;
 }
