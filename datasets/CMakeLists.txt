@@ -3,6 +3,7 @@ add_library(leapscope_datasets STATIC
   volume_io.cpp
   detail/io_common.cpp
   nrrd.cpp
+  nifti.cpp
   metaimage.cpp
   synthetic.cpp
   colon.cpp

@@ -1,25 +1,45 @@
 #include "datasets/volume_io.h"
 
 #include "datasets/detail/io_common.h"
+#include "datasets/nifti.h"
 
 namespace leapscope {
 
 namespace {
 
-enum class Format { Nrrd, MetaImage };
+enum class Format { Nrrd, MetaImage, Nifti };
 
 Format formatOf(const std::filesystem::path& file) {
+    // Before the extension: ".nii.gz" is two of them.
+    if (isNiftiFileName(file)) return Format::Nifti;
     const std::string ext = detail::toLower(file.extension().string());
     if (ext == ".nrrd" || ext == ".nhdr") return Format::Nrrd;
     if (ext == ".mhd" || ext == ".mha") return Format::MetaImage;
+    if (ext == ".hdr" || ext == ".img") {
+        detail::fail(file,
+                     "NIfTI and Analyze .hdr/.img pairs are not supported (leapscope reads "
+                     "single-file .nii and .nii.gz)");
+    }
     detail::fail(file, "unknown volume file extension " + detail::quoteForMessage(ext) +
-                           " (leapscope reads .nrrd, .nhdr, .mhd and .mha)");
+                           " (leapscope reads .nrrd, .nhdr, .mhd, .mha, .nii and .nii.gz)");
+}
+
+LoadedVolume readByFormat(const std::filesystem::path& file) {
+    switch (formatOf(file)) {
+        case Format::Nrrd:
+            return readNrrd(file);
+        case Format::MetaImage:
+            return readMetaImage(file);
+        case Format::Nifti:
+            break;
+    }
+    return readNifti(file);
 }
 
 }  // namespace
 
 LoadedVolume readVolume(const std::filesystem::path& file, const VolumeLoadOptions& options) {
-    LoadedVolume loaded = formatOf(file) == Format::Nrrd ? readNrrd(file) : readMetaImage(file);
+    LoadedVolume loaded = readByFormat(file);
     if (options.progress) options.progress(1.0);
     if (const int64_t n = loaded.volume.sanitizedVoxels(); n > 0) {
         loaded.notes.push_back(std::to_string(n) +
@@ -35,10 +55,13 @@ Volume loadMetaImage(const std::filesystem::path& file) { return readMetaImage(f
 
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options, OutputSet& outputs) {
-    if (formatOf(file) == Format::Nrrd) {
-        saveNrrd(volume, file, options, outputs);
-    } else {
-        saveMetaImage(volume, file, options, outputs);
+    switch (formatOf(file)) {
+        case Format::Nrrd:
+            return saveNrrd(volume, file, options, outputs);
+        case Format::MetaImage:
+            return saveMetaImage(volume, file, options, outputs);
+        case Format::Nifti:
+            return saveNifti(volume, file, options, outputs);
     }
 }
 

@@ -12,6 +12,12 @@
 //   MET_UCHAR, MET_USHORT, MET_SHORT, MET_FLOAT; CompressedData (zlib); ElementSpacing or
 //   ElementSize; Offset, Origin or Position; BinaryDataByteOrderMSB or ElementByteOrderMSB;
 //   HeaderSize; a TransformMatrix that is diagonal with entries +-1 (-1 reverses the axis).
+//   NIfTI-1 and NIfTI-2 (.nii, .nii.gz; datasets/nifti.h has the rules), through libnifti2: one
+//   file, raw or gzip; 3-D (extra dimensions of 1 allowed); uint8, uint16, int16 and float32
+//   kept, other integer and float types converted; placed by the sform, else the qform, else
+//   pixdim, converted from RAS to LPS, rotated grids kept as rotations, a left-handed grid
+//   reversed along i; scl_slope and scl_inter applied. Saving writes NIfTI-1 with sform and
+//   qform, gzip-compressed for .nii.gz.
 //
 // Loading validates the header before allocating anything: dimension count, positive sizes,
 // element type, finite positive spacing, the byte count in 64 bits with overflow checks, the bytes
@@ -74,7 +80,8 @@ struct VolumeLoadOptions {
     ProgressCallback progress;  // may be empty
 };
 
-// Reads by extension (case-insensitive): .nrrd and .nhdr as NRRD, .mhd and .mha as MetaImage.
+// Reads by extension (case-insensitive): .nrrd and .nhdr as NRRD, .mhd and .mha as MetaImage,
+// .nii and .nii.gz as NIfTI.
 // Adds a note when f32 voxels were sanitized.
 LoadedVolume readVolume(const std::filesystem::path& file,
                         const VolumeLoadOptions& options = VolumeLoadOptions());
