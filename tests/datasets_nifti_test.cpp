@@ -703,6 +703,23 @@ TEST(DatasetsNifti, RejectsShearedSforms) {
     setSform(h, skewed);
     writeFile(dir / "skewed.nii", fileBytes(h, rampI16()));
     expectRejected(dir / "skewed.nii", "the sform's i and j axes are not orthogonal");
+
+    const double flat[3][4] = {{1, 0, 1, 0}, {0, 1, 0, 0}, {0, 0, 0, 0}};  // k along i
+    setSform(h, flat);
+    writeFile(dir / "flat.nii", fileBytes(h, rampI16()));
+    expectRejected(dir / "flat.nii", "the sform's k axis lies in the plane of its i and j axes");
+}
+
+TEST(DatasetsNifti, DispatchNamesTheNiftiExtensions) {
+    const fs::path dir = testDir();
+    writeFile(dir / "v.vti", "<VTKFile/>");
+    expectRejected(dir / "v.vti",
+                   "unknown volume file extension '.vti' (leapscope reads .nrrd, .nhdr, .mhd, "
+                   ".mha, .nii and .nii.gz)");
+    writeFile(dir / "v.img", "");
+    expectRejected(dir / "v.img", ".hdr/.img pairs are not supported");
+    EXPECT_THROW(saveVolume(Volume(VoxelType::U8, {1, 1, 1}), dir / "v.hdr"), VolumeFileError);
+    EXPECT_EQ(test::listing(dir), (std::set<std::string>{"v.img", "v.vti"}));
 }
 
 }  // namespace
