@@ -16,8 +16,8 @@
 //   file, raw or gzip; 3-D (extra dimensions of 1 allowed); uint8, uint16, int16 and float32
 //   kept, other integer and float types converted; placed by the sform, else the qform, else
 //   pixdim, converted from RAS to LPS, rotated grids kept as rotations, a left-handed grid
-//   reversed along i; scl_slope and scl_inter applied. Saving writes NIfTI-1 with sform and
-//   qform, gzip-compressed for .nii.gz.
+//   reversed along i; scl_slope and scl_inter applied. Saving writes NIfTI-1 (NIfTI-2 for an
+//   axis beyond 32767 voxels) with sform and qform, gzip-compressed for .nii.gz.
 //
 // Loading validates the header before allocating anything: dimension count, positive sizes,
 // element type, finite positive spacing, the byte count in 64 bits with overflow checks, the bytes
