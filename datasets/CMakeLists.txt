@@ -6,6 +6,7 @@ add_library(leapscope_datasets STATIC
   dicom.cpp
   dicom_series.cpp
   nrrd.cpp
+  nifti.cpp
   metaimage.cpp
   synthetic.cpp
   colon.cpp

@@ -2,29 +2,60 @@
 
 #include "datasets/detail/io_common.h"
 #include "datasets/dicom.h"
+#include "datasets/nifti.h"
 
 namespace leapscope {
 
 namespace {
 
-enum class Format { Nrrd, MetaImage };
+enum class Format { Nrrd, MetaImage, Nifti, Unknown };
 
-Format formatOf(const std::filesystem::path& file) {
+Format formatFor(const std::filesystem::path& file) {
+    // Before the extension: ".nii.gz" is two of them.
+    if (isNiftiFileName(file)) return Format::Nifti;
     const std::string ext = detail::toLower(file.extension().string());
     if (ext == ".nrrd" || ext == ".nhdr") return Format::Nrrd;
     if (ext == ".mhd" || ext == ".mha") return Format::MetaImage;
+    return Format::Unknown;
+}
+
+Format formatOf(const std::filesystem::path& file) {
+    const Format f = formatFor(file);
+    if (f != Format::Unknown) return f;
+    const std::string ext = detail::toLower(file.extension().string());
+    if (ext == ".hdr" || ext == ".img") {
+        detail::fail(file,
+                     "NIfTI and Analyze .hdr/.img pairs are not supported (leapscope reads "
+                     "single-file .nii and .nii.gz)");
+    }
     detail::fail(file, "unknown volume file extension " + detail::quoteForMessage(ext) +
-                           " (leapscope reads .nrrd, .nhdr, .mhd and .mha)");
+                           " (leapscope reads .nrrd, .nhdr, .mhd, .mha, .nii and .nii.gz files, "
+                           "and DICOM files and folders)");
+}
+
+LoadedVolume readByFormat(const std::filesystem::path& file) {
+    switch (formatOf(file)) {
+        case Format::Nrrd:
+            return readNrrd(file);
+        case Format::MetaImage:
+            return readMetaImage(file);
+        case Format::Nifti:
+        case Format::Unknown:
+            break;
+    }
+    return readNifti(file);
 }
 
 }  // namespace
 
 LoadedVolume readVolume(const std::filesystem::path& file, const VolumeLoadOptions& options) {
     LoadedVolume loaded;
-    if (isDicomInput(file)) {
+    // A name with a volume file's extension is that format, even when it is a folder (which
+    // that reader refuses); anything else that is a folder or has the DICOM preamble is DICOM.
+    if (formatFor(file) == Format::Unknown && isDicomInput(file)) {
         loaded = readDicom(file, options);
     } else {
-        loaded = formatOf(file) == Format::Nrrd ? readNrrd(file) : readMetaImage(file);
+        loaded = readByFormat(file);
         if (options.progress) options.progress(1.0);
     }
     if (const int64_t n = loaded.volume.sanitizedVoxels(); n > 0) {
@@ -41,10 +72,13 @@ Volume loadMetaImage(const std::filesystem::path& file) { return readMetaImage(f
 
 void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options, OutputSet& outputs) {
-    if (formatOf(file) == Format::Nrrd) {
-        saveNrrd(volume, file, options, outputs);
-    } else {
-        saveMetaImage(volume, file, options, outputs);
+    switch (formatOf(file)) {
+        case Format::Nrrd:
+            return saveNrrd(volume, file, options, outputs);
+        case Format::MetaImage:
+            return saveMetaImage(volume, file, options, outputs);
+        case Format::Nifti:
+            return saveNifti(volume, file, options, outputs);
     }
 }
 
