@@ -34,11 +34,6 @@ using namespace detail;
 
 namespace {
 
-// detail::resampleSliceStack() (datasets/detail/resample.cpp) is being written; until it is
-// built into leapscope_datasets, a sheared sform is refused. Set to true then: the call below
-// is compiled against the header already, and needs no definition while this is false.
-constexpr bool kResampleShearedSform = false;
-
 // Axes whose cosine is at most this are orthogonal up to float rounding (NIfTI-1 stores the
 // affine in float); checkedRotation() re-orthonormalises them.
 constexpr double kRoundingCosine = 1e-6;
@@ -699,7 +694,7 @@ Volume loadVoxels(const fs::path& file, const nifti_image& nim, const SourceType
     return v;
 }
 
-// A sheared stack of slices onto a regular grid (only with kResampleShearedSform).
+// A sheared stack of slices onto a regular grid.
 Volume resampleSheared(Volume slices, const Placement& p, std::vector<std::string>& notes) {
     SliceStack stack;
     stack.row = p.direction[0];
@@ -713,12 +708,8 @@ Volume resampleSheared(Volume slices, const Placement& p, std::vector<std::strin
     slices.valueRange(lo, hi);
     const double step = glm::dot(p.sliceStep, p.direction[2]);
     std::string note;
-    Volume out;
-    // Named only in a discarded statement while the switch is off: no definition is needed.
-    if constexpr (kResampleShearedSform) {
-        out = resampleSliceStack(slices, stack, step, lo, {}, note);
-    }
-    if (!note.empty()) notes.push_back(note);
+    Volume out = resampleSliceStack(slices, stack, step, lo, {}, note);
+    notes.push_back(note);
     return out;
 }
 
@@ -746,10 +737,6 @@ LoadedVolume readNifti(const fs::path& file) {
     const Affine ras = chooseAffine(file, raw, *nim, source, loaded.notes);
     const Affine lps = toLpsMillimetres(ras, millimetresPerUnit(*nim, loaded.notes));
     const Placement p = placeGrid(file, lps, dims, source, loaded.notes);
-    if (p.sheared && !kResampleShearedSform) {
-        fail(file, "sheared sform: not supported (its k axis leans against the slices, cosine " +
-                       formatDouble(p.shear) + "; resampling it is not available yet)");
-    }
     const Scaling sc = scalingOf(file, raw, loaded.notes);
     // Every header check is done and the file can hold the data: only now allocate.
     loaded.volume = loadVoxels(file, *nim, type, offset, dims, p, sc, facts.gzip, loaded.notes);

@@ -359,11 +359,14 @@ TEST(DatasetsLoadVolume, RejectsUnknownExtensionsAndMissingFiles) {
     const fs::path dir = testDir();
     writeFile(dir / "v.vti", "<VTKFile/>");
     expectRejected(dir / "v.vti",
-                   "unknown volume file extension '.vti' (leapscope reads .nrrd, "
-                   ".nhdr, .mhd and .mha)");
+                   "unknown volume file extension '.vti' (leapscope reads .nrrd, .nhdr, .mhd, "
+                   ".mha, .nii and .nii.gz files, and DICOM files and folders)");
     expectRejected(dir / "absent.nrrd", "file does not exist");
     fs::create_directory(dir / "folder.mha");
     expectRejected(dir / "folder.mha", "file is a folder, not a file");
+    // Without a volume file's extension a folder is a DICOM input.
+    fs::create_directory(dir / "scan");
+    expectRejected(dir / "scan", "no DICOM image found (0 files looked at)");
 }
 
 }  // namespace

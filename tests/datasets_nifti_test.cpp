@@ -690,14 +690,20 @@ TEST(DatasetsNifti, RejectsNonFiniteTransformsAndBadPixdim) {
                    "vox_offset 100 must be a whole number of bytes, at least 348");
 }
 
-TEST(DatasetsNifti, RejectsShearedSforms) {
+TEST(DatasetsNifti, ResamplesATiltedSformAndRejectsOtherShears) {
     const fs::path dir = testDir();
-    // Orthogonal rows and columns, slices stepping sideways: a tilted gantry's stack.
+    // Orthogonal rows and columns, slices stepping sideways: a tilted gantry's stack, resampled
+    // onto a regular grid 1 mm between slices, the columns of the slices' union (3.3 mm: 4).
     const double tilted[3][4] = {{1, 0, 0.3, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
     nifti_1_header h = header1({4, 3, 2}, DT_INT16, 16);
     setSform(h, tilted);
     writeFile(dir / "tilted.nii", fileBytes(h, rampI16()));
-    expectRejected(dir / "tilted.nii", "sheared sform: not supported");
+    const LoadedVolume got = readVolume(dir / "tilted.nii");
+    EXPECT_EQ(got.volume.dims(), glm::i64vec3(4, 3, 2));
+    EXPECT_DOUBLE_EQ(got.volume.spacing().z, 1.0);
+    bool resampled = false;
+    for (const std::string& n : got.notes) resampled |= n.find("gantry tilt or shear") != n.npos;
+    EXPECT_TRUE(resampled);
 
     const double skewed[3][4] = {{1, 0.2, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
     setSform(h, skewed);
@@ -715,7 +721,7 @@ TEST(DatasetsNifti, DispatchNamesTheNiftiExtensions) {
     writeFile(dir / "v.vti", "<VTKFile/>");
     expectRejected(dir / "v.vti",
                    "unknown volume file extension '.vti' (leapscope reads .nrrd, .nhdr, .mhd, "
-                   ".mha, .nii and .nii.gz)");
+                   ".mha, .nii and .nii.gz files, and DICOM files and folders)");
     writeFile(dir / "v.img", "");
     expectRejected(dir / "v.img", ".hdr/.img pairs are not supported");
     EXPECT_THROW(saveVolume(Volume(VoxelType::U8, {1, 1, 1}), dir / "v.hdr"), VolumeFileError);
