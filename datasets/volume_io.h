@@ -1,17 +1,31 @@
 // Reading and writing scalar volumes as NRRD and MetaImage files.
 //
 // Supported: 3-D volumes of u8, u16, i16 and f32 voxels, x fastest, either byte order, raw or
-// zlib-compressed data, attached or detached headers.
+// zlib-compressed data, attached or detached headers. The world is patient LPS in mm (as DICOM
+// and ITK): voxel (i, j, k) is at origin + direction * (ijk * spacing), the direction a rotation.
 //   NRRD (.nrrd attached, .nhdr detached): magic NRRD0001..NRRD0005; encodings raw and gzip
-//   ("gz"); "data file"/"datafile" naming one file (no lists or formats); "line skip", "byte skip";
-//   spacing from "spacings" or axis-aligned "space directions"; origin from "space origin" or
-//   "axis mins". Rotated or sheared space directions are rejected: Volume is axis-aligned. An
-//   axis whose direction points backwards (negative diagonal entry) is reversed on load, keeping
-//   every voxel's world position; saving always writes positive directions.
-//   MetaImage (.mhd detached, .mha attached): ElementDataFile a file name or LOCAL; ElementType
-//   MET_UCHAR, MET_USHORT, MET_SHORT, MET_FLOAT; CompressedData (zlib); ElementSpacing or
-//   ElementSize; Offset, Origin or Position; BinaryDataByteOrderMSB or ElementByteOrderMSB;
-//   HeaderSize; a TransformMatrix that is diagonal with entries +-1 (-1 reverses the axis).
+//   ("gz"); "data file"/"datafile" naming one file, "LIST [SUBDIM]" with the names on the lines
+//   after it, or "FORMAT MIN MAX STEP [SUBDIM]" with a printf pattern like slice%03d.raw (one
+//   file per slice, per row or per slab); "line skip" and "byte skip" (-1: the data end the
+//   file, raw only) in every data file. Placement from "space directions" (any rotation times
+//   the spacing) and "space origin" in space left-posterior-superior, right-anterior-superior,
+//   left-anterior-superior (converted to LPS), 3D-right-handed (taken as LPS) or 3D-left-handed
+//   (z negated, with a note); or from the axis-aligned "spacings" and "axis mins". Saving writes
+//   space left-posterior-superior, and for a rotated volume its exact spacing and direction
+//   beside the space directions as key/value pairs.
+//   MetaImage (.mhd detached, .mha attached): ElementDataFile a file name, LOCAL, "LIST [1D|2D|3D]"
+//   with the names on the lines after it, or a pattern "slice%03d.raw [MIN [MAX [STEP]]]" (one
+//   file per slice); ElementType MET_UCHAR, MET_USHORT, MET_SHORT, MET_FLOAT; CompressedData
+//   (zlib; a CompressedDataSize short of the stream is overruled by the stream, with a note);
+//   ElementSpacing or ElementSize; Offset, Origin or Position; BinaryDataByteOrderMSB or
+//   ElementByteOrderMSB; HeaderSize (in every data file); TransformMatrix, Rotation or
+//   Orientation, the direction of index axis i first, as ITK writes it; AnatomicalOrientation,
+//   checked against the direction (RAI is the identity).
+//   In both, a direction with determinant -1 (a mirrored grid) has index axis k reversed on load,
+//   and an axis-aligned axis that points backwards is reversed, each keeping every voxel's world
+//   position, with a note. A sheared grid (axis k oblique to the rectangular slices of i and j)
+//   is resampled onto a regular one when LEAPSCOPE_RESAMPLE_SHEARED_GRIDS is on
+//   (datasets/detail/io_common.h), refused otherwise; slices that are not rectangular are refused.
 //
 // Loading validates the header before allocating anything: dimension count, positive sizes,
 // element type, finite positive spacing, the byte count in 64 bits with overflow checks, the bytes

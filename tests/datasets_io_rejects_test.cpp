@@ -123,13 +123,9 @@ TEST(DatasetsNrrd, RejectsBadSpacing) {
                        "space directions 0 1 1 must be between");
 }
 
-TEST(DatasetsNrrd, RejectsRotatedSpaceDirections) {
-    expectNrrdRejected(kU8 + "space directions: (0.7,0.7,0) (-0.7,0.7,0) (0,0,1)\n",
-                       std::string(8, '\0'),
-                       "space directions are rotated or sheared (axis 0 is (0.7,0.7,0)); "
-                       "leapscope reads axis-aligned volumes only");
-    expectNrrdRejected(kU8 + "space directions: (0,1,0) (1,0,0) (0,0,1)\n", std::string(8, '\0'),
-                       "space directions are rotated or sheared (axis 0 is (0,1,0))");
+// Rotated, mirrored and sheared space directions load or are refused in
+// datasets_formats_test.cpp.
+TEST(DatasetsNrrd, RejectsIncompleteSpaceDirections) {
     expectNrrdRejected(kU8 + "space directions: (1,0,0) none (0,0,1)\n", std::string(8, '\0'),
                        "space directions is 'none' for axis 1");
     expectNrrdRejected(kU8 + "space directions: (1,0,0) (0,1,0)\n", std::string(8, '\0'),
@@ -215,15 +211,12 @@ TEST(DatasetsNrrd, RejectsASymlinkThatLeavesTheHeaderFolder) {
     expectRejected(dir / "h" / "v.nhdr", "data file 'link.raw' is outside the header's folder");
 }
 
-TEST(DatasetsNrrd, RejectsMissingDataFilesListsAndFormats) {
+// Lists and patterns of data files are in datasets_formats_test.cpp.
+TEST(DatasetsNrrd, RejectsMissingAndIrregularDataFiles) {
     const fs::path dir = testDir();
     const fs::path file = dir / "v.nhdr";
     writeFile(file, "NRRD0004\n" + kU8 + "data file: gone.raw\n");
     expectRejected(file, "data file 'gone.raw' does not exist");
-    writeFile(file, "NRRD0004\n" + kU8 + "data file: LIST\na.raw\nb.raw\n");
-    expectRejected(file, "data file LIST is not supported");
-    writeFile(file, "NRRD0004\n" + kU8 + "data file: slice%03d.raw 1 2 1 2\n");
-    expectRejected(file, "data file formats like 'slice%03d.raw 1 2 1 2' are not supported");
     fs::create_directory(dir / "folder.raw");
     writeFile(file, "NRRD0004\n" + kU8 + "data file: folder.raw\n");
     expectRejected(file, "data file 'folder.raw' is not a regular file");
@@ -280,14 +273,12 @@ TEST(DatasetsMetaImage, RejectsUnsupportedTypesAndDimensions) {
                        "BinaryData = False (ASCII voxels) is not supported");
 }
 
-TEST(DatasetsMetaImage, RejectsBadSpacingAndRotations) {
+TEST(DatasetsMetaImage, RejectsBadSpacingAndByteOrder) {
     const std::string data(8, '\0');
     expectMetaRejected(kMetaU8 + "ElementSpacing = 1 0 1\nElementDataFile = LOCAL\n", data,
                        "ElementSpacing 1 0 1 must be between");
     expectMetaRejected(kMetaU8 + "ElementSize = 1 -1 1\nElementDataFile = LOCAL\n", data,
                        "ElementSize 1 -1 1 must be between");
-    expectMetaRejected(kMetaU8 + "TransformMatrix = 0 1 0 1 0 0 0 0 1\nElementDataFile = LOCAL\n",
-                       data, "TransformMatrix 0 1 0 1 0 0 0 0 1 is a rotation");
     expectMetaRejected(kMetaU8 + "BinaryDataByteOrderMSB = maybe\nElementDataFile = LOCAL\n", data,
                        "BinaryDataByteOrderMSB value 'maybe' must be True or False");
 }
@@ -347,10 +338,6 @@ TEST(DatasetsMetaImage, RejectsDataFileOutsideHeaderFolder) {
     const std::string absolute = (dir / "x.raw").string();
     writeFile(file, kMetaU8 + "ElementDataFile = " + absolute + "\n");
     expectRejected(file, "data file '" + absolute + "' is outside the header's folder");
-    writeFile(file, kMetaU8 + "ElementDataFile = LIST\n");
-    expectRejected(file, "ElementDataFile LIST is not supported");
-    writeFile(file, kMetaU8 + "ElementDataFile = s%03d.raw 1 2 1\n");
-    expectRejected(file, "ElementDataFile patterns like 's%03d.raw 1 2 1' are not supported");
 }
 
 // ---- Dispatch --------------------------------------------------------------------------------

@@ -1,5 +1,7 @@
 #include "datasets/detail/io_common.h"
 
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
 #include <zlib.h>
 
 #include <unistd.h>
@@ -13,7 +15,9 @@
 #include <cstring>
 #include <memory>
 #include <new>
+#include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 namespace leapscope::detail {
 
@@ -139,6 +143,222 @@ void checkSpacing(const fs::path& file, std::string_view what, const glm::dvec3&
 
 namespace {
 
+// Direction cosines off by less than this are taken as exact (writers that go through a
+// rotation matrix leave rounding noise; DICOM-derived ones hold six decimals).
+constexpr double kAxisTolerance = 1e-6;
+
+// "i", "i and k", "i, j and k".
+std::string axisList(const glm::bvec3& axes) {
+    std::vector<std::string> names;
+    for (int a = 0; a < 3; ++a) {
+        if (axes[a]) names.push_back(std::string(1, "ijk"[a]));
+    }
+    std::string out;
+    for (size_t n = 0; n < names.size(); ++n) {
+        out += (n == 0 ? "" : n + 1 == names.size() ? " and " : ", ") + names[n];
+    }
+    return out;
+}
+
+bool isDiagonal(const glm::dmat3& axes) {
+    for (int c = 0; c < 3; ++c) {
+        for (int r = 0; r < 3; ++r) {
+            if (r != c && !(std::abs(axes[c][r]) <= kAxisTolerance)) return false;
+        }
+    }
+    return true;
+}
+
+// An axis-aligned grid: the axes that point backwards are reversed, the volume's direction is
+// exactly the identity.
+void placeDiagonal(VolumeGeometry& g, const glm::dmat3& axes, const glm::i64vec3& dims) {
+    for (int a = 0; a < 3; ++a) {
+        g.flip[a] = axes[a][a] < 0.0;
+        // The first stored voxel becomes the last.
+        if (g.flip[a]) g.placement.origin[a] -= double(dims[a] - 1) * g.placement.spacing[a];
+    }
+    if (g.flip.x || g.flip.y || g.flip.z) {
+        const bool one = int(g.flip.x) + int(g.flip.y) + int(g.flip.z) == 1;
+        g.notes.push_back("index axis " + axisList(g.flip) + (one ? " runs" : " run") +
+                          " backwards in the file and " + (one ? "was" : "were") +
+                          " reversed on load; every voxel keeps its world position");
+    }
+}
+
+// A mirrored grid (determinant -1) becomes a rotation by reversing axis k.
+void reverseK(VolumeGeometry& g, glm::dmat3& d, const glm::i64vec3& dims) {
+    g.placement.origin += double(dims.z - 1) * g.placement.spacing.z * d[2];
+    d[2] = -d[2];
+    g.flip.z = true;
+    g.notes.push_back(
+        "the file's grid is mirrored (its direction matrix has determinant -1): index axis k was "
+        "reversed on load to make it a rotation; every voxel keeps its world position");
+}
+
+// Axes i and j span rectangular slices; axis k steps from slice to slice obliquely.
+[[maybe_unused]] void placeSheared(VolumeGeometry& g, const glm::dmat3& d,
+                                   const glm::i64vec3& dims) {
+    SliceStack stack;
+    stack.row = glm::normalize(d[0]);
+    stack.col = glm::normalize(d[1] - glm::dot(d[1], stack.row) * stack.row);
+    stack.pixelMm = {g.placement.spacing.x, g.placement.spacing.y};
+    const glm::dvec3 step = g.placement.spacing.z * d[2];
+    stack.corner.reserve(size_t(dims.z));
+    for (int64_t k = 0; k < dims.z; ++k)
+        stack.corner.push_back(g.placement.origin + double(k) * step);
+    g.shearStepMm = glm::dot(step, glm::cross(stack.row, stack.col));
+    g.shear = std::move(stack);
+}
+
+}  // namespace
+
+VolumeGeometry placeGrid(const fs::path& file, std::string_view what, const glm::dmat3& axes,
+                         const glm::dvec3& spacing, const glm::dvec3& origin,
+                         const glm::i64vec3& dims) {
+    const std::string shown(what);
+    for (int c = 0; c < 3; ++c) {
+        if (!std::isfinite(origin[c])) fail(file, "the origin is not finite");
+        for (int r = 0; r < 3; ++r) {
+            if (!std::isfinite(axes[c][r])) fail(file, shown + " is not finite");
+        }
+    }
+    VolumeGeometry g;
+    g.placement.spacing = spacing;
+    g.placement.origin = origin;
+    if (isDiagonal(axes)) {
+        placeDiagonal(g, axes, dims);
+        return g;
+    }
+    glm::dmat3 d = axes;
+    const double cosIJ = glm::dot(d[0], d[1]);
+    if (!(std::abs(cosIJ) <= kAxisTolerance)) {
+        const double degrees = std::acos(std::clamp(cosIJ, -1.0, 1.0)) * 180.0 / std::numbers::pi;
+        fail(file, shown + ": axes i and j are " + formatDouble(std::round(degrees * 1e3) / 1e3) +
+                       " degrees apart, not orthogonal; leapscope cannot resample such a grid");
+    }
+    const double det = glm::determinant(d);
+    if (!(std::abs(det) > kAxisTolerance)) {
+        fail(file, shown + " is degenerate: axis k lies in the plane of axes i and j");
+    }
+    if (det < 0.0) reverseK(g, d, dims);
+    if (std::abs(glm::dot(d[0], d[2])) <= kAxisTolerance &&
+        std::abs(glm::dot(d[1], d[2])) <= kAxisTolerance) {
+        // Kept as written, so that a saved direction reads back to the same doubles; the
+        // volume re-orthonormalises it.
+        try {
+            checkedRotation(d);
+        } catch (const std::invalid_argument& e) {
+            fail(file, shown + ": " + e.what());
+        }
+        g.placement.direction = d;
+        return g;
+    }
+#if LEAPSCOPE_RESAMPLE_SHEARED_GRIDS
+    placeSheared(g, d, dims);
+    return g;
+#else
+    fail(file, shown +
+                   ": sheared direction matrix: not supported (axis k is oblique to the "
+                   "slices that axes i and j span)");
+#endif
+}
+
+std::string FilePattern::format(int64_t number) const {
+    const std::string digits = std::to_string(number < 0 ? -number : number);
+    const std::string sign = number < 0 ? "-" : "";
+    const size_t pad = size_t(width) > sign.size() + digits.size()
+                           ? size_t(width) - sign.size() - digits.size()
+                           : 0;
+    const std::string body =
+        zeroPad ? sign + std::string(pad, '0') + digits : std::string(pad, ' ') + sign + digits;
+    return prefix + body + suffix;
+}
+
+std::optional<FilePattern> parseFilePattern(const fs::path& file, std::string_view what,
+                                            std::string_view text) {
+    const std::string bad = std::string(what) + " " + quoteForMessage(text);
+    FilePattern p;
+    bool found = false;
+    for (size_t i = 0; i < text.size(); ++i) {
+        std::string& out = found ? p.suffix : p.prefix;
+        if (text[i] != '%') {
+            out += text[i];
+            continue;
+        }
+        if (i + 1 < text.size() && text[i + 1] == '%') {
+            out += '%';
+            ++i;
+            continue;
+        }
+        size_t j = i + 1;
+        const bool zeroPad = j < text.size() && text[j] == '0';
+        if (zeroPad) ++j;
+        const size_t digits = j;
+        while (j < text.size() && text[j] >= '0' && text[j] <= '9') ++j;
+        if (j >= text.size() || text[j] != 'd' || j - digits > 2) {
+            fail(file, bad +
+                           " is not a file name pattern: its one conversion must be %d, "
+                           "optionally with a width like %03d");
+        }
+        if (found) fail(file, bad + " has more than one %d; a pattern numbers files once");
+        p.zeroPad = zeroPad;
+        p.width = j > digits ? std::stoi(std::string(text.substr(digits, j - digits))) : 0;
+        if (p.width > 32) fail(file, bad + " pads the file number to more than 32 characters");
+        found = true;
+        i = j;
+    }
+    if (!found) return std::nullopt;
+    return p;
+}
+
+std::vector<int64_t> patternNumbers(const fs::path& file, std::string_view what, int64_t min,
+                                    int64_t max, int64_t step) {
+    const std::string range = std::string(what) + " numbers " + std::to_string(min) + " to " +
+                              std::to_string(max) + " by " + std::to_string(step);
+    constexpr int64_t kLimit = int64_t(1) << 31;  // printf's %d takes an int
+    for (int64_t v : {min, max, step}) {
+        if (v <= -kLimit || v >= kLimit) fail(file, range + ": numbers must fit in an int");
+    }
+    if (step == 0) fail(file, range + ": the step must not be 0");
+    if ((max - min) != 0 && (max - min > 0) != (step > 0)) {
+        fail(file, range + ": the step goes away from the last number");
+    }
+    const uint64_t count = uint64_t((max - min) / step) + 1;
+    if (count > kMaxDataFiles) {
+        fail(file, range + " name " + std::to_string(count) + " files, more than the " +
+                       std::to_string(kMaxDataFiles) + " leapscope reads");
+    }
+    std::vector<int64_t> numbers;
+    for (uint64_t n = 0; n < count; ++n) numbers.push_back(min + int64_t(n) * step);
+    return numbers;
+}
+
+void checkPieceCount(const fs::path& file, std::string_view what, const glm::i64vec3& dims,
+                     int pieceDims, uint64_t files) {
+    const std::string sizes =
+        std::to_string(dims.x) + " " + std::to_string(dims.y) + " " + std::to_string(dims.z);
+    const std::string named = std::string(what) + " names " + std::to_string(files) + " file" +
+                              (files == 1 ? "" : "s") + " but the sizes " + sizes;
+    if (pieceDims == 1 || pieceDims == 2) {
+        const uint64_t need = uint64_t(dims.z) * (pieceDims == 1 ? uint64_t(dims.y) : 1);
+        if (files != need) {
+            fail(file, named + " need " + std::to_string(need) + " (one per " +
+                           (pieceDims == 1 ? "row" : "slice") + ")");
+        }
+        return;
+    }
+    if (pieceDims != 3) {
+        fail(file, std::string(what) + " pieces of " + std::to_string(pieceDims) +
+                       " dimensions do not fit a 3-D volume (1, 2 or 3)");
+    }
+    if (files == 0 || files > uint64_t(dims.z) || uint64_t(dims.z) % files != 0) {
+        fail(file, named + " need a number of files that divides the " + std::to_string(dims.z) +
+                       " slices (slabs of whole slices)");
+    }
+}
+
+namespace {
+
 struct FileCloser {
     void operator()(std::FILE* f) const { std::fclose(f); }
 };
@@ -182,24 +402,33 @@ std::string dataWhere(const DataLayout& layout) {
     return "data file '" + layout.file.string() + "' has";
 }
 
-void readRaw(const fs::path& header, std::FILE* f, std::byte* dst, uint64_t bytes) {
+// Appended to messages about the bytes of a detached data file, so that with several of them
+// the message names the one at fault.
+std::string inDataFile(const DataLayout& layout) {
+    return layout.attached ? "" : " in data file '" + layout.file.string() + "'";
+}
+
+void readRaw(const fs::path& header, std::FILE* f, std::byte* dst, uint64_t bytes,
+             const std::string& where) {
     constexpr uint64_t kChunk = uint64_t(64) << 20;
     for (uint64_t done = 0; done < bytes;) {
         const size_t n = size_t(std::min(kChunk, bytes - done));
         const size_t got = std::fread(dst + done, 1, n, f);
         if (got != n) {
             fail(header, "data ended after " + std::to_string(done + got) + " of " +
-                             std::to_string(bytes) + " bytes (file changed while reading?)");
+                             std::to_string(bytes) + " bytes" + where +
+                             " (file changed while reading?)");
         }
         done += n;
     }
 }
 
-// Inflates a zlib or gzip stream of `streamBytes` bytes into dst, discarding `skip` bytes first.
-// The output must be exactly skip + bytes long: shorter and longer streams are errors, and the
-// writes never go past dst + bytes.
-void inflateInto(const fs::path& header, std::FILE* f, uint64_t streamBytes, uint64_t skip,
-                 std::byte* dst, uint64_t bytes) {
+// Inflates a zlib or gzip stream of at most `streamBytes` bytes into dst, discarding `skip` bytes
+// first; returns the bytes the stream took. The output must be exactly skip + bytes long:
+// shorter and longer streams are errors, and the writes never go past dst + bytes. `where` ends
+// every message.
+uint64_t inflateInto(const fs::path& header, std::FILE* f, uint64_t streamBytes, uint64_t skip,
+                     std::byte* dst, uint64_t bytes, const std::string& where) {
     constexpr size_t kChunk = size_t(1) << 20;
     std::vector<unsigned char> in(kChunk);
     std::vector<unsigned char> scratch(64 << 10);
@@ -221,7 +450,9 @@ void inflateInto(const fs::path& header, std::FILE* f, uint64_t streamBytes, uin
     for (;;) {
         if (zs.avail_in == 0 && remaining > 0) {
             const size_t n = size_t(std::min<uint64_t>(kChunk, remaining));
-            if (std::fread(in.data(), 1, n, f) != n) fail(header, "compressed data ended early");
+            if (std::fread(in.data(), 1, n, f) != n) {
+                fail(header, "compressed data ended early" + where);
+            }
             zs.next_in = in.data();
             zs.avail_in = uInt(n);
             remaining -= n;
@@ -242,23 +473,23 @@ void inflateInto(const fs::path& header, std::FILE* f, uint64_t streamBytes, uin
         produced += before - zs.avail_out;
         if (produced > total) {
             fail(header, "compressed data hold more than the " + std::to_string(bytes) +
-                             " bytes the header describes");
+                             " bytes the header describes" + where);
         }
         if (ret == Z_STREAM_END) {
-            if (produced == total) return;
+            if (produced == total) return streamBytes - remaining - zs.avail_in;
             if (zs.avail_in == 0 && remaining == 0) {
-                fail(header, "compressed data end after " + describe() + " (too short)");
+                fail(header, "compressed data end after " + describe() + " (too short)" + where);
             }
             // Another gzip member follows (concatenated streams, as pigz may write).
             if (inflateReset(&zs) != Z_OK) fail(header, "cannot restart zlib");
             continue;
         }
         if (ret == Z_BUF_ERROR && zs.avail_in == 0 && remaining == 0) {
-            fail(header, "compressed data are truncated after " + describe());
+            fail(header, "compressed data are truncated after " + describe() + where);
         }
         if (ret != Z_OK && ret != Z_BUF_ERROR) {
             fail(header, std::string("compressed data are corrupt after ") + describe() +
-                             " (zlib: " + (zs.msg ? zs.msg : "error") + ")");
+                             " (zlib: " + (zs.msg ? zs.msg : "error") + ")" + where);
         }
     }
 }
@@ -317,12 +548,16 @@ fs::path resolveDataFile(const fs::path& header, const std::string& name) {
     return canon;
 }
 
-Volume readVolumeData(const fs::path& header, const DataLayout& layout, VoxelType type,
-                      const glm::i64vec3& dims, const glm::dvec3& spacing,
-                      const glm::dvec3& origin) {
-    checkSizes(header, "sizes", dims);
-    checkSpacing(header, "spacing", spacing);
-    const uint64_t bytes = checkedByteCount(header, dims, type);
+namespace {
+
+// Where one piece's bytes start in its file and, compressed, how many the stream may take.
+struct PieceRead {
+    uint64_t start = 0;
+    uint64_t streamBytes = 0;
+};
+
+// Checks a piece of `bytes` voxel bytes against its file, before anything is allocated.
+PieceRead checkPiece(const fs::path& header, const DataLayout& layout, uint64_t bytes) {
     const uint64_t size = fileSizeOrFail(header, layout.file, "data file");
     if (layout.offset > size) {
         fail(header, "data start at byte " + std::to_string(layout.offset) + " but " +
@@ -333,58 +568,129 @@ Volume readVolumeData(const fs::path& header, const DataLayout& layout, VoxelTyp
                               : layout.offset > 0
                                   ? " after skipping " + std::to_string(layout.offset)
                                   : "";
-    uint64_t start = layout.offset;
-    uint64_t streamBytes = 0;
+    PieceRead read{layout.offset, 0};
     if (!layout.compressed) {
         if (layout.fromEnd ? avail < bytes : avail != bytes) {
             fail(header, "data needs " + std::to_string(bytes) + " bytes but " + dataWhere(layout) +
                              " " + std::to_string(avail) + after);
         }
-        if (layout.fromEnd) start = size - bytes;
-    } else {
-        streamBytes = avail;
-        if (layout.compressedSize) {
-            if (*layout.compressedSize > avail) {
-                fail(header,
-                     "compressed data size " + std::to_string(*layout.compressedSize) +
+        if (layout.fromEnd) read.start = size - bytes;
+        return read;
+    }
+    if (layout.compressedSize && *layout.compressedSize > avail) {
+        fail(header, "compressed data size " + std::to_string(*layout.compressedSize) +
                          " exceeds the " + std::to_string(avail) + " bytes " +
                          (layout.attached ? "after the header"
                                           : "of data file '" + layout.file.string() + "'" + after));
-            }
-            streamBytes = *layout.compressedSize;
-        }
-        if (streamBytes == 0) fail(header, "compressed data are missing (0 bytes" + after + ")");
-        uint64_t need = 0;
-        if (__builtin_add_overflow(bytes, layout.skipInflated, &need) ||
-            (need - 1) / kMaxDeflateRatio >= streamBytes) {
-            fail(header, std::to_string(streamBytes) +
-                             " bytes of compressed data cannot inflate to the " +
-                             std::to_string(bytes) + " bytes the header describes");
-        }
     }
+    // The stream says where it ends: a stated size may be short of it (ITK once wrote sizes
+    // modulo 2^32), so it may take every byte left.
+    read.streamBytes = avail;
+    if (avail == 0)
+        fail(header, "compressed data are missing (0 bytes" + after + ")" + inDataFile(layout));
+    uint64_t need = 0;
+    if (__builtin_add_overflow(bytes, layout.skipInflated, &need) ||
+        (need - 1) / kMaxDeflateRatio >= avail) {
+        fail(header, std::to_string(avail) + " bytes of compressed data cannot inflate to the " +
+                         std::to_string(bytes) + " bytes the header describes" +
+                         inDataFile(layout));
+    }
+    return read;
+}
 
-    // Only now, with the size known to be backed by the file, allocate.
-    Volume volume;
+Volume allocateVolume(const fs::path& header, const VolumeGrid& grid, const GridPlacement& p,
+                      uint64_t bytes) {
     try {
-        volume = Volume(type, dims, spacing, origin);
+        return Volume(grid.type, grid.dims, p.spacing, p.origin, p.direction);
     } catch (const std::invalid_argument& e) {
         fail(header, e.what());
     } catch (const std::bad_alloc&) {
         fail(header, "cannot allocate " + std::to_string(bytes) + " bytes for the voxels");
     }
+}
+
+void readPiece(const fs::path& header, const DataLayout& layout, const PieceRead& read,
+               std::byte* dst, uint64_t bytes, std::vector<std::string>& notes) {
     FilePtr f = openForReading(header, layout.file, "data file");
-    seekOrFail(header, f.get(), start);
-    auto* dst = static_cast<std::byte*>(volume.rawData());
-    if (layout.compressed) {
-        inflateInto(header, f.get(), streamBytes, layout.skipInflated, dst, bytes);
-    } else {
-        readRaw(header, f.get(), dst, bytes);
+    seekOrFail(header, f.get(), read.start);
+    if (!layout.compressed) {
+        readRaw(header, f.get(), dst, bytes, inDataFile(layout));
+        return;
     }
-    if (layout.byteOrder != nativeByteOrder()) {
-        swapBytes(dst, uint64_t(volume.voxelCount()), voxelTypeSize(type));
+    const uint64_t used = inflateInto(header, f.get(), read.streamBytes, layout.skipInflated, dst,
+                                      bytes, inDataFile(layout));
+    if (layout.compressedSize && used != *layout.compressedSize) {
+        notes.push_back("the header's compressed data size, " +
+                        std::to_string(*layout.compressedSize) + " bytes, disagrees with the " +
+                        std::to_string(used) +
+                        "-byte compressed stream; the stream was read to its end");
+    }
+}
+
+// Checks every piece against its file, then allocates the volume and fills it.
+Volume readVolumeData(const fs::path& header, const std::vector<DataLayout>& pieces,
+                      const VolumeGrid& grid, const GridPlacement& placement,
+                      std::vector<std::string>& notes) {
+    checkSizes(header, "sizes", grid.dims);
+    checkSpacing(header, "spacing", placement.spacing);
+    const uint64_t bytes = checkedByteCount(header, grid.dims, grid.type);
+    if (pieces.empty() || bytes % pieces.size() != 0) {
+        fail(header,
+             "the data cannot be split into " + std::to_string(pieces.size()) + " equal pieces");
+    }
+    const uint64_t pieceBytes = bytes / pieces.size();
+    std::vector<PieceRead> reads;
+    reads.reserve(pieces.size());
+    for (const DataLayout& piece : pieces) reads.push_back(checkPiece(header, piece, pieceBytes));
+
+    // Only now, with every byte known to be backed by a file, allocate.
+    Volume volume = allocateVolume(header, grid, placement, bytes);
+    auto* dst = static_cast<std::byte*>(volume.rawData());
+    for (size_t i = 0; i < pieces.size(); ++i) {
+        readPiece(header, pieces[i], reads[i], dst + i * pieceBytes, pieceBytes, notes);
+    }
+    if (pieces[0].byteOrder != nativeByteOrder()) {
+        swapBytes(dst, uint64_t(volume.voxelCount()), voxelTypeSize(grid.type));
     }
     volume.sanitize();
     return volume;
+}
+
+#if LEAPSCOPE_RESAMPLE_SHEARED_GRIDS
+// Resamples the slices of a sheared grid onto a regular one; air (the smallest voxel value) fills
+// what no slice covers.
+Volume resampleSheared(const fs::path& header, const Volume& slices, const SliceStack& stack,
+                       double stepMm, std::vector<std::string>& notes) {
+    double lo = 0.0, hi = 0.0;
+    slices.valueRange(lo, hi);
+    std::string note;
+    try {
+        Volume out = resampleSliceStack(slices, stack, stepMm, lo, ProgressCallback(), note);
+        notes.push_back(note);
+        return out;
+    } catch (const std::invalid_argument& e) {
+        fail(header, std::string("cannot resample the sheared grid: ") + e.what());
+    } catch (const std::bad_alloc&) {
+        fail(header, "cannot allocate the resampled grid");
+    }
+}
+#endif
+
+}  // namespace
+
+LoadedVolume loadVolumeData(const fs::path& header, const std::vector<DataLayout>& pieces,
+                            const VolumeGrid& grid, VolumeGeometry geometry, const char* format) {
+    LoadedVolume out{Volume(), format, {}, std::move(geometry.notes)};
+    out.volume = readVolumeData(header, pieces, grid, geometry.placement, out.notes);
+    const glm::bvec3 flip = geometry.flip;
+    if (flip.x || flip.y || flip.z) flipAxes(out.volume, flip);
+#if LEAPSCOPE_RESAMPLE_SHEARED_GRIDS
+    if (geometry.shear) {
+        out.volume =
+            resampleSheared(header, out.volume, *geometry.shear, geometry.shearStepMm, out.notes);
+    }
+#endif
+    return out;
 }
 
 void flipAxes(Volume& volume, const glm::bvec3& flip) {

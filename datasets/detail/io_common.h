@@ -4,9 +4,12 @@
 // compressed writing. Not part of the public API.
 #pragma once
 
+#include "datasets/detail/resample.h"
 #include "datasets/volume_io.h"
+#include "renderer/grid_placement.h"
 #include "renderer/util/atomic_file.h"
 
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include <cstdint>
@@ -16,6 +19,13 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+// Sheared grids are resampled by resampleSliceStack() (detail/resample.h) when this is 1, and
+// refused ("sheared direction matrix: not supported") while it is 0: set it to 1 once
+// detail/resample.cpp is part of leapscope_datasets.
+#ifndef LEAPSCOPE_RESAMPLE_SHEARED_GRIDS
+#define LEAPSCOPE_RESAMPLE_SHEARED_GRIDS 0
+#endif
 
 namespace leapscope::detail {
 
@@ -55,13 +65,28 @@ struct VolumeGrid {
     VoxelType type = VoxelType::U8;
 };
 
-// Where a header puts the voxels in the world: spacing and origin (mm), and the axes whose
-// direction points backwards (flipAxes() reverses them on load).
+// Where the loaded volume's voxels are in the world: `placement` (a rotation) holds once the
+// `flip` axes, stored backwards in the file, are reversed. A sheared grid is loaded as the
+// `shear` stack of slices, which resampleSliceStack() makes regular (`placement` then holds the
+// slices' spacing and first corner, axis-aligned). `notes` tell the user what the loader changed.
 struct VolumeGeometry {
-    glm::dvec3 spacing{1.0};
-    glm::dvec3 origin{0.0};
+    GridPlacement placement;
     glm::bvec3 flip{false};
+    std::optional<SliceStack> shear;
+    double shearStepMm = 0.0;  // the resampled grid's step along the slices' normal
+    std::vector<std::string> notes;
 };
+
+// The geometry of a grid whose voxel (i, j, k) is at origin + axes * (ijk * spacing), as a header
+// states it: `axes` are its direction columns, of unit length (within 1e-6), in the world (LPS).
+// A diagonal matrix (off-diagonal entries within 1e-6) is axis-aligned: its negative axes are
+// reversed. A mirrored one (determinant -1) gets axis k reversed. One whose third axis is
+// oblique to the first two is sheared. Throws VolumeFileError for non-finite values, a first
+// two axes that are not orthogonal, and a degenerate matrix; `what`, the field and its value as
+// the file has them, starts those messages.
+VolumeGeometry placeGrid(const fs::path& file, std::string_view what, const glm::dmat3& axes,
+                         const glm::dvec3& spacing, const glm::dvec3& origin,
+                         const glm::i64vec3& dims);
 
 // Positive sizes and their byte count with overflow checks.
 void checkSizes(const fs::path& file, std::string_view what, const glm::i64vec3& dims);
@@ -96,27 +121,54 @@ class LineCursor {
 // after following symlinks, to an existing regular file inside that folder.
 fs::path resolveDataFile(const fs::path& header, const std::string& name);
 
-// Where a volume's bytes are and how they are stored.
+// Where a volume's bytes are, or one piece of them, and how they are stored.
 struct DataLayout {
     fs::path file;  // the header itself for attached data
     bool attached = true;
     uint64_t offset = 0;      // first byte of data, or of the compressed stream
     bool fromEnd = false;     // raw data are the file's last bytes (NRRD "byte skip: -1")
     bool compressed = false;  // zlib or gzip stream (detected from its first bytes)
-    std::optional<uint64_t> compressedSize;  // bytes of the stream, when the header says
-    uint64_t skipInflated = 0;               // inflated bytes to discard before the data
+    // The stream's size as the header states it (MetaImage CompressedDataSize): it must fit in
+    // the file, but the stream itself says where it ends, as ITK and VTK read it.
+    std::optional<uint64_t> compressedSize;
+    uint64_t skipInflated = 0;  // inflated bytes to discard before the data
     ByteOrder byteOrder = ByteOrder::Little;
 };
 
-// Checks the layout against the file size, then allocates the volume and fills it. `header` is
-// the file named in error messages.
-Volume readVolumeData(const fs::path& header, const DataLayout& layout, VoxelType type,
-                      const glm::i64vec3& dims, const glm::dvec3& spacing,
-                      const glm::dvec3& origin);
+// Data files beyond this many are refused (one per row of a large volume is unreasonable).
+constexpr uint64_t kMaxDataFiles = uint64_t(1) << 20;
 
-// Reverses the voxel order along the flagged axes, in place; for files whose axis directions
-// point backwards (the caller has already made the spacing positive and moved the origin to the
-// new first voxel).
+// A printf-style name of numbered data files, "slice%03d.raw": one %d with an optional '0' flag
+// and width; "%%" is a literal '%'.
+struct FilePattern {
+    std::string prefix, suffix;
+    int width = 0;
+    bool zeroPad = false;
+    std::string format(int64_t number) const;
+};
+// Parses a pattern; nullopt when `text` holds no conversion at all. Throws VolumeFileError for
+// other conversions, several of them, or a width over 32; `what` names the field.
+std::optional<FilePattern> parseFilePattern(const fs::path& file, std::string_view what,
+                                            std::string_view text);
+// The file numbers min, min + step, ... up to max (step may be negative, not zero), at most
+// kMaxDataFiles of them; throws VolumeFileError otherwise.
+std::vector<int64_t> patternNumbers(const fs::path& file, std::string_view what, int64_t min,
+                                    int64_t max, int64_t step);
+
+// Checks that `files` data files of `pieceDims`-dimensional pieces make up the volume: one per
+// row (1), one per slice (2), or slabs of equally many whole slices (3).
+void checkPieceCount(const fs::path& file, std::string_view what, const glm::i64vec3& dims,
+                     int pieceDims, uint64_t files);
+
+// Reads the voxels from `pieces` (equal shares of the volume, in memory order), each checked
+// against its file before anything is allocated, then makes the grid what `geometry` says:
+// reverses the flagged axes and resamples a sheared grid. The notes are geometry's and the
+// loader's own. `header` is the file named in error messages.
+LoadedVolume loadVolumeData(const fs::path& header, const std::vector<DataLayout>& pieces,
+                            const VolumeGrid& grid, VolumeGeometry geometry, const char* format);
+
+// Reverses the voxel order along the flagged axes, in place; for files whose axes run backwards
+// (the caller has already moved the origin to the new first voxel and turned the directions).
 void flipAxes(Volume& volume, const glm::bvec3& flip);
 
 // Writes the voxels in the given byte order, raw or as a zlib (gzip=false) or gzip stream.
