@@ -12,6 +12,7 @@
 #include <glm/matrix.hpp>
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -315,7 +316,10 @@ fs::path writeMha(const fs::path& file, const Volume& v, const std::string& fiel
 std::string transformMatrix(const glm::dmat3& m) {
     std::string out = "TransformMatrix =";
     for (int c = 0; c < 3; ++c) {
-        for (int r = 0; r < 3; ++r) out += " " + f(m[c][r]);
+        for (int r = 0; r < 3; ++r) {
+            out += ' ';
+            out += f(m[c][r]);
+        }
     }
     return out + "\n";
 }
@@ -435,6 +439,24 @@ TEST(DatasetsFormatsRoundTrip, RotatedVolumesRoundTripExactlyThroughEveryLayout)
     }
 }
 
+TEST(DatasetsFormatsRoundTrip, SpaceDirectionsOverruleExactPairsThatDisagree) {
+    test::Rng rng(32);
+    const fs::path dir = testDir();
+    const Volume original(VoxelType::U8, {2, 2, 2}, {0.3, 0.7, 2.9}, glm::dvec3(0.0),
+                          randomRotation(rng));
+    saveVolume(original, dir / "v.nhdr");
+    std::string header = test::readFile(dir / "v.nhdr");
+    const size_t at = header.find("leapscope_spacing:=");
+    ASSERT_NE(at, std::string::npos) << header;
+    header.replace(at, header.find('\n', at) - at, "leapscope_spacing:=1 1 1");
+    writeFile(dir / "v.nhdr", header);
+    const Volume loaded = loadVolume(dir / "v.nhdr");
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_NEAR(loaded.spacing()[a], original.spacing()[a], 1e-12);
+        EXPECT_LT(glm::length(loaded.direction()[a] - original.direction()[a]), 1e-12);
+    }
+}
+
 TEST(DatasetsFormatsRoundTrip, AxisAlignedHeadersNameLpsAndTheIdentity) {
     const fs::path dir = testDir();
     const Volume v(VoxelType::I16, {5, 4, 3}, {0.5, 0.75, 1.1}, {-10.3, 3.25, 100.125});
@@ -491,8 +513,8 @@ TEST(DatasetsDataFiles, NrrdReadsRowsAndSlabsCompressedWithSkipsInEachFile) {
                                      "encoding: gzip\nline skip: 2\nbyte skip: 3\n"
                                      "data file: row%d.gz 0 14 1 1\n");
     EXPECT_EQ(bytesOf(loadVolume(dir / "rows.nhdr")), bytesOf(ramp));
-    // Slabs of the volume's own dimension: 5 slices in a file of 2 pieces would not divide,
-    // 5 files of one slice each do; raw with the data at the end of each file (byte skip -1).
+    // Pieces of the volume's own dimension: slabs of whole slices, here one slice each, raw with
+    // the data at the end of each file (byte skip -1).
     for (int64_t k = 0; k < 5; ++k) {
         writeFile(dir / ("slab" + std::to_string(k) + ".raw"), "header?" + slicesOf(ramp, k));
     }
@@ -513,7 +535,8 @@ TEST(DatasetsDataFiles, NrrdReadsAListOfFiles) {
     }
     writeFile(dir / "l.nhdr", kNrrdRamp + "encoding: raw\nline skip: 1\ndata file: LIST\n" + names);
     EXPECT_EQ(bytesOf(loadVolume(dir / "l.nhdr")), bytesOf(ramp));
-    // LIST 3: slabs of whole slices, here one of 2 and... 5 slices need a divisor: 1 or 5 files.
+    // LIST 3: slabs of whole slices, here one file with all of them; what follows the blank
+    // line that ends the list is not a name.
     writeFile(dir / "all.gz", test::compress(bytesOf(ramp), true));
     writeFile(dir / "one.nhdr",
               kNrrdRamp + "encoding: gzip\ndata file: LIST 3\nall.gz\n\nignored after the list\n");
@@ -657,7 +680,9 @@ TEST(DatasetsDataFiles, MetaImageRejectsBadListsPatternsAndPieces) {
                    {"data file 'im001.raw' does not exist"});
     const Volume ramp = rampVolume(kDims);
     for (int64_t k = 0; k < 5; ++k) {
-        writeFile(dir / ("p" + std::to_string(k) + ".raw"), slicesOf(ramp, k).substr(k == 4));
+        std::string name = "p";
+        name += std::to_string(k) + ".raw";
+        writeFile(dir / name, slicesOf(ramp, k).substr(k == 4 ? 1 : 0));  // the last one short
     }
     expectRejected(header("ElementDataFile = p%d.raw 0\n"),
                    {"data needs 24 bytes but data file '" +
