@@ -195,7 +195,9 @@ TEST(DatasetsOrientation, NrrdAxisAlignedRasBecomesAxisAlignedWithReversedAxes) 
         "space: RAS\n" + spaceDirections(glm::dmat3(1.0), kSpacing) + "space origin: (1,2,3)\n"));
     EXPECT_TRUE(loaded.volume.placement().axisAligned());
     EXPECT_EQ(loaded.volume.spacing(), kSpacing);
-    EXPECT_TRUE(hasNote(loaded, "index axis i and j run backwards in the file and were reversed"))
+    EXPECT_TRUE(hasNote(loaded,
+                        "index axis i and j run against the LPS world's axes in the file and were "
+                        "reversed"))
         << notesOf(loaded);
     // The file's voxel (3, 2, 0) is at RAS (1 + 3 * 0.7, 2 + 2 * 0.9, 3): LPS (-3.1, -3.8, 3).
     EXPECT_EQ(loaded.volume.value(0, 0, 0), 3 + 16 * 2);
@@ -214,7 +216,8 @@ TEST(DatasetsOrientation, NrrdThreeDLeftHandedNegatesZWithANote) {
                         "3D-left-handed; it was read as the right-handed world with z "
                         "negated"))
         << notesOf(loaded);
-    EXPECT_TRUE(hasNote(loaded, "index axis k runs backwards")) << notesOf(loaded);
+    EXPECT_TRUE(hasNote(loaded, "index axis k runs against the LPS world's axes"))
+        << notesOf(loaded);
     expectWorldPositions(loaded.volume, [&](const glm::dvec3& ijk) {
         return glm::dvec3(1, 1, -1) * (kOrigin + ijk * kSpacing);
     });
@@ -354,7 +357,7 @@ TEST(DatasetsOrientation, MetaImageReadsVtksFullHeadOrientation) {
         writeMha(testDir() / "head.mha", ramp,
                  transformMatrix(m) + "AnatomicalOrientation = LAS\n" + spacingAndOffset()));
     EXPECT_TRUE(loaded.volume.placement().axisAligned());
-    EXPECT_TRUE(hasNote(loaded, "index axis i and k run backwards")) << notesOf(loaded);
+    EXPECT_TRUE(hasNote(loaded, "index axis i and k run against")) << notesOf(loaded);
     expectWorldPositions(loaded.volume,
                          [&](const glm::dvec3& ijk) { return kOrigin + m * (ijk * kSpacing); });
 }

@@ -180,7 +180,8 @@ void placeDiagonal(VolumeGeometry& g, const glm::dmat3& axes, const glm::i64vec3
     if (g.flip.x || g.flip.y || g.flip.z) {
         const bool one = int(g.flip.x) + int(g.flip.y) + int(g.flip.z) == 1;
         g.notes.push_back("index axis " + axisList(g.flip) + (one ? " runs" : " run") +
-                          " backwards in the file and " + (one ? "was" : "were") +
+                          " against the LPS world's axes in the file and " +
+                          (one ? "was" : "were") +
                           " reversed on load; every voxel keeps its world position");
     }
 }

@@ -135,7 +135,7 @@ struct DataLayout {
     ByteOrder byteOrder = ByteOrder::Little;
 };
 
-// Data files beyond this many are refused (one per row of a large volume is unreasonable).
+// A pattern naming more data files than this is refused.
 constexpr uint64_t kMaxDataFiles = uint64_t(1) << 20;
 
 // A printf-style name of numbered data files, "slice%03d.raw": one %d with an optional '0' flag
