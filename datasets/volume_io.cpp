@@ -78,6 +78,7 @@ void saveVolume(const Volume& volume, const std::filesystem::path& file,
         case Format::MetaImage:
             return saveMetaImage(volume, file, options, outputs);
         case Format::Nifti:
+        case Format::Unknown:  // formatOf() throws first
             return saveNifti(volume, file, options, outputs);
     }
 }
