@@ -8,6 +8,7 @@ add_library(leapscope_app_core STATIC
   plot.cpp
   scene.cpp
   tradeoff.cpp
+  volume_info.cpp
 )
 target_link_libraries(leapscope_app_core
   PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer CLI11::CLI11

@@ -54,19 +54,37 @@ ProgressCallback Progress::callback() {
     };
 }
 
-Scene loadSceneOrColon(const std::string& file, std::ostream& err) {
+Scene loadSceneOrColon(const std::string& file, const std::string& series, std::ostream& err) {
     Scene s = [&] {
-        Progress progress(err, "preparing the synthetic colon");
-        return file.empty() ? defaultColonScene(progress.callback())
-                            : loadScene(file, progress.callback());
+        if (file.empty()) {
+            Progress progress(err, "preparing the synthetic colon");
+            return defaultColonScene(progress.callback());
+        }
+        Progress progress(err, "loading " + file);
+        return loadScene(file, VolumeLoadOptions{series, progress.callback()});
     }();
-    for (const std::string& n : s.notes) err << "leapscope: note: " << n << "\n";
+    printLoadingNotes(s, err);
     return s;
 }
 
+void printLoadingNotes(const Scene& scene, std::ostream& err) {
+    // The DICOM reader's own notes say what the series is (modality, description, images).
+    if (!scene.seriesUid.empty()) {
+        err << "leapscope: reading series " << scene.seriesUid << " from "
+            << scene.volumeDescription << "\n";
+    }
+    for (const std::string& n : scene.notes) err << "leapscope: note: " << n << "\n";
+}
+
 void SceneOptions::add(CLI::App* app) {
-    app->add_option("--scene", scene, "Scene file (JSON); default: the built-in synthetic colon")
-        ->check(CLI::ExistingFile);
+    CLI::Option* sceneOption =
+        app->add_option("--scene", scene,
+                        "Scene file (JSON); default: the built-in synthetic colon")
+            ->check(CLI::ExistingFile);
+    app->add_option("--series", series,
+                    "DICOM: the series of the scene's volume to read (a Series Instance UID, see "
+                    "'leapscope series'), overriding the scene's volume.series")
+        ->needs(sceneOption);
     app->add_option("--threads", threads, "Worker threads (default: all hardware threads)")
         ->check(CLI::Range(1, 1024));
     app->add_option("--size", size, "Image size WxH, overriding the scene (e.g. 512x512)");
@@ -77,7 +95,7 @@ void SceneOptions::add(CLI::App* app) {
 }
 
 Scene SceneOptions::load(std::ostream& err) const {
-    Scene s = loadSceneOrColon(scene, err);
+    Scene s = loadSceneOrColon(scene, series, err);
     if (!size.empty()) parseSize(size, "--size", s.width, s.height);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";

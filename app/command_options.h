@@ -44,12 +44,18 @@ class Progress {
 };
 
 // The scene file, or the built-in colon when `file` is empty, with progress and the loading's
-// notes on `err`.
-Scene loadSceneOrColon(const std::string& file, std::ostream& err);
+// notes on `err`. `series`: the DICOM series of the scene's volume (--series), overriding the
+// scene's; empty for the scene's own choice.
+Scene loadSceneOrColon(const std::string& file, const std::string& series, std::ostream& err);
+
+// What the loading of a scene said, on `err`: the DICOM series read, then every note, one line
+// each ("leapscope: note: <input>: <note>").
+void printLoadingNotes(const Scene& scene, std::ostream& err);
 
 // Options every headless rendering command shares.
 struct SceneOptions {
     std::string scene;
+    std::string series;  // DICOM: the series of the scene's volume
     int threads = 0;
     std::string size;  // "WxH" override
     double step = 0.0;

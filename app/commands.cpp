@@ -6,6 +6,7 @@
 #include "app/command_options.h"
 #include "app/scene.h"
 #include "app/tradeoff.h"
+#include "app/volume_info.h"
 #include "datasets/colon_cache.h"
 #include "datasets/volume_io.h"
 #include "navigation/centerline.h"
@@ -435,6 +436,113 @@ struct MakePathCommand : Command {
     }
 };
 
+// A report to stdout, or with --out to a file, atomically (then stdout says so).
+void writeReport(const std::string& report, const std::string& outPath, std::ostream& out) {
+    if (outPath.empty()) {
+        out << report;
+        return;
+    }
+    writeFileAtomic(outPath, report);
+    out << "wrote " << outPath << "\n";
+}
+
+constexpr const char* kInfoFooter =
+    R"(Prints the format, the DICOM series read, dims, voxel type, spacing (mm), origin
+(mm: the world position of voxel (0, 0, 0), patient LPS), direction (3x3; column c is
+the world direction of index axis c), the value range and the percentiles 1, 5, 50,
+95 and 99 (exact, over every voxel: the smallest value with at least p% of the voxels
+at or below it), the voxels' memory, and every note the loader made.
+--json prints {"format", "series_uid" (null unless DICOM), "dims": [x, y, z], "type",
+"spacing", "origin", "direction" (9 numbers, row-major), "range": {"min", "max"},
+"percentiles": {"p1", "p5", "p50", "p95", "p99"}, "bytes", "notes": [...]}.
+Examples:
+  leapscope info colon.nrrd
+  leapscope info scans/ct --series 1.2.840.113619.2.55.3.604688 --json --out ct.json
+)";
+
+struct InfoCommand : Command {
+    std::string input, series, outPath;
+    bool json = false;
+
+    CLI::App* add(CLI::App& root) override {
+        CLI::App* app = root.add_subcommand(
+            "info",
+            "Print what a volume file or DICOM input holds: geometry, voxel type, value "
+            "range and percentiles, the loader's notes");
+        app->add_option("input", input,
+                        "Volume file (.nrrd, .nhdr, .mhd, .mha) or DICOM input (a folder, "
+                        "DICOMDIR or file)")
+            ->required();
+        app->add_option("--series", series,
+                        "DICOM: the series to read (a Series Instance UID, see 'leapscope "
+                        "series'); default: the CT (else MR) series with the most images");
+        app->add_flag("--json", json, "Print JSON instead of text");
+        app->add_option("--out", outPath, "Write the report to this file instead of stdout");
+        app->footer(kInfoFooter);
+        return app;
+    }
+
+    // The notes are part of the report, so unlike the other commands info does not repeat them
+    // on stderr.
+    int run(std::ostream& out, std::ostream& err) override {
+        checkOutput(outPath, false);
+        LoadedVolume loaded;
+        {
+            Progress progress(err, "loading " + input);
+            loaded = readVolumeInput(input, VolumeLoadOptions{series, progress.callback()});
+        }
+        const VoxelStatistics stats = voxelStatistics(loaded.volume);
+        writeReport(json ? infoJson(loaded, stats) : infoText(input, loaded, stats), outPath, out);
+        return kExitOk;
+    }
+};
+
+constexpr const char* kSeriesFooter =
+    R"(Lists every DICOM series under a folder (nested folders too; other files are
+ignored), a DICOMDIR or a file: its Series Instance UID, modality, description, number
+of images, dims (columns x rows x slices), spacing (mm), orientation (3x3; columns: the
+row direction, the column direction and the slice normal, patient LPS) and, when the
+series does not form a volume, why not; then how many files were ignored. Pass a UID to
+--series of info, render, fly, ... to read that series.
+--json prints [{"series_uid", "modality", "description", "images", "dims": [x, y, z],
+"spacing": [x, y, z], "orientation" (9 numbers, row-major), "problem" (only when the
+series does not form a volume)}, ...]; the ignored files are then a note on stderr.
+Examples:
+  leapscope series scans/ct
+  leapscope series /media/cdrom/DICOMDIR --json
+)";
+
+struct SeriesCommand : Command {
+    std::string input, outPath;
+    bool json = false;
+
+    CLI::App* add(CLI::App& root) override {
+        CLI::App* app =
+            root.add_subcommand("series", "List the DICOM series of a folder, DICOMDIR or file");
+        app->add_option("input", input, "DICOM folder, DICOMDIR or file")->required();
+        app->add_flag("--json", json, "Print JSON instead of text");
+        app->add_option("--out", outPath, "Write the list to this file instead of stdout");
+        app->footer(kSeriesFooter);
+        return app;
+    }
+
+    int run(std::ostream& out, std::ostream& err) override {
+        checkOutput(outPath, false);
+        checkInputExists(input);
+        DicomScan scan;
+        {
+            Progress progress(err, "scanning " + input);
+            scan = scanDicom(input, progress.callback());
+        }
+        if (json && scan.ignoredFiles > 0) {
+            err << "leapscope: note: " << input << ": " << scan.ignoredFiles << " of " << scan.files
+                << " files ignored (not DICOM, or DICOM without an image)\n";
+        }
+        writeReport(json ? seriesJson(scan) : seriesText(input, scan), outPath, out);
+        return kExitOk;
+    }
+};
+
 }  // namespace
 
 void addHeadlessCommands(CommandLine& commandLine) {
@@ -445,6 +553,8 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(std::make_unique<CenterlineCommand>());
     commandLine.add(std::make_unique<TradeoffCommand>());
     commandLine.add(std::make_unique<MakePathCommand>());
+    commandLine.add(std::make_unique<InfoCommand>());
+    commandLine.add(std::make_unique<SeriesCommand>());
 }
 
 }  // namespace leapscope

@@ -1,7 +1,7 @@
 #include "app/scene.h"
 
+#include "app/volume_info.h"
 #include "datasets/colon_cache.h"
-#include "datasets/volume_io.h"
 #include "renderer/util/json_reader.h"
 
 #include <glm/geometric.hpp>
@@ -57,19 +57,27 @@ glm::dvec3 spacingOr(const JsonValue& o, glm::dvec3 fallback) {
     return s;
 }
 
-void readVolumeFile(const JsonValue& v, const std::filesystem::path& sceneFile, Scene& scene) {
-    v.expectKeys({"file"});
+void readVolumeFile(const JsonValue& v, const std::filesystem::path& sceneFile,
+                    const VolumeLoadOptions& options, Scene& scene) {
+    v.expectKeys({"file", "series"});
     const JsonValue f = v["file"];
     std::filesystem::path p = f.string();
     if (p.is_relative()) p = sceneFile.parent_path() / p;
+    VolumeLoadOptions load = options;
+    if (v.has("series")) {
+        // Checked even when --series overrides it: a broken scene file stays broken.
+        const JsonValue s = v["series"];
+        const std::string uid = s.string();
+        if (uid.empty()) s.fail("must name a DICOM series (its Series Instance UID)");
+        if (load.seriesUid.empty()) load.seriesUid = uid;
+    }
     try {
-        scene.volume = loadVolume(p);
+        setSceneVolume(scene, readVolumeInput(p, load), p.string());
     } catch (const std::bad_alloc&) {
         throw;  // for the command line's out-of-memory message
     } catch (const std::exception& e) {
         f.fail(e.what());  // VolumeFileError: "<volume file>: <problem>"
     }
-    scene.volumeDescription = p.string();
 }
 
 void readColonGenerator(const JsonValue& v, Scene& scene, const ProgressCallback& progress) {
@@ -129,16 +137,20 @@ bool readAnalyticGenerator(const JsonValue& v, const std::string& g, Scene& scen
 }
 
 void readVolume(const JsonValue& v, const std::filesystem::path& sceneFile, Scene& scene,
-                const ProgressCallback& progress) {
+                const VolumeLoadOptions& options) {
     if (v.has("file")) {
-        readVolumeFile(v, sceneFile, scene);
+        readVolumeFile(v, sceneFile, options, scene);
         return;
     }
     if (!v.has("generator")) v.fail("needs \"file\" or \"generator\"");
     const std::string g = v["generator"].string();
+    if (!options.seriesUid.empty()) {
+        v.fail("series " + options.seriesUid + " was asked for, but this scene's volume is " +
+               "the generator '" + g + "': only DICOM input has series");
+    }
     scene.volumeDescription = "generator " + g;
     if (g == "colon") {
-        readColonGenerator(v, scene, progress);
+        readColonGenerator(v, scene, options.progress);
     } else if (!readAnalyticGenerator(v, g, scene)) {
         v["generator"].fail("unknown generator '" + g +
                             "' (choose colon, sphere, single_voxel, thin_sheet, ramp, "
@@ -225,13 +237,13 @@ void readRender(const JsonValue& r, RenderSettings& s) {
 
 }  // namespace
 
-Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress) {
+Scene loadScene(const std::filesystem::path& file, const VolumeLoadOptions& volume) {
     // A regular file of valid JSON without repeated keys, else FileError naming it.
     const JsonFile json(file);
     const JsonValue root = json.root();
     root.expectKeys({"volume", "transfer_function", "camera", "image", "render"});
     Scene s;
-    readVolume(root["volume"], file, s, progress);
+    readVolume(root["volume"], file, s, volume);
     s.tf = readTransferFunction(root["transfer_function"]);
     s.camera = readCamera(root["camera"]);
     if (root.has("image")) {
@@ -288,6 +300,13 @@ Scene defaultColonScene(const ProgressCallback& progress) {
     s.settings.stepMm = 0.35;
     s.settings.shading = true;
     return s;
+}
+
+void setSceneVolume(Scene& scene, LoadedVolume loaded, const std::string& input) {
+    scene.volume = std::move(loaded.volume);
+    scene.volumeDescription = input;
+    scene.seriesUid = loaded.seriesUid;
+    for (const std::string& n : loaded.notes) scene.notes.push_back(input + ": " + n);
 }
 
 const std::vector<glm::dvec3>& Scene::truthCenterline() const {

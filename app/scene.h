@@ -2,6 +2,7 @@
 //
 //   {
 //     "volume": {"file": "colon.nrrd"},                    (or {"generator": "colon", ...})
+//                                   (DICOM input: {"file": "scans/ct", "series": "1.2.840..."})
 //     "transfer_function": {"points": [[v, r, g, b, a], ...]},   (or {"preset": "colon"})
 //     "camera": {"projection": "perspective", "eye": [x, y, z], "look_at": [x, y, z],
 //                "up": [x, y, z], "fov_deg": 70},           (orthographic: "height_mm")
@@ -17,6 +18,7 @@
 #pragma once
 
 #include "datasets/synthetic.h"
+#include "datasets/volume_io.h"
 #include "renderer/camera.h"
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
@@ -32,6 +34,7 @@ namespace leapscope {
 struct Scene {
     Volume volume;
     std::string volumeDescription;    // file name or generator, for reports
+    std::string seriesUid;            // the DICOM series read; empty for other volumes
     std::optional<ColonTruth> truth;  // the synthetic colon's ground truth, when that is the volume
     TransferFunction tf;
     Camera camera;
@@ -47,8 +50,14 @@ struct Scene {
 };
 
 // Reads and validates a scene file; generators run (and the colon is cached) as needed. Throws
-// FileError naming the scene file and the key.
-Scene loadScene(const std::filesystem::path& file, const ProgressCallback& progress = {});
+// FileError naming the scene file and the key. volume.seriesUid, when set, is the DICOM series
+// to read, overriding the scene's volume.series (a command's --series); volume.progress reports
+// the volume's loading or generation.
+Scene loadScene(const std::filesystem::path& file, const VolumeLoadOptions& volume = {});
+
+// Makes `loaded`, read from `input`, the scene's volume: the description names the input, the
+// series is kept, and the loader's notes become the scene's, as "<input>: <note>".
+void setSceneVolume(Scene& scene, LoadedVolume loaded, const std::string& input);
 
 // The built-in scene: the synthetic colon at its default size, the colon preset, and a camera
 // inside the lumen looking along the centreline.

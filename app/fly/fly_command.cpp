@@ -2,7 +2,7 @@
 
 #include "app/command_options.h"
 #include "app/fly/keys.h"
-#include "datasets/volume_io.h"
+#include "app/volume_info.h"
 
 #include <algorithm>
 #include <ostream>
@@ -13,10 +13,14 @@ namespace {
 
 // A bare volume: the colon preset, a camera at its centre (the flight then starts on the
 // extracted centreline), a step of half the finest spacing.
-Scene bareVolumeScene(const std::string& file) {
+Scene bareVolumeScene(const std::string& file, const std::string& series, std::ostream& err) {
     Scene s;
-    s.volume = loadVolume(file);
-    s.volumeDescription = file;
+    {
+        Progress progress(err, "loading " + file);
+        setSceneVolume(s, readVolumeInput(file, VolumeLoadOptions{series, progress.callback()}),
+                       file);
+    }
+    printLoadingNotes(s, err);
     s.tf = transferFunctionPreset("colon");
     const glm::dvec3 c = 0.5 * (s.volume.boundsMinMm() + s.volume.boundsMaxMm());
     s.camera.eye = c;
@@ -39,9 +43,13 @@ CLI::App* FlyCommand::add(CLI::App& root) {
         app->add_option("--scene", scene, "Scene file (JSON); default: the built-in colon")
             ->check(CLI::ExistingFile);
     app->add_option("--volume", volume,
-                    "A CT volume (.nrrd, .nhdr, .mhd, .mha) to fly through, with the colon preset")
-        ->check(CLI::ExistingFile)
+                    "A CT volume to fly through, with the colon preset: a file (.nrrd, .nhdr, "
+                    ".mhd, .mha) or DICOM input (a folder, DICOMDIR or file)")
+        ->check(CLI::ExistingPath)
         ->excludes(sceneOption);
+    app->add_option("--series", series,
+                    "DICOM: the series of --volume (or of the scene's volume) to read, a Series "
+                    "Instance UID (see 'leapscope series')");
     app->add_option("--path", path, "Recorded path (JSON) for F6 to play")
         ->check(CLI::ExistingFile);
     app->add_option("--size", size, "Window size WxH (default 1024x768)");
@@ -78,6 +86,11 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     if (!frames && !screenshot.empty()) {
         throw CLI::ValidationError("--screenshot", "needs --frames N (batch mode)");
     }
+    if (!series.empty() && scene.empty() && volume.empty()) {
+        throw CLI::ValidationError("--series",
+                                   "needs --volume or --scene: the built-in colon is "
+                                   "generated and has no DICOM series");
+    }
     checkOutput(screenshot, true);
     f.builtInColon = scene.empty() && volume.empty();
     f.pathFile = path;
@@ -86,16 +99,18 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     f.verify = verify;
     f.adaptive = !noAdaptive;
     // The scene's choices by value: the window may load the scene whenever it is ready.
-    f.loadScene = [scene = scene, volume = volume, step = step, shading = shading,
+    f.loadScene = [scene = scene, volume = volume, series = series, step = step, shading = shading,
                    leap = leap](std::ostream& e) {
-        return loadFlyScene(scene, volume, step, shading, leap, e);
+        return loadFlyScene(scene, volume, series, step, shading, leap, e);
     };
     return runner(f, out, err);
 }
 
-Scene loadFlyScene(const std::string& scene, const std::string& volume, double step,
-                   const std::string& shading, const std::string& leap, std::ostream& err) {
-    Scene s = volume.empty() ? loadSceneOrColon(scene, err) : bareVolumeScene(volume);
+Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,
+                   double step, const std::string& shading, const std::string& leap,
+                   std::ostream& err) {
+    Scene s = volume.empty() ? loadSceneOrColon(scene, series, err)
+                             : bareVolumeScene(volume, series, err);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     if (!leap.empty()) s.settings.leap = parseLeapMode(leap);

@@ -14,7 +14,7 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, path, size, shading, leap, screenshot;
+    std::string scene, volume, series, path, size, shading, leap, screenshot;
     int threadCount = 0, frames = 0;
     double step = 0.0;
     bool verify = false, noAdaptive = false;
@@ -25,9 +25,10 @@ struct FlyCommand : Command {
 };
 
 // The scene `fly` flies: a scene file, a bare volume (with the colon preset), or the built-in
-// colon, with the options that override it.
-Scene loadFlyScene(const std::string& scene, const std::string& volume, double step,
-                   const std::string& shading, const std::string& leap, std::ostream& err);
+// colon, with the options that override it (`series`: the DICOM series of either's volume).
+Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,
+                   double step, const std::string& shading, const std::string& leap,
+                   std::ostream& err);
 
 // The `fly --help` footer: every key of the window (keys.h) and the headless alternatives.
 std::string flyKeysFooter();
