@@ -1,9 +1,5 @@
 // `leapscope info`, `leapscope series` and every command's --series / the scene's volume.series,
 // as a user runs them: in-process, through the executable's command line.
-//
-// Tests whose names contain "Dicom" need the DICOM reader (datasets/dicom.cpp). Until it is
-// merged, a branch links a stub whose functions throw "DICOM not built yet", and those tests
-// skip (skipWithoutDicomReader); once it is merged they run.
 #include "app/command_line.h"
 #include "app/commands.h"
 #include "app/fly/fly_command.h"
@@ -176,19 +172,12 @@ TEST(AppInfo, RotatedDirectionIsWrittenRowMajor) {
         << text;
 }
 
-// The same through a file, once the savers write a direction (the NRRD and MetaImage writers
-// of this branch write axis-aligned files only; then the test skips).
+// The same through a rotated NRRD file.
 TEST(AppInfo, RotatedNrrdFileGivesItsDirection) {
     const fs::path dir = test::testDir(), file = dir / "r.nrrd";
     const Volume v(VoxelType::I16, {3, 2, 2}, {0.7, 0.7, 2.0}, {1.0, 2.0, 3.0},
                    rotationAboutZ(30.0));
-    try {
-        saveVolume(v, file);
-    } catch (const VolumeFileError& e) {
-        GTEST_SKIP() << "the NRRD writer refuses rotated volumes: " << e.what();
-    }
-    const glm::dmat3 back = loadVolume(file).direction();
-    if (back == glm::dmat3(1.0)) GTEST_SKIP() << "the NRRD writer drops the direction";
+    saveVolume(v, file);
     const Result r = run({"info", file.string(), "--json"});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     const json j = json::parse(r.out);
@@ -367,18 +356,6 @@ TEST(AppSeriesOption, SceneFilesTakeVolumeSeries) {
     EXPECT_TRUE(contains(r.err, "series 9.9 was asked for")) << r.err;
 }
 
-// Skips (GTEST_SKIP in the caller) until the DICOM reader is linked: see the file comment.
-bool dicomReaderLinked() {
-    try {
-        scanDicom("/nonexistent/leapscope-dicom-probe");
-    } catch (const std::exception& e) {
-        return !contains(e.what(), "DICOM not built yet");
-    }
-    return true;
-}
-constexpr const char* kNeedsDicom =
-    "needs the DICOM reader (datasets/dicom.cpp), which this build links only as a stub";
-
 // A DICOM CT slice (Part 10, explicit VR little endian) with only the tags a reader needs for
 // the series, the geometry and the values. Stored values are HU + 1024 (Rescale Intercept
 // -1024), as many scanners write them.
@@ -485,7 +462,6 @@ fs::path writeDicomFolder(const fs::path& dir) {
 }
 
 TEST(AppDicom, SeriesListsEverySeriesOfAFolder) {
-    if (!dicomReaderLinked()) GTEST_SKIP() << kNeedsDicom;
     const fs::path ct = writeDicomFolder(test::testDir());
     const Result r = run({"series", ct.string(), "--json"});
     ASSERT_EQ(r.code, kExitOk) << r.err;
@@ -514,7 +490,6 @@ TEST(AppDicom, SeriesListsEverySeriesOfAFolder) {
 }
 
 TEST(AppDicom, InfoReadsTheDefaultSeriesOrTheOneAskedFor) {
-    if (!dicomReaderLinked()) GTEST_SKIP() << kNeedsDicom;
     const fs::path ct = writeDicomFolder(test::testDir());
     for (const bool named : {false, true}) {
         std::vector<std::string> args = {"info", ct.string(), "--json"};
@@ -544,7 +519,6 @@ TEST(AppDicom, InfoReadsTheDefaultSeriesOrTheOneAskedFor) {
 
 // Every command that loads a volume says which series it read.
 TEST(AppDicom, CommandsSayWhichSeriesTheyRead) {
-    if (!dicomReaderLinked()) GTEST_SKIP() << kNeedsDicom;
     const fs::path dir = test::testDir(), ct = writeDicomFolder(dir);
     const fs::path scene = dir / "ct.json";
     test::writeFile(scene, R"({"volume": {"file": "ct", "series": ")" + std::string(kAxialUid) +
