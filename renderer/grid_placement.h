@@ -33,7 +33,8 @@ struct GridPlacement {
 
 // Throws std::invalid_argument unless `direction` is a rotation to within 1e-6 (columns of unit
 // length, orthogonal, determinant +1) with finite entries; returns it re-orthonormalised, so
-// that cosines written with six decimals (as DICOM files hold them) give an exact rotation.
+// that cosines written with six decimals (as DICOM files hold them) give an exact rotation. A
+// matrix already orthonormal to 1e-13 (such a result, read back from a file) comes back as is.
 glm::dmat3 checkedRotation(const glm::dmat3& direction);
 
 }  // namespace leapscope

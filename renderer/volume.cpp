@@ -101,7 +101,9 @@ glm::dmat3 checkedRotation(const glm::dmat3& d) {
             "volume direction is a reflection (determinant -1), not a rotation: reverse one axis "
             "of the voxels first");
     }
-    if (d == glm::dmat3(1.0)) return d;
+    // Already orthonormal to rounding (the output of this function, read back): unchanged, so
+    // that a direction survives save and load to the bit.
+    if (worst <= 1e-13) return d;
     // Gram-Schmidt on i and j; k completes the right-handed frame.
     const glm::dvec3 i = glm::normalize(d[0]);
     const glm::dvec3 j = glm::normalize(d[1] - glm::dot(d[1], i) * i);

@@ -147,7 +147,7 @@ void resampleLayer(const Volume& slices, const SliceStack& st, const std::vector
         const double v = g.v0 + double(j) * st.pixelMm.y;
         for (int64_t i = 0; i < g.dims.x; ++i) {
             const double u = g.u0 + double(i) * st.pixelMm.x;
-            double a, b;
+            double a = fill, b = fill;
             const bool inA = slicePixel(data, n, k0, (u - p[size_t(k0)].u) / st.pixelMm.x,
                                         (v - p[size_t(k0)].v) / st.pixelMm.y, a);
             const bool inB = slicePixel(data, n, k1, (u - p[size_t(k1)].u) / st.pixelMm.x,
