@@ -190,25 +190,52 @@ std::string mm(double v) {
     return s.str();
 }
 
-// One multi-frame file: its frames evenly spaced along the normal, as GDCM reads the
-// functional groups (or Spacing Between Slices).
-std::string placeFrames(const ScannedImage& im, DicomSeries& series) {
+// One multi-frame file (Enhanced CT and MR): its orientation, spacing and rescale live in
+// functional groups, which GDCM reads. Its frames are placed evenly along the normal.
+struct MultiFrame {
+    std::vector<double> origin, spacing, cosines, rescale;
+};
+
+bool readMultiFrame(const std::string& file, MultiFrame& m) {
     gdcm::Reader reader;
-    reader.SetFileName(im.slice.file.c_str());
-    if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return "unreadable multi-frame file";
-    const std::vector<double> origin = gdcm::ImageHelper::GetOriginValue(reader.GetFile());
-    const std::vector<double> spacing = gdcm::ImageHelper::GetSpacingValue(reader.GetFile());
-    if (origin.size() < 3 || spacing.size() < 3 || !(spacing[2] > 0.0)) {
-        return "multi-frame file without a slice spacing";
+    reader.SetFileName(file.c_str());
+    if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return false;
+    const gdcm::File& f = reader.GetFile();
+    m.origin = gdcm::ImageHelper::GetOriginValue(f);
+    m.spacing = gdcm::ImageHelper::GetSpacingValue(f);
+    m.cosines = gdcm::ImageHelper::GetDirectionCosinesValue(f);
+    m.rescale = gdcm::ImageHelper::GetRescaleInterceptSlopeValue(f);
+    return m.origin.size() == 3 && m.spacing.size() >= 3 && m.cosines.size() == 6;
+}
+
+std::string joined(const std::vector<double>& v) {
+    std::ostringstream s;
+    s.precision(17);
+    for (size_t i = 0; i < v.size(); ++i) s << (i ? "\\" : "") << v[i];
+    return s.str();
+}
+
+// Fills the tags a multi-frame file keeps in its functional groups into its scanned image.
+std::string completeMultiFrame(ScannedImage& im, MultiFrame& m) {
+    if (!readMultiFrame(im.slice.file, m)) return "unreadable multi-frame file";
+    if (!(m.spacing[2] > 0.0)) return "multi-frame file without a slice spacing";
+    im.key.orientation = joined(m.cosines);
+    im.key.pixelSpacing = joined({m.spacing[1], m.spacing[0]});  // rows, then columns
+    if (m.rescale.size() == 2) {
+        im.slice.intercept = m.rescale[0];
+        im.slice.slope = m.rescale[1];
     }
-    const glm::dvec3 o(origin[0], origin[1], origin[2]);
+    return {};
+}
+
+void placeFrames(const ScannedImage& im, const MultiFrame& m, DicomSeries& series) {
+    const glm::dvec3 o(m.origin[0], m.origin[1], m.origin[2]);
     series.multiFrame = true;
     for (int64_t k = 0; k < im.slice.frames; ++k) {
         DicomSlice s = im.slice;
-        s.position = o + double(k) * spacing[2] * series.stack.normal();
+        s.position = o + double(k) * m.spacing[2] * series.stack.normal();
         series.slices.push_back(s);
     }
-    return {};
 }
 
 // Sorts the slices along the normal and checks their steps; fills the summary's slice count and
@@ -257,20 +284,26 @@ std::string orderSlices(DicomSeries& series, std::vector<std::string>& notes) {
 
 namespace {
 
-DicomSeries makeSeries(const std::vector<ScannedImage>& images) {
+DicomSeries makeSeries(std::vector<ScannedImage> images) {
     DicomSeries series;
     const ImageKey& k = images.front().key;
     series.summary.uid = k.uid;
     series.summary.modality = k.modality;
     series.summary.description = k.description;
     series.summary.images = int64_t(images.size());
+    const bool multiFrame = images.size() == 1 && images.front().slice.frames > 1;
+    MultiFrame frames;
+    if (multiFrame) {
+        series.summary.images = images.front().slice.frames;
+        series.summary.problem = completeMultiFrame(images.front(), frames);
+        if (!series.summary.problem.empty()) return series;
+    }
     series.summary.problem = checkSameImages(images, series);
     if (!series.summary.problem.empty()) return series;
     series.summary.orientation =
         glm::dmat3(series.stack.row, series.stack.col, series.stack.normal());
-    if (images.size() == 1 && images.front().slice.frames > 1) {
-        series.summary.images = images.front().slice.frames;
-        series.summary.problem = placeFrames(images.front(), series);
+    if (multiFrame) {
+        placeFrames(images.front(), frames, series);
     } else {
         for (const ScannedImage& im : images) {
             std::vector<double> p;
@@ -311,7 +344,7 @@ DicomInput scanDicomInput(const fs::path& input, const ProgressCallback& progres
         fail(input, "no DICOM image found (" + std::to_string(out.files) + " files looked at" +
                         (out.files > 0 ? ", none of them a DICOM file with pixel data)" : ")"));
     }
-    for (const auto& [uid, images] : byUid) out.series.push_back(makeSeries(images));
+    for (auto& [uid, images] : byUid) out.series.push_back(makeSeries(std::move(images)));
     std::stable_sort(out.series.begin(), out.series.end(),
                      [](const DicomSeries& a, const DicomSeries& b) {
                          if (a.summary.modality != b.summary.modality) {

@@ -328,5 +328,33 @@ TEST(DatasetsDicom, RejectsImagesOfDifferentSizesOrAtTheSamePosition) {
     expectLoadFails(dir / "twice", "two images at the same position");
 }
 
+TEST(DatasetsDicom, ADicomdirReadsItsFolderAndFilesWithoutPixelsAreIgnored) {
+    const fs::path dir = test::testDir();
+    test::writeDicomSeries(axialColon(), dir / "DICOM" / "S1");
+    test::writeDicomWithoutPixels(dir / "DICOMDIR");
+    test::writeDicomWithoutPixels(dir / "DICOM" / "report");
+    ASSERT_TRUE(isDicomInput(dir / "DICOMDIR"));
+    const LoadedVolume got = readVolume(dir / "DICOMDIR");
+    expectSameVolume(got.volume, axialColon());
+    EXPECT_TRUE(hasNote(got, "2 of 32 files ignored"));
+    fs::remove_all(dir / "DICOM");
+    expectLoadFails(dir / "DICOMDIR", "no DICOM image found (1 files looked at");
+}
+
+TEST(DatasetsDicom, AMultiFrameFileLoadsAsOneSeries) {
+    const fs::path dir = test::testDir();
+    const Volume want = placed(colon().volume, kOrigin, glm::dmat3(1.0));
+    test::writeDicomMultiFrame(want, dir / "enhanced.dcm");
+    const LoadedVolume got = readVolume(dir / "enhanced.dcm");
+    EXPECT_TRUE(hasNote(got, "one multi-frame file"));
+    expectSameVolume(got.volume, want);
+}
+
+TEST(DatasetsDicom, RejectsColourImages) {
+    const fs::path dir = test::testDir();
+    test::writeDicomColourSeries(dir / "rgb", "1.2.3.77");
+    expectLoadFails(dir / "rgb", "colour images (RGB)");
+}
+
 }  // namespace
 }  // namespace leapscope

@@ -7,6 +7,7 @@
 #include <gdcmImageWriter.h>
 #include <gdcmTrace.h>
 #include <gdcmUIDGenerator.h>
+#include <gdcmWriter.h>
 
 #include <algorithm>
 #include <cmath>
@@ -149,6 +150,89 @@ std::vector<std::filesystem::path> writeDicomSeries(const Volume& v,
         files.push_back(file);
     }
     return files;
+}
+
+void writeDicomMultiFrame(const Volume& v, const std::filesystem::path& file,
+                          const DicomWriteOptions& o) {
+    gdcm::Trace::WarningOff();
+    gdcm::ImageWriter w;
+    gdcm::Image& im = w.GetImage();
+    im.SetNumberOfDimensions(3);
+    for (int a = 0; a < 3; ++a) im.SetDimension(unsigned(a), unsigned(v.dims()[a]));
+    im.SetPixelFormat(gdcm::PixelFormat(gdcm::PixelFormat::INT16));
+    im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
+    im.SetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+    const glm::dvec3 row = v.direction()[0], col = v.direction()[1];
+    const double cosines[6] = {row.x, row.y, row.z, col.x, col.y, col.z};
+    im.SetDirectionCosines(cosines);
+    for (int a = 0; a < 3; ++a) {
+        im.SetOrigin(unsigned(a), v.origin()[a]);
+        im.SetSpacing(unsigned(a), v.spacing()[a]);
+    }
+    im.SetIntercept(0.0);
+    im.SetSlope(1.0);
+    std::vector<char> pixels;
+    for (int k = 0; k < int(v.dims().z); ++k) {
+        const std::vector<char> slice = slicePixels(v, k, o);
+        pixels.insert(pixels.end(), slice.begin(), slice.end());
+    }
+    gdcm::DataElement data(gdcm::Tag(0x7fe0, 0x0010));
+    data.SetByteValue(pixels.data(), uint32_t(pixels.size()));
+    im.SetDataElement(data);
+    gdcm::DataSet& ds = w.GetFile().GetDataSet();
+    gdcm::UIDGenerator uid;
+    setString<0x0008, 0x0016>(ds, "1.2.840.10008.5.1.4.1.1.2.1");  // Enhanced CT Image Storage
+    setString<0x0008, 0x0018>(ds, uid.Generate());
+    setString<0x0020, 0x000d>(ds, uid.Generate());
+    setString<0x0020, 0x000e>(ds, o.seriesUid);
+    setString<0x0008, 0x0060>(ds, o.modality);
+    w.SetFileName(file.string().c_str());
+    if (!w.Write()) throw std::runtime_error("GDCM could not write " + file.string());
+}
+
+void writeDicomWithoutPixels(const std::filesystem::path& file) {
+    gdcm::Writer w;
+    gdcm::DataSet& ds = w.GetFile().GetDataSet();
+    setString<0x0008, 0x0016>(ds, "1.2.840.10008.5.1.4.1.1.88.11");  // Basic Text SR
+    gdcm::UIDGenerator uid;
+    setString<0x0008, 0x0018>(ds, uid.Generate());
+    setString<0x0020, 0x000e>(ds, uid.Generate());
+    setString<0x0008, 0x0060>(ds, "SR");
+    w.GetFile().GetHeader().SetDataSetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+    w.SetCheckFileMetaInformation(true);
+    w.SetFileName(file.string().c_str());
+    if (!w.Write()) throw std::runtime_error("GDCM could not write " + file.string());
+}
+
+void writeDicomColourSeries(const std::filesystem::path& dir, const std::string& seriesUid) {
+    gdcm::Trace::WarningOff();
+    std::filesystem::create_directories(dir);
+    for (int k = 0; k < 2; ++k) {
+        gdcm::ImageWriter w;
+        gdcm::Image& im = w.GetImage();
+        im.SetNumberOfDimensions(2);
+        im.SetDimension(0, 4);
+        im.SetDimension(1, 4);
+        gdcm::PixelFormat pf(gdcm::PixelFormat::UINT8);
+        pf.SetSamplesPerPixel(3);
+        im.SetPixelFormat(pf);
+        im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::RGB);
+        im.SetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+        im.SetOrigin(2, double(k));
+        const std::vector<char> pixels(4 * 4 * 3, char(100));
+        gdcm::DataElement data(gdcm::Tag(0x7fe0, 0x0010));
+        data.SetByteValue(pixels.data(), uint32_t(pixels.size()));
+        im.SetDataElement(data);
+        gdcm::DataSet& ds = w.GetFile().GetDataSet();
+        gdcm::UIDGenerator uid;
+        setString<0x0008, 0x0016>(ds, "1.2.840.10008.5.1.4.1.1.7");  // Secondary Capture
+        setString<0x0008, 0x0018>(ds, uid.Generate());
+        setString<0x0020, 0x000e>(ds, seriesUid);
+        setString<0x0008, 0x0060>(ds, "CT");
+        const std::filesystem::path file = dir / ("RGB" + std::to_string(k));
+        w.SetFileName(file.string().c_str());
+        if (!w.Write()) throw std::runtime_error("GDCM could not write " + file.string());
+    }
 }
 
 }  // namespace leapscope::test

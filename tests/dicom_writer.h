@@ -37,6 +37,18 @@ struct DicomWriteOptions {
     std::function<int(int)> shiftPixels;
 };
 
+// Writes the whole volume as one multi-frame Enhanced CT file (per-frame positions in its
+// functional groups, as GDCM's writer makes them).
+void writeDicomMultiFrame(const Volume& volume, const std::filesystem::path& file,
+                          const DicomWriteOptions& options = {});
+
+// A DICOM file without pixel data (a DICOMDIR-like index, a structured report): the reader must
+// skip it.
+void writeDicomWithoutPixels(const std::filesystem::path& file);
+
+// Two RGB images in one series: not grey values.
+void writeDicomColourSeries(const std::filesystem::path& dir, const std::string& seriesUid);
+
 // Writes the slices of `volume` (any voxel type; values are HU) as files in `dir`; returns the
 // file names written.
 std::vector<std::filesystem::path> writeDicomSeries(const Volume& volume,
