@@ -10,9 +10,11 @@
 #include <tbb/parallel_for.h>
 
 #include <gdcmExplicitDataElement.h>
-#include <gdcmImageReader.h>
+#include <gdcmImage.h>
+#include <gdcmImageHelper.h>
 #include <gdcmImplicitDataElement.h>
 #include <gdcmPixelFormat.h>
+#include <gdcmReader.h>
 
 #include <algorithm>
 #include <atomic>
@@ -188,14 +190,33 @@ void checkComplete(const gdcm::File& f, const fs::path& file, uintmax_t fileByte
     }
 }
 
+// The image of a file read up to its pixel data, as GDCM's ImageReader would make it. Reading
+// stops after the pixel data: bytes after them (a copy still arriving, trailing junk) trip an
+// assertion in Debian's GDCM that would abort the process.
+gdcm::Image imageOf(const gdcm::File& f) {
+    gdcm::Image image;
+    const std::vector<unsigned int> d = gdcm::ImageHelper::GetDimensionsValue(f);
+    image.SetNumberOfDimensions(d.size() > 2 && d[2] > 1 ? 3 : 2);
+    for (unsigned a = 0; a < image.GetNumberOfDimensions(); ++a) image.SetDimension(a, d[a]);
+    image.SetPixelFormat(gdcm::ImageHelper::GetPixelFormatValue(f));
+    image.SetPhotometricInterpretation(gdcm::ImageHelper::GetPhotometricInterpretationValue(f));
+    image.SetTransferSyntax(f.GetHeader().GetDataSetTransferSyntax());
+    image.SetDataElement(f.GetDataSet().GetDataElement(gdcm::Tag(0x7fe0, 0x0010)));
+    return image;
+}
+
 // Decodes one file into `out` (its frames' voxels, x fastest).
 template <typename T>
 ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out) {
     const fs::path file = slice.file;
-    gdcm::ImageReader reader;
+    gdcm::Reader reader;
     reader.SetFileName(slice.file.c_str());
-    if (!reader.Read()) fail(file, "cannot be read as a DICOM image (truncated, or no pixel data)");
-    const gdcm::Image& image = reader.GetImage();
+    const gdcm::Tag kPixelData(0x7fe0, 0x0010);
+    if (!reader.ReadUpToTag(kPixelData) ||
+        !reader.GetFile().GetDataSet().FindDataElement(kPixelData)) {
+        fail(file, "cannot be read as a DICOM image (truncated, or no pixel data)");
+    }
+    const gdcm::Image image = imageOf(reader.GetFile());
     const unsigned int* d = image.GetDimensions();
     const int64_t frames = image.GetNumberOfDimensions() > 2 ? int64_t(d[2]) : 1;
     const glm::i64vec3 dims = series.summary.dims;

@@ -13,10 +13,12 @@
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <numeric>
 #include <string>
 
@@ -354,6 +356,44 @@ TEST(DatasetsDicom, RejectsColourImages) {
     const fs::path dir = test::testDir();
     test::writeDicomColourSeries(dir / "rgb", "1.2.3.77");
     expectLoadFails(dir / "rgb", "colour images (RGB)");
+}
+
+// A file that grows between the scan and its reading (a copy still arriving): refused. One
+// thread reads the files in slice order; the first progress report comes after the first file.
+TEST(DatasetsDicom, RejectsAFileThatChangesWhileTheSeriesIsRead) {
+    const fs::path dir = test::testDir() / "series";
+    DicomWriteOptions o;
+    o.shuffleNames = false;
+    o.reverseInstances = false;
+    const auto files = test::writeDicomSeries(axialColon(), dir, o);
+    const fs::path last = files.back();
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    bool grown = false;
+    VolumeLoadOptions options;
+    options.progress = [&](double) {
+        if (grown) return;
+        std::ofstream(last, std::ios::app | std::ios::binary) << "0123456789";
+        grown = true;
+    };
+    try {
+        readVolume(dir, options);
+        ADD_FAILURE() << "a changing series loaded";
+    } catch (const VolumeFileError& e) {
+        EXPECT_NE(
+            std::string(e.what()).find(last.filename().string() + ": changed while being read"),
+            std::string::npos)
+            << e.what();
+    }
+    EXPECT_TRUE(grown);
+}
+
+// Bytes after the pixel data (padding some writers add, junk) are not part of the image: the
+// series loads exactly (Debian's GDCM would abort on them if it read that far).
+TEST(DatasetsDicom, BytesAfterThePixelDataAreIgnored) {
+    const fs::path dir = test::testDir() / "series";
+    const auto files = test::writeDicomSeries(axialColon(), dir);
+    std::ofstream(files[3], std::ios::app | std::ios::binary) << "0123456789";
+    expectSameVolume(readVolume(dir).volume, axialColon());
 }
 
 }  // namespace
