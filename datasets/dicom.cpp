@@ -22,7 +22,9 @@
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <new>
 #include <sstream>
+#include <stdexcept>
 #include <system_error>
 #include <type_traits>
 
@@ -179,11 +181,17 @@ ValueCounts convert(const char* buffer, int64_t count, const RawPixel& raw, cons
 
 // GDCM pads uncompressed pixel data that a truncated file cuts short (with a warning, not a
 // failure): the lengths of what it read must fit in the file.
+// (The header's length counts the 128-byte preamble and "DICM" even when the file has neither;
+// a deflated data set is longer than the file, and its decoder catches a truncation itself.)
 void checkComplete(const gdcm::File& f, const fs::path& file, uintmax_t fileBytes) {
-    const bool implicit = f.GetHeader().GetDataSetTransferSyntax().IsImplicit();
-    const uint64_t dataSet = implicit ? f.GetDataSet().GetLength<gdcm::ImplicitDataElement>()
-                                      : f.GetDataSet().GetLength<gdcm::ExplicitDataElement>();
-    const uint64_t needed = uint64_t(f.GetHeader().GetFullLength()) + dataSet;
+    const gdcm::TransferSyntax ts = f.GetHeader().GetDataSetTransferSyntax();
+    if (ts == gdcm::TransferSyntax::DeflatedExplicitVRLittleEndian) return;
+    const uint64_t dataSet = ts.IsImplicit()
+                                 ? f.GetDataSet().GetLength<gdcm::ImplicitDataElement>()
+                                 : f.GetDataSet().GetLength<gdcm::ExplicitDataElement>();
+    const uint64_t header =
+        uint64_t(f.GetHeader().GetFullLength()) - (f.GetHeader().GetPreamble().IsEmpty() ? 132 : 0);
+    const uint64_t needed = header + dataSet;
     if (needed > fileBytes) {
         fail(file, "truncated: its data elements need " + std::to_string(needed) +
                        " bytes, the file has " + std::to_string(fileBytes));
@@ -230,8 +238,8 @@ ValueCounts readFile(const DicomSlice& slice, const DicomSeries& series, T* out)
     }
     checkComplete(reader.GetFile(), file, slice.bytes);
     // Pixels as wide as the output are decoded into it and converted in place (the table reads
-    // each pixel before writing it); others go through a buffer kept by the thread.
-    thread_local std::vector<char> scratch;
+    // each pixel before writing it); others go through a buffer.
+    std::vector<char> scratch;
     char* buffer = reinterpret_cast<char*>(out);
     if (size_t(raw.bytes) != sizeof(T)) {
         scratch.resize(size_t(count * raw.bytes));
@@ -265,11 +273,25 @@ std::vector<std::pair<const DicomSlice*, int64_t>> filesInOrder(const DicomSerie
     return files;
 }
 
-// Reads every file of the series into a volume of type T (in parallel over files), placed with
-// the series' first corner and typical step.
+// A multi-frame file is decoded in its own frame order; puts its frames in slice order.
 template <typename T>
-Volume readSlices(const DicomSeries& series, const ProgressCallback& progress,
-                  ValueCounts& counts) {
+void framesInSliceOrder(const DicomSeries& series, Volume& v) {
+    bool ordered = true;
+    for (size_t k = 0; k < series.slices.size(); ++k)
+        ordered &= series.slices[k].frame == int64_t(k);
+    if (ordered) return;
+    const int64_t n = v.dims().x * v.dims().y;
+    const std::vector<T> decoded(v.data<T>(), v.data<T>() + v.voxelCount());
+    for (size_t k = 0; k < series.slices.size(); ++k) {
+        std::copy_n(decoded.data() + series.slices[k].frame * n, n, v.data<T>() + int64_t(k) * n);
+    }
+}
+
+// Reads every file of the series into a volume of type T (in parallel over files), placed with
+// the series' first corner and typical step. Progress goes from `from` to `to`.
+template <typename T>
+Volume readSlices(const DicomSeries& series, const ProgressCallback& progress, double from,
+                  double to, ValueCounts& counts) {
     const DicomSeriesSummary& s = series.summary;
     Volume v(VoxelTypeOf<T>::value, s.dims, s.spacing, series.stack.corner.front(), s.orientation);
     T* data = v.data<T>();
@@ -286,16 +308,18 @@ Volume readSlices(const DicomSeries& series, const ProgressCallback& progress,
             counts.outOfRange += c.outOfRange;
             ++done;
             if (progress && done < int64_t(files.size())) {
-                progress(0.9 * double(done) / double(files.size()));
+                progress(from + (to - from) * double(done) / double(files.size()));
             }
         }
     });
+    if (series.multiFrame) framesInSliceOrder<T>(series, v);
     return v;
 }
 
 bool integral(double v) { return v == std::floor(v) && std::abs(v) < 1e6; }
 
-// i16 when every file's rescale is integral and every value fits, else f32.
+// i16 when every file's rescale is integral and every value fits, else f32 (read again: the
+// first pass's progress is the first half).
 Volume readValues(const DicomSeries& series, const ProgressCallback& progress,
                   ValueCounts& counts) {
     bool integers = true;
@@ -303,11 +327,11 @@ Volume readValues(const DicomSeries& series, const ProgressCallback& progress,
         integers = integers && integral(s.slope) && integral(s.intercept);
     }
     if (integers) {
-        Volume v = readSlices<int16_t>(series, progress, counts);
+        Volume v = readSlices<int16_t>(series, progress, 0.0, 0.9, counts);
         if (counts.outOfRange == 0) return v;
         counts = ValueCounts{};
     }
-    Volume v = readSlices<float>(series, progress, counts);
+    Volume v = readSlices<float>(series, progress, integers ? 0.9 : 0.0, 0.9, counts);
     v.sanitize();
     return v;
 }
@@ -331,6 +355,21 @@ void addValueNotes(const ValueCounts& c, const DicomSeries& series, LoadedVolume
 
 }  // namespace
 
+// Before allocating: the files together must be able to hold the voxels. Compressed pixel data
+// (JPEG lossless, RLE) cannot shrink below 1 / kMaxDeflateRatio of them, so a header claiming more
+// than its files could hold is refused before the volume is allocated.
+void checkFilesCanHold(const fs::path& input, const DicomSeries& series) {
+    uintmax_t fileBytes = 0;
+    for (const auto& f : filesInOrder(series)) fileBytes += f.first->bytes;
+    const DicomSeriesSummary& s = series.summary;
+    const double voxels = double(s.dims.x) * double(s.dims.y) * double(s.dims.z);
+    if (voxels > double(detail::kMaxDeflateRatio) * double(fileBytes)) {
+        fail(input, "series " + s.uid + ": its files (" + std::to_string(fileBytes) +
+                        " bytes) cannot hold " + std::to_string(s.dims.x) + " x " +
+                        std::to_string(s.dims.y) + " x " + std::to_string(s.dims.z) + " pixels");
+    }
+}
+
 LoadedVolume readDicom(const fs::path& input, const VolumeLoadOptions& options) {
     const detail::DicomInput scanned = detail::scanDicomInput(input, {});
     std::string why;
@@ -347,21 +386,31 @@ LoadedVolume readDicom(const fs::path& input, const VolumeLoadOptions& options) 
                             std::to_string(scanned.files) +
                             " files ignored: not DICOM, or DICOM without an image");
     }
-    ValueCounts counts;
-    out.volume = readValues(series, options.progress, counts);
-    addValueNotes(counts, series, out);
-    out.notes.insert(out.notes.end(), series.notes.begin(), series.notes.end());
-    if (series.multiFrame) {
-        out.notes.push_back("one multi-frame file: its frames are taken as evenly spaced, " +
-                            std::to_string(s.spacing.z) + " mm apart");
-    }
-    const detail::StackRegularity reg = detail::regularity(series.stack);
-    if (!reg.regular) {
-        std::string note;
-        const double fill = s.modality == "CT" ? kAirHu : 0.0;
-        out.volume =
-            detail::resampleSliceStack(out.volume, series.stack, reg.typicalStepMm, fill, {}, note);
-        out.notes.push_back(note);
+    checkFilesCanHold(input, series);
+    try {
+        ValueCounts counts;
+        out.volume = readValues(series, options.progress, counts);
+        addValueNotes(counts, series, out);
+        out.notes.insert(out.notes.end(), series.notes.begin(), series.notes.end());
+        if (series.multiFrame) {
+            out.notes.push_back("one multi-frame file: its " + std::to_string(s.dims.z) +
+                                " frames placed by their own positions (per-frame functional "
+                                "groups)");
+        }
+        const detail::StackRegularity reg = detail::regularity(series.stack);
+        if (!reg.regular) {
+            std::string note;
+            const double fill = s.modality == "CT" ? kAirHu : 0.0;
+            out.volume = detail::resampleSliceStack(out.volume, series.stack, reg.typicalStepMm,
+                                                    fill, {}, note);
+            out.notes.push_back(note);
+        }
+    } catch (const std::invalid_argument& e) {  // the volume's own checks (sizes, spacing)
+        fail(input, "series " + s.uid + ": " + e.what());
+    } catch (const std::bad_alloc&) {
+        fail(input, "series " + s.uid + ": not enough memory for " + std::to_string(s.dims.x) +
+                        " x " + std::to_string(s.dims.y) + " x " + std::to_string(s.dims.z) +
+                        " voxels");
     }
     if (options.progress) options.progress(1.0);
     return out;

@@ -135,12 +135,30 @@ std::vector<ScannedImage> scannedImages(const gdcm::Scanner& s,
 // geometry from the first image.
 std::string checkSameImages(const std::vector<ScannedImage>& images, DicomSeries& series) {
     const ImageKey& k = images.front().key;
-    if (k.samples != 1 || (k.photometric != "MONOCHROME1" && k.photometric != "MONOCHROME2")) {
-        return "colour images (" +
-               (k.photometric.empty() ? "no photometric interpretation" : k.photometric) +
-               "): not grey values";
+    if (k.rows < 1 || k.rows > 65535 || k.columns < 1 || k.columns > 65535) {
+        return "images of " + sizeText(k.columns, k.rows) + " pixels";
     }
     for (const ScannedImage& im : images) {
+        const ImageKey& o = im.key;
+        if (o.samples != 1 || (o.photometric != "MONOCHROME1" && o.photometric != "MONOCHROME2")) {
+            return "colour images (" +
+                   (o.photometric.empty() ? "no photometric interpretation" : o.photometric) +
+                   "): not grey values";
+        }
+        if (images.size() > 1 && im.slice.frames > 1) {
+            return "a multi-frame file (" + im.slice.file + ") among " +
+                   std::to_string(images.size()) + " files of the series";
+        }
+        // Every frame holds at least a byte, compressed or not: a Number of Frames beyond the
+        // file's size is false, and would cost memory for every claimed frame.
+        if (uintmax_t(im.slice.frames) > im.slice.bytes) {
+            return "Number of Frames " + std::to_string(im.slice.frames) + " in " + im.slice.file +
+                   " is more than the file could hold";
+        }
+        if (o.pixelSpacing != k.pixelSpacing) {
+            return "images of different pixel spacings (" + images.front().slice.file + " and " +
+                   im.slice.file + ")";
+        }
         if (im.key.rows != k.rows || im.key.columns != k.columns) {
             return "images of different sizes (" + sizeText(k.columns, k.rows) + " in " +
                    images.front().slice.file + ", " + sizeText(im.key.columns, im.key.rows) +
@@ -149,8 +167,10 @@ std::string checkSameImages(const std::vector<ScannedImage>& images, DicomSeries
     }
     std::vector<double> iop, ps;
     if (!numbers(k.orientation, 6, iop)) return "no valid Image Orientation (Patient)";
-    if (!numbers(k.pixelSpacing, 2, ps) || !(ps[0] > 0.0 && ps[1] > 0.0)) {
-        return "no valid Pixel Spacing";
+    if (!numbers(k.pixelSpacing, 2, ps) || !(ps[0] >= kMinSpacingMm && ps[0] <= kMaxSpacingMm) ||
+        !(ps[1] >= kMinSpacingMm && ps[1] <= kMaxSpacingMm)) {
+        return "no valid Pixel Spacing (" + (k.pixelSpacing.empty() ? "none" : k.pixelSpacing) +
+               ")";
     }
     for (const ScannedImage& im : images) {
         std::vector<double> other;
@@ -190,52 +210,74 @@ std::string mm(double v) {
     return s.str();
 }
 
-// One multi-frame file (Enhanced CT and MR): its orientation, spacing and rescale live in
-// functional groups, which GDCM reads. Its frames are placed evenly along the normal.
-struct MultiFrame {
-    std::vector<double> origin, spacing, cosines, rescale;
-};
+// One multi-frame file (Enhanced CT and MR) keeps its geometry and rescale in functional groups:
+// shared by every frame (5200,9229) or per frame (5200,9230). Each frame's Image Position
+// (Patient) comes from its own group, so the frames go through the same ordering, step checks and
+// resampling as the files of a single-frame series.
+const gdcm::Tag kShared(0x5200, 0x9229), kPerFrame(0x5200, 0x9230), kPlanePosition(0x0020, 0x9113),
+    kPlaneOrientation(0x0020, 0x9116), kPixelMeasures(0x0028, 0x9110),
+    kValueTransform(0x0028, 0x9145);
 
-bool readMultiFrame(const std::string& file, MultiFrame& m) {
+// The first item of sequence `t` in `ds`, or null.
+const gdcm::DataSet* firstItem(const gdcm::DataSet& ds, const gdcm::Tag& t) {
+    if (!ds.FindDataElement(t)) return nullptr;
+    const gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(t).GetValueAsSQ();
+    if (!sq || sq->GetNumberOfItems() < 1) return nullptr;
+    return &sq->GetItem(1).GetNestedDataSet();
+}
+
+std::string text(const gdcm::DataSet* ds, const gdcm::Tag& t) {
+    if (!ds || !ds->FindDataElement(t)) return {};
+    const gdcm::ByteValue* bv = ds->GetDataElement(t).GetByteValue();
+    return bv ? std::string(trim(std::string(bv->GetPointer(), bv->GetLength()))) : std::string();
+}
+
+// A functional group's macro (`macro`, a sequence) from the frame's own group, else the shared one.
+const gdcm::DataSet* group(const gdcm::DataSet* frame, const gdcm::DataSet* shared,
+                           const gdcm::Tag& macro) {
+    const gdcm::DataSet* d = frame ? firstItem(*frame, macro) : nullptr;
+    return d ? d : shared ? firstItem(*shared, macro) : nullptr;
+}
+
+// Fills a multi-frame file's orientation, pixel spacing and rescale into its scanned image, and
+// one slice per frame (with its position) into `frames`.
+std::string readFrames(ScannedImage& im, std::vector<DicomSlice>& frames) {
     gdcm::Reader reader;
-    reader.SetFileName(file.c_str());
-    if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return false;
-    const gdcm::File& f = reader.GetFile();
-    m.origin = gdcm::ImageHelper::GetOriginValue(f);
-    m.spacing = gdcm::ImageHelper::GetSpacingValue(f);
-    m.cosines = gdcm::ImageHelper::GetDirectionCosinesValue(f);
-    m.rescale = gdcm::ImageHelper::GetRescaleInterceptSlopeValue(f);
-    return m.origin.size() == 3 && m.spacing.size() >= 3 && m.cosines.size() == 6;
-}
-
-std::string joined(const std::vector<double>& v) {
-    std::ostringstream s;
-    s.precision(17);
-    for (size_t i = 0; i < v.size(); ++i) s << (i ? "\\" : "") << v[i];
-    return s.str();
-}
-
-// Fills the tags a multi-frame file keeps in its functional groups into its scanned image.
-std::string completeMultiFrame(ScannedImage& im, MultiFrame& m) {
-    if (!readMultiFrame(im.slice.file, m)) return "unreadable multi-frame file";
-    if (!(m.spacing[2] > 0.0)) return "multi-frame file without a slice spacing";
-    im.key.orientation = joined(m.cosines);
-    im.key.pixelSpacing = joined({m.spacing[1], m.spacing[0]});  // rows, then columns
-    if (m.rescale.size() == 2) {
-        im.slice.intercept = m.rescale[0];
-        im.slice.slope = m.rescale[1];
+    reader.SetFileName(im.slice.file.c_str());
+    if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return "unreadable multi-frame file";
+    const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
+    const gdcm::DataSet* shared = firstItem(ds, kShared);
+    if (!ds.FindDataElement(kPerFrame)) {
+        return "multi-frame file without per-frame functional groups (no frame positions)";
+    }
+    const gdcm::SmartPointer<gdcm::SequenceOfItems> perFrame =
+        ds.GetDataElement(kPerFrame).GetValueAsSQ();
+    if (!perFrame || int64_t(perFrame->GetNumberOfItems()) != im.slice.frames) {
+        return "multi-frame file whose per-frame functional groups do not match its Number of "
+               "Frames";
+    }
+    const gdcm::DataSet* first = &perFrame->GetItem(1).GetNestedDataSet();
+    im.key.orientation = text(group(first, shared, kPlaneOrientation), kOrientation);
+    im.key.pixelSpacing = text(group(first, shared, kPixelMeasures), kPixelSpacing);
+    std::vector<double> v;
+    const gdcm::DataSet* rescale = group(first, shared, kValueTransform);
+    if (numbers(text(rescale, kSlope), 1, v)) im.slice.slope = v[0];
+    if (numbers(text(rescale, kIntercept), 1, v)) im.slice.intercept = v[0];
+    for (int64_t k = 0; k < im.slice.frames; ++k) {
+        const gdcm::DataSet* frame = &perFrame->GetItem(size_t(k + 1)).GetNestedDataSet();
+        if (text(group(frame, shared, kPlaneOrientation), kOrientation) != im.key.orientation) {
+            return "frames of different orientations in " + im.slice.file;
+        }
+        if (!numbers(text(group(frame, shared, kPlanePosition), kPosition), 3, v)) {
+            return "frame " + std::to_string(k + 1) + " of " + im.slice.file +
+                   " has no valid Image Position (Patient)";
+        }
+        DicomSlice s = im.slice;
+        s.frame = k;
+        s.position = {v[0], v[1], v[2]};
+        frames.push_back(s);
     }
     return {};
-}
-
-void placeFrames(const ScannedImage& im, const MultiFrame& m, DicomSeries& series) {
-    const glm::dvec3 o(m.origin[0], m.origin[1], m.origin[2]);
-    series.multiFrame = true;
-    for (int64_t k = 0; k < im.slice.frames; ++k) {
-        DicomSlice s = im.slice;
-        s.position = o + double(k) * m.spacing[2] * series.stack.normal();
-        series.slices.push_back(s);
-    }
 }
 
 // Sorts the slices along the normal and checks their steps; fills the summary's slice count and
@@ -262,6 +304,7 @@ std::string orderSlices(DicomSeries& series, std::vector<std::string>& notes) {
     std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2),
                      sorted.end());
     const double typical = sorted[sorted.size() / 2];
+    if (typical > kMaxSpacingMm) return "slices " + mm(typical) + " apart";
     series.summary.spacing = {series.stack.pixelMm, typical};
     for (size_t k = 0; k < steps.size(); ++k) {
         if (steps[k] > kMaxGapSteps * typical) {
@@ -292,10 +335,10 @@ DicomSeries makeSeries(std::vector<ScannedImage> images) {
     series.summary.description = k.description;
     series.summary.images = int64_t(images.size());
     const bool multiFrame = images.size() == 1 && images.front().slice.frames > 1;
-    MultiFrame frames;
+    std::vector<DicomSlice> frames;
     if (multiFrame) {
         series.summary.images = images.front().slice.frames;
-        series.summary.problem = completeMultiFrame(images.front(), frames);
+        series.summary.problem = readFrames(images.front(), frames);
         if (!series.summary.problem.empty()) return series;
     }
     series.summary.problem = checkSameImages(images, series);
@@ -303,7 +346,8 @@ DicomSeries makeSeries(std::vector<ScannedImage> images) {
     series.summary.orientation =
         glm::dmat3(series.stack.row, series.stack.col, series.stack.normal());
     if (multiFrame) {
-        placeFrames(images.front(), frames, series);
+        series.multiFrame = true;
+        series.slices = std::move(frames);
     } else {
         for (const ScannedImage& im : images) {
             std::vector<double> p;
@@ -318,6 +362,17 @@ DicomSeries makeSeries(std::vector<ScannedImage> images) {
     }
     if (series.summary.problem.empty()) {
         series.summary.problem = orderSlices(series, series.notes);
+    }
+    int64_t zeroSlopes = 0;
+    for (DicomSlice& slice : series.slices) {
+        if (slice.slope == 0.0) {
+            slice.slope = 1.0;
+            ++zeroSlopes;
+        }
+    }
+    if (zeroSlopes > 0) {
+        series.notes.push_back(std::to_string(zeroSlopes) +
+                               " images have a Rescale Slope of 0, taken as 1 (as GDCM does)");
     }
     return series;
 }

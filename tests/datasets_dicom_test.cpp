@@ -250,9 +250,13 @@ TEST(DatasetsDicom, UnequalSpacingIsResampledAtTheTypicalStep) {
     EXPECT_TRUE(hasNote(got, "the steps between slices differ"));
     const double step = got.volume.spacing().z;
     EXPECT_EQ(step, 3.5);  // the median step
-    ASSERT_EQ(got.volume.dims().z, int64_t(std::floor(along.back() / step + 1e-6)) + 1);
+    // Layers reach past the last slice (38.5 mm: 12 layers to 38.5 mm), the one past it is air.
+    ASSERT_EQ(got.volume.dims().z, int64_t(std::ceil(along.back() / step - 1e-6)) + 1);
     for (int64_t m = 0; m < got.volume.dims().z; ++m) {
-        EXPECT_EQ(got.volume.value(3, 2, m), std::round(10.0 * step * double(m) - 500.0)) << m;
+        const double want = step * double(m) <= along.back()
+                                ? std::round(10.0 * step * double(m) - 500.0)
+                                : -1024.0;
+        EXPECT_EQ(got.volume.value(3, 2, m), want) << m;
     }
 }
 
@@ -313,7 +317,7 @@ TEST(DatasetsDicom, RejectsFoldersWithoutImagesSingleImagesAndTruncatedData) {
     expectLoadFails(dir / "single", "one image: not a volume");
     const auto files = test::writeDicomSeries(one, dir / "truncated");
     fs::resize_file(files[4], fs::file_size(files[4]) - 100);
-    expectLoadFails(dir / "truncated", files[4].filename().string());
+    expectLoadFails(dir / "truncated", files[4].filename().string() + ": truncated");
 }
 
 TEST(DatasetsDicom, RejectsImagesOfDifferentSizesOrAtTheSamePosition) {
@@ -345,11 +349,14 @@ TEST(DatasetsDicom, ADicomdirReadsItsFolderAndFilesWithoutPixelsAreIgnored) {
 
 TEST(DatasetsDicom, AMultiFrameFileLoadsAsOneSeries) {
     const fs::path dir = test::testDir();
-    const Volume want = placed(colon().volume, kOrigin, glm::dmat3(1.0));
-    test::writeDicomMultiFrame(want, dir / "enhanced.dcm");
-    const LoadedVolume got = readVolume(dir / "enhanced.dcm");
-    EXPECT_TRUE(hasNote(got, "one multi-frame file"));
-    expectSameVolume(got.volume, want);
+    const glm::dmat3 coronal(glm::dvec3(1, 0, 0), glm::dvec3(0, 0, -1), glm::dvec3(0, 1, 0));
+    for (const glm::dmat3& d : {glm::dmat3(1.0), coronal}) {
+        const Volume want = placed(colon().volume, kOrigin, d);
+        test::writeDicomMultiFrame(want, dir / "enhanced.dcm");
+        const LoadedVolume got = readVolume(dir / "enhanced.dcm");
+        EXPECT_TRUE(hasNote(got, "one multi-frame file: its 30 frames placed by their own"));
+        expectSameVolume(got.volume, want);
+    }
 }
 
 TEST(DatasetsDicom, RejectsColourImages) {
@@ -393,6 +400,17 @@ TEST(DatasetsDicom, BytesAfterThePixelDataAreIgnored) {
     const fs::path dir = test::testDir() / "series";
     const auto files = test::writeDicomSeries(axialColon(), dir);
     std::ofstream(files[3], std::ios::app | std::ios::binary) << "0123456789";
+    expectSameVolume(readVolume(dir).volume, axialColon());
+}
+
+// Files without the 128-byte preamble and "DICM" (older writers): read as well.
+TEST(DatasetsDicom, FilesWithoutAPreambleLoad) {
+    const fs::path dir = test::testDir() / "series";
+    for (const fs::path& f : test::writeDicomSeries(axialColon(), dir)) {
+        const std::string bytes = test::readFile(f);
+        ASSERT_EQ(bytes.substr(128, 4), "DICM");
+        test::writeFile(f, bytes.substr(132));
+    }
     expectSameVolume(readVolume(dir).volume, axialColon());
 }
 

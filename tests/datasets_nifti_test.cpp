@@ -693,13 +693,14 @@ TEST(DatasetsNifti, RejectsNonFiniteTransformsAndBadPixdim) {
 TEST(DatasetsNifti, ResamplesATiltedSformAndRejectsOtherShears) {
     const fs::path dir = testDir();
     // Orthogonal rows and columns, slices stepping sideways: a tilted gantry's stack, resampled
-    // onto a regular grid 1 mm between slices, the columns of the slices' union (3.3 mm: 4).
+    // onto a regular grid 1 mm between slices, with columns reaching the far edge of the slices'
+    // union (3.3 mm: 5 columns, the last one fill).
     const double tilted[3][4] = {{1, 0, 0.3, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
     nifti_1_header h = header1({4, 3, 2}, DT_INT16, 16);
     setSform(h, tilted);
     writeFile(dir / "tilted.nii", fileBytes(h, rampI16()));
     const LoadedVolume got = readVolume(dir / "tilted.nii");
-    EXPECT_EQ(got.volume.dims(), glm::i64vec3(4, 3, 2));
+    EXPECT_EQ(got.volume.dims(), glm::i64vec3(5, 3, 2));
     EXPECT_DOUBLE_EQ(got.volume.spacing().z, 1.0);
     bool resampled = false;
     for (const std::string& n : got.notes) resampled |= n.find("gantry tilt or shear") != n.npos;

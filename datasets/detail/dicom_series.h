@@ -18,6 +18,7 @@ struct DicomSlice {
     glm::dvec3 position{0.0};             // Image Position (Patient), mm
     double along = 0.0;                   // position projected on the series' slice normal
     int64_t frames = 1;                   // Number of Frames
+    int64_t frame = 0;                    // which of them this slice is (multi-frame files)
     uintmax_t bytes = 0;                  // file size when scanned (a file that changes is refused)
     double slope = 1.0, intercept = 0.0;  // Rescale Slope and Intercept (1 and 0 when absent)
 };

@@ -83,9 +83,10 @@ OutputGrid outputGrid(const Volume& slices, const SliceStack& st, const std::vec
         vMax = std::max(vMax, q.v + double(n.y - 1) * st.pixelMm.y);
     }
     OutputGrid g;
-    // The 1e-6 keeps an extent that is a whole number of steps from losing its last voxel.
+    // Enough voxels to reach the far edge (voxels past it get the fill); the 1e-6 keeps an
+    // extent that is a whole number of steps from gaining a voxel by rounding.
     const auto count = [](double extent, double step) {
-        return int64_t(std::floor(extent / step + 1e-6)) + 1;
+        return int64_t(std::ceil(extent / step - 1e-6)) + 1;
     };
     g.dims = {count(uMax - uMin, st.pixelMm.x), count(vMax - vMin, st.pixelMm.y),
               count(p.back().s - p.front().s, stepMm)};
@@ -139,8 +140,10 @@ void resampleLayer(const Volume& slices, const SliceStack& st, const std::vector
                                         [](double v, const SlicePlace& q) { return v < q.s; });
     const int64_t k1 = std::clamp<int64_t>(above - p.begin(), 1, int64_t(p.size()) - 1),
                   k0 = k1 - 1;
-    const double w =
-        std::clamp((s - p[size_t(k0)].s) / (p[size_t(k1)].s - p[size_t(k0)].s), 0.0, 1.0);
+    const double raw = (s - p[size_t(k0)].s) / (p[size_t(k1)].s - p[size_t(k0)].s);
+    // Past the last slice (the grid's far end) no slice brackets the voxel: fill.
+    const bool bracketed = raw >= 0.0 && raw <= 1.0 + 1e-9;
+    const double w = std::clamp(raw, 0.0, 1.0);
     const T* data = slices.data<T>();
     const glm::i64vec3 n = slices.dims();
     for (int64_t j = 0; j < g.dims.y; ++j) {
@@ -155,7 +158,9 @@ void resampleLayer(const Volume& slices, const SliceStack& st, const std::vector
             // On a slice itself only that slice matters (exact values where no resampling is
             // needed, and no fill where the neighbour does not reach).
             double value = fill;
-            if (w == 0.0 && inA) {
+            if (!bracketed) {
+                // fill
+            } else if (w == 0.0 && inA) {
                 value = a;
             } else if (w == 1.0 && inB) {
                 value = b;
