@@ -470,8 +470,8 @@ struct InfoCommand : Command {
             "Print what a volume file or DICOM input holds: geometry, voxel type, value "
             "range and percentiles, the loader's notes");
         app->add_option("input", input,
-                        "Volume file (.nrrd, .nhdr, .mhd, .mha) or DICOM input (a folder, "
-                        "DICOMDIR or file)")
+                        "Volume file (.nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz) or DICOM input "
+                        "(a folder, DICOMDIR or file)")
             ->required();
         app->add_option("--series", series,
                         "DICOM: the series to read (a Series Instance UID, see 'leapscope "

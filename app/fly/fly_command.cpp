@@ -44,7 +44,7 @@ CLI::App* FlyCommand::add(CLI::App& root) {
             ->check(CLI::ExistingFile);
     app->add_option("--volume", volume,
                     "A CT volume to fly through, with the colon preset: a file (.nrrd, .nhdr, "
-                    ".mhd, .mha) or DICOM input (a folder, DICOMDIR or file)")
+                    ".mhd, .mha, .nii, .nii.gz) or DICOM input (a folder, DICOMDIR or file)")
         ->check(CLI::ExistingPath)
         ->excludes(sceneOption);
     app->add_option("--series", series,
