@@ -695,7 +695,8 @@ Volume loadVoxels(const fs::path& file, const nifti_image& nim, const SourceType
 }
 
 // A sheared stack of slices onto a regular grid.
-Volume resampleSheared(Volume slices, const Placement& p, std::vector<std::string>& notes) {
+Volume resampleNiftiShear(const fs::path& file, const Volume& slices, const Placement& p,
+                          std::vector<std::string>& notes) {
     SliceStack stack;
     stack.row = p.direction[0];
     stack.col = p.direction[1];
@@ -703,14 +704,8 @@ Volume resampleSheared(Volume slices, const Placement& p, std::vector<std::strin
     const int64_t n = slices.dims().z;
     stack.corner.reserve(size_t(n));
     for (int64_t k = 0; k < n; ++k) stack.corner.push_back(p.origin + double(k) * p.sliceStep);
-    // Outside the slab the scan has no data: the smallest value, air in CT and MR alike.
-    double lo = 0.0, hi = 0.0;
-    slices.valueRange(lo, hi);
-    const double step = glm::dot(p.sliceStep, p.direction[2]);
-    std::string note;
-    Volume out = resampleSliceStack(slices, stack, step, lo, {}, note);
-    notes.push_back(note);
-    return out;
+    return detail::resampleSheared(file, slices, stack, glm::dot(p.sliceStep, p.direction[2]),
+                                   notes);
 }
 
 }  // namespace
@@ -749,7 +744,7 @@ LoadedVolume readNifti(const fs::path& file) {
                                    " f32 voxels were not finite or beyond "
                                    "+-1e18 and were clamped before resampling");
         }
-        loaded.volume = resampleSheared(std::move(loaded.volume), p, loaded.notes);
+        loaded.volume = resampleNiftiShear(file, loaded.volume, p, loaded.notes);
     }
     return loaded;
 }

@@ -509,11 +509,11 @@ TEST(AppDicom, InfoReadsTheDefaultSeriesOrTheOneAskedFor) {
         EXPECT_EQ(j["range"], json({{"min", -1000.0}, {"max", -577.0}}));
         EXPECT_EQ(j["bytes"], 120);
     }
-    // A series that is no volume, and one that is not there: exit 2, naming the input or UID.
+    // A series that is no volume, and one that is not there: exit 2, naming the input and UID.
     for (const std::string uid : {kScoutUid, "9.9.9"}) {
         const Result r = run({"info", ct.string(), "--series", uid});
         EXPECT_EQ(r.code, kExitBadInput) << uid;
-        EXPECT_TRUE(contains(r.err, uid) || contains(r.err, ct.string())) << r.err;
+        EXPECT_TRUE(contains(r.err, uid) && contains(r.err, ct.string())) << r.err;
     }
 }
 
@@ -537,14 +537,15 @@ TEST(AppDicom, CommandsSayWhichSeriesTheyRead) {
     EXPECT_TRUE(contains(fly.err, reading + ct.string())) << fly.err;
 }
 
-// Before the DICOM reader is merged this sees the stub's error; either way the folder is named.
+// A folder with nothing usable: exit 2, naming the folder and saying what was looked at.
 TEST(AppSeries, AFolderWithoutDicomFilesExitsTwoNamingIt) {
     const fs::path dir = test::testDir();
     test::writeFile(dir / "notes.txt", "no images here\n");
     for (const char* command : {"series", "info"}) {
         const Result r = run({command, dir.string()});
         EXPECT_EQ(r.code, kExitBadInput) << command;
-        EXPECT_TRUE(contains(r.err, "leapscope: " + dir.string() + ": "))
+        EXPECT_TRUE(
+            contains(r.err, "leapscope: " + dir.string() + ": no DICOM image found (1 files"))
             << command << ": " << r.err;
     }
 }

@@ -651,6 +651,8 @@ Volume readVolumeData(const fs::path& header, const std::vector<DataLayout>& pie
     return volume;
 }
 
+}  // namespace
+
 // Resamples the slices of a sheared grid onto a regular one; air (the smallest voxel value) fills
 // what no slice covers.
 Volume resampleSheared(const fs::path& header, const Volume& slices, const SliceStack& stack,
@@ -668,8 +670,6 @@ Volume resampleSheared(const fs::path& header, const Volume& slices, const Slice
         fail(header, "cannot allocate the resampled grid");
     }
 }
-
-}  // namespace
 
 LoadedVolume loadVolumeData(const fs::path& header, const std::vector<DataLayout>& pieces,
                             const VolumeGrid& grid, VolumeGeometry geometry, const char* format) {

@@ -160,6 +160,11 @@ void checkPieceCount(const fs::path& file, std::string_view what, const glm::i64
 LoadedVolume loadVolumeData(const fs::path& header, const std::vector<DataLayout>& pieces,
                             const VolumeGrid& grid, VolumeGeometry geometry, const char* format);
 
+// Resamples the slices of a sheared grid onto a regular one (resampleSliceStack) with its note;
+// air (the smallest voxel value) fills what no slice covers. Failures name `file`.
+Volume resampleSheared(const fs::path& file, const Volume& slices, const SliceStack& stack,
+                       double stepMm, std::vector<std::string>& notes);
+
 // Reverses the voxel order along the flagged axes, in place; for files whose axes run backwards
 // (the caller has already moved the origin to the new first voxel and turned the directions).
 void flipAxes(Volume& volume, const glm::bvec3& flip);
