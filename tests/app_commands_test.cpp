@@ -7,7 +7,8 @@
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/util/file_error.h"
-#include "test_util.h"
+#include "tests/app_test_util.h"
+#include "tests/test_util.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -24,21 +25,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-    int code;
-    std::string out, err;
-};
-
-// The executable's command line (app/cmd/leapscope.cpp), with `window` as the fly command's runner
-// (none: built without the window).
-Result run(std::vector<std::string> args, FlyRunner window = {}) {
-    CommandLine commandLine;
-    commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
-    addHeadlessCommands(commandLine);
-    std::ostringstream out, err;
-    const int code = commandLine.run(args, out, err);
-    return {code, out.str(), err.str()};
-}
+using test::Result;
+using test::run;
 
 // The hidden files in a folder: the atomic saves' temporary files start with a dot.
 int hiddenFiles(const fs::path& dir) {

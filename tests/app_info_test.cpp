@@ -6,7 +6,8 @@
 #include "app/volume_info.h"
 #include "datasets/dicom.h"
 #include "datasets/volume_io.h"
-#include "test_util.h"
+#include "tests/app_test_util.h"
+#include "tests/test_util.h"
 
 #include <glm/ext/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
@@ -26,20 +27,8 @@ namespace fs = std::filesystem;
 // Parsed with the keys in the order written, to check that order too.
 using json = nlohmann::ordered_json;
 
-struct Result {
-    int code;
-    std::string out, err;
-};
-
-// The executable's command line (app/cmd/leapscope.cpp), with `window` as fly's runner.
-Result run(std::vector<std::string> args, FlyRunner window = {}) {
-    CommandLine commandLine;
-    commandLine.add(std::make_unique<FlyCommand>(std::move(window)));
-    addHeadlessCommands(commandLine);
-    std::ostringstream out, err;
-    const int code = commandLine.run(args, out, err);
-    return {code, out.str(), err.str()};
-}
+using test::Result;
+using test::run;
 
 bool contains(const std::string& text, const std::string& part) {
     return text.find(part) != std::string::npos;

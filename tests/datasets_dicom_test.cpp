@@ -8,6 +8,7 @@
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
 #include "renderer/verify.h"
+#include "tests/datasets_test_util.h"
 #include "tests/dicom_writer.h"
 #include "tests/test_util.h"
 
@@ -28,6 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::DicomEncoding;
 using test::DicomWriteOptions;
+using test::hasNote;
 
 // A small CT colon (air, wall, fat; i16 HU), 44 x 36 x 30 voxels of 2.5 / 3 mm, placed at a
 // patient-like origin with the axial orientation.
@@ -67,12 +69,6 @@ void expectSameVolume(const Volume& got, const Volume& want) {
             for (int64_t i = 0; i < want.dims().x; ++i)
                 differing += got.value(i, j, k) != want.value(i, j, k);
     EXPECT_EQ(differing, 0);
-}
-
-bool hasNote(const LoadedVolume& v, const std::string& part) {
-    for (const std::string& n : v.notes)
-        if (n.find(part) != std::string::npos) return true;
-    return false;
 }
 
 // Leap buffer against plain rendering from inside the lumen (a point of the colon's truth

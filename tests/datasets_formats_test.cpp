@@ -4,6 +4,7 @@
 // exact round trips of rotated volumes. Each test writes its files into test::testDir().
 #include "datasets/detail/io_common.h"
 #include "datasets/volume_io.h"
+#include "tests/datasets_test_util.h"
 #include "tests/test_util.h"
 #include "tests/test_zlib.h"
 
@@ -21,6 +22,9 @@ namespace leapscope {
 namespace {
 
 namespace fs = std::filesystem;
+using test::expectRejected;
+using test::hasNote;
+using test::notesOf;
 
 using test::testDir;
 using test::writeFile;
@@ -90,35 +94,6 @@ glm::dmat3 randomRotation(test::Rng& rng) {
                        rng.uniform(-1, 1));
     } while (glm::length(q) > 1.0 || glm::length(q) < 0.1);
     return glm::mat3_cast(glm::normalize(q));
-}
-
-bool hasNote(const LoadedVolume& loaded, const std::string& text) {
-    for (const std::string& note : loaded.notes) {
-        if (note.find(text) != std::string::npos) return true;
-    }
-    return false;
-}
-
-std::string notesOf(const LoadedVolume& loaded) {
-    std::string all;
-    for (const std::string& note : loaded.notes) all += "\n  " + note;
-    return all.empty() ? " (none)" : all;
-}
-
-// Loading `file` throws VolumeFileError whose message starts with the file's name and contains
-// every one of `problems`.
-void expectRejected(const fs::path& file, std::initializer_list<std::string> problems) {
-    try {
-        readVolume(file);
-        ADD_FAILURE() << file << " loaded, expected: " << *problems.begin();
-    } catch (const VolumeFileError& e) {
-        const std::string what = e.what();
-        EXPECT_EQ(what.rfind(file.string() + ": ", 0), 0u) << what;
-        for (const std::string& problem : problems) {
-            EXPECT_NE(what.find(problem), std::string::npos)
-                << "message: " << what << "\nexpected: " << problem;
-        }
-    }
 }
 
 // An attached i16 NRRD of `v`'s voxels with `fields` for the geometry.

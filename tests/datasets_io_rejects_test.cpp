@@ -1,6 +1,7 @@
 // Volume files that must be refused, each with a message naming the file and the problem, and
 // without allocating what a lying header asks for.
 #include "datasets/volume_io.h"
+#include "tests/datasets_test_util.h"
 #include "tests/test_util.h"
 #include "tests/test_zlib.h"
 
@@ -13,27 +14,13 @@ namespace leapscope {
 namespace {
 
 namespace fs = std::filesystem;
+using test::expectRejected;
 
 using test::testDir;
 
 using test::writeFile;
 
 std::string gzip(const std::string& data) { return test::compress(data, true); }
-
-// Loading `file` throws VolumeFileError whose message starts with the file's name and contains
-// `problem`.
-void expectRejected(const fs::path& file, const std::string& problem) {
-    try {
-        loadVolume(file);
-        ADD_FAILURE() << file << " loaded, expected: " << problem;
-    } catch (const VolumeFileError& e) {
-        const std::string what = e.what();
-        EXPECT_EQ(what.rfind(file.string() + ": ", 0), 0u) << what;
-        EXPECT_NE(what.find(problem), std::string::npos)
-            << "message: " << what << "\nexpected: " << problem;
-        EXPECT_EQ(e.file(), file);
-    }
-}
 
 // Writes an attached NRRD from fields and data and expects it to be rejected.
 void expectNrrdRejected(const std::string& fields, const std::string& data,

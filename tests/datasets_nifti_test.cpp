@@ -4,6 +4,7 @@
 // units, NIfTI-2, converted datatypes, and the files that must be refused.
 #include "datasets/nifti.h"
 #include "datasets/volume_io.h"
+#include "tests/datasets_test_util.h"
 #include "tests/test_util.h"
 #include "tests/test_zlib.h"
 
@@ -22,6 +23,8 @@ namespace leapscope {
 namespace {
 
 namespace fs = std::filesystem;
+using test::expectRejected;
+using test::hasNote;
 
 using test::testDir;
 using test::writeFile;
@@ -139,31 +142,10 @@ void expectNear(const glm::dvec3& a, const glm::dvec3& b, double tolerance,
         << ", " << b.z << ")";
 }
 
-bool hasNote(const LoadedVolume& v, const std::string& part) {
-    for (const std::string& n : v.notes) {
-        if (n.find(part) != std::string::npos) return true;
-    }
-    return false;
-}
-
 std::string allNotes(const LoadedVolume& v) {
     std::string s;
     for (const std::string& n : v.notes) s += "\n  " + n;
     return s;
-}
-
-// Loading `file` throws VolumeFileError whose message starts with the file's name and contains
-// `problem`.
-void expectRejected(const fs::path& file, const std::string& problem) {
-    try {
-        loadVolume(file);
-        ADD_FAILURE() << file << " loaded, expected: " << problem;
-    } catch (const VolumeFileError& e) {
-        const std::string what = e.what();
-        EXPECT_EQ(what.rfind(file.string() + ": ", 0), 0u) << what;
-        EXPECT_NE(what.find(problem), std::string::npos)
-            << "message: " << what << "\nexpected: " << problem;
-    }
 }
 
 // 4 x 3 x 2 int16 voxels 0, 1, 2, ... (their linear index).
