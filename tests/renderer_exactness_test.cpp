@@ -415,6 +415,51 @@ TEST(LeapExactnessRotated, BufferAndOracleEqualPlainOnRotatedVolumes) {
                 int(out.limited), int(out.dropped));
 }
 
+// The camera's move into the grid's axes, checked on its own: for a signed axis permutation and
+// the origin at 0, turning the camera there and back is exact in floating point, so a rotated
+// volume seen from the camera carried along must give the axis-aligned image bit for bit.
+TEST(LeapExactnessRotated, SignedPermutationsRenderAsTheAxisAlignedVolume) {
+    int compared = 0;
+    for (int i = 0; i < 40; ++i) {
+        const uint64_t seed = 520000 + i;
+        Scene s = randomScene(seed, true);
+        Rng rng(seed * 17 + 3);
+        glm::dmat3 r;
+        do {
+            r = randomRotation(rng);
+        } while (r[0][0] != 0.0 && r[0][0] != 1.0 && r[0][0] != -1.0);
+        bool permutation = true;
+        for (int c = 0; c < 3; ++c)
+            for (int k = 0; k < 3; ++k)
+                permutation &= std::abs(r[c][k]) == 0.0 || std::abs(r[c][k]) == 1.0;
+        if (!permutation) continue;
+        const glm::dvec3 o = s.volume.origin();
+        Volume aligned(s.volume.type(), s.volume.dims(), s.volume.spacing(), glm::dvec3(0.0));
+        Volume rotated(s.volume.type(), s.volume.dims(), s.volume.spacing(), glm::dvec3(0.0), r);
+        std::memcpy(aligned.rawData(), s.volume.rawData(), s.volume.byteCount());
+        std::memcpy(rotated.rawData(), s.volume.rawData(), s.volume.byteCount());
+        Camera a = s.camera;
+        a.eye -= o;
+        a.lookAt -= o;
+        Camera b = a;
+        b.eye = r * a.eye;
+        b.lookAt = r * a.lookAt;
+        b.up = r * a.up;
+        for (LeapMode mode : {LeapMode::None, LeapMode::Buffer}) {
+            RenderSettings set = s.settings;
+            set.leap = mode;
+            Image ia, ib;
+            render(aligned, s.tf, a, s.width, s.height, set, ia);
+            render(rotated, s.tf, b, s.width, s.height, set, ib);
+            const VerifyResult v = compareImages(ib, ia);
+            ASSERT_TRUE(v.pass()) << "seed " << seed << ", " << leapModeName(mode) << ": "
+                                  << v.differingPixels << " pixels differ; " << s.what;
+        }
+        ++compared;
+    }
+    EXPECT_GE(compared, 30);
+}
+
 TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
     // The proof says leap rays never start in a non-empty cell, so backtracking (section 4.4)
     // never runs on real scenes (the tests above expect 0 steps). Here leap rays start three
