@@ -18,6 +18,7 @@ add_library(leapscope_renderer STATIC
   leap_search.cpp
   ray_setup.cpp
   raycaster.cpp
+  reslice.cpp
   transfer_function.cpp
   verify.cpp
   volume.cpp
