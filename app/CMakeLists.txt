@@ -8,6 +8,7 @@ add_library(leapscope_app_core STATIC
   plot.cpp
   scene.cpp
   tradeoff.cpp
+  slice_command.cpp
   volume_info.cpp
 )
 target_link_libraries(leapscope_app_core

@@ -5,6 +5,7 @@
 #include "app/bench.h"
 #include "app/command_options.h"
 #include "app/scene.h"
+#include "app/slice_command.h"
 #include "app/tradeoff.h"
 #include "app/volume_info.h"
 #include "datasets/colon_cache.h"
@@ -555,6 +556,7 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(std::make_unique<MakePathCommand>());
     commandLine.add(std::make_unique<InfoCommand>());
     commandLine.add(std::make_unique<SeriesCommand>());
+    commandLine.add(makeSliceCommand());
 }
 
 }  // namespace leapscope

@@ -40,6 +40,38 @@ void checkReadsBack(const std::filesystem::path& written, const std::filesystem:
 
 void checkImageWriter(const std::filesystem::path& path) { createWriter(path); }
 
+namespace {
+
+// Encodes `pixels` (spec's size and channels, of `type`) in the target's format into `file`.
+// OpenImageIO's writers do not all report a failed write (its PNG writer returns success for a
+// file cut short by a full disk), so the file is encoded in memory and written by the staged
+// file, whose writes report every failure.
+void encode(StagedFile& file, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
+            const void* pixels) {
+    const std::filesystem::path& path = file.target();
+    auto out = createWriter(path);
+    if (out->supports("ioproxy")) {
+        std::vector<unsigned char> encoded;
+        OIIO::Filesystem::IOVecOutput memory(encoded);
+        if (!out->set_ioproxy(&memory) || !out->open(path.string(), spec) ||
+            !out->write_image(type, pixels) || !out->close()) {
+            throw FileError(path, "cannot write image: " + out->geterror());
+        }
+        file.write(encoded.data(), encoded.size());
+    } else {
+        // A format written only to a named file: into the temporary (named with the same
+        // extension), then read back whole, which a file cut short fails.
+        if (!out->open(file.temporary().string(), spec) || !out->write_image(type, pixels) ||
+            !out->close()) {
+            throw FileError(path, "cannot write image: " + out->geterror());
+        }
+        checkReadsBack(file.temporary(), path, spec.width, spec.height);
+    }
+    file.finish();
+}
+
+}  // namespace
+
 void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
     const std::filesystem::path& path = file.target();
     if (image.width <= 0 || image.height <= 0) throw FileError(path, "cannot write an empty image");
@@ -52,29 +84,16 @@ void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
                 static_cast<unsigned char>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
         }
     }
-    // The writer for the target's type. OpenImageIO's writers do not all report a failed write
-    // (its PNG writer returns success for a file cut short by a full disk), so the file is
-    // encoded in memory and written by the staged file, whose writes report every failure.
-    auto out = createWriter(path);
-    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    if (out->supports("ioproxy")) {
-        std::vector<unsigned char> encoded;
-        OIIO::Filesystem::IOVecOutput memory(encoded);
-        if (!out->set_ioproxy(&memory) || !out->open(path.string(), spec) ||
-            !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
-            throw FileError(path, "cannot write image: " + out->geterror());
-        }
-        file.write(encoded.data(), encoded.size());
-    } else {
-        // A format written only to a named file: into the temporary (named with the same
-        // extension), then read back whole, which a file cut short fails.
-        if (!out->open(file.temporary().string(), spec) ||
-            !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
-            throw FileError(path, "cannot write image: " + out->geterror());
-        }
-        checkReadsBack(file.temporary(), path, image.width, image.height);
+    encode(file, OIIO::ImageSpec(image.width, image.height, 3, OIIO::TypeDesc::UINT8),
+           OIIO::TypeDesc::UINT8, rgb.data());
+}
+
+void writeFloatImage(const std::vector<float>& values, int width, int height, StagedFile& file) {
+    if (width <= 0 || height <= 0 || values.size() != size_t(width) * size_t(height)) {
+        throw FileError(file.target(), "cannot write an empty or mis-sized image");
     }
-    file.finish();
+    encode(file, OIIO::ImageSpec(width, height, 1, OIIO::TypeDesc::FLOAT), OIIO::TypeDesc::FLOAT,
+           values.data());
 }
 
 StagedFile& stageImage(OutputSet& outputs, const std::filesystem::path& path) {

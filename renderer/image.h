@@ -35,6 +35,10 @@ void writeImage(const Image& image, const std::filesystem::path& path,
 // outputs.
 void writeImage(const Image& image, StagedFile& out, glm::vec3 background = glm::vec3(0.0f));
 
+// One float channel per pixel (row-major, y down), e.g. HU or depths, unscaled: for formats that
+// hold floats (.exr, .tif, .pfm); others round them to their own type. Atomic as writeImage.
+void writeFloatImage(const std::vector<float>& values, int width, int height, StagedFile& out);
+
 // An image output staged in `outputs`, its temporary named with the target's extension (a writer
 // that opens the file by name picks its format from it).
 StagedFile& stageImage(OutputSet& outputs, const std::filesystem::path& path);
