@@ -17,13 +17,11 @@
 #include <gdcmReader.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <mutex>
 #include <new>
-#include <sstream>
 #include <stdexcept>
 #include <system_error>
 #include <type_traits>

@@ -24,6 +24,12 @@ Volume randomVolume(VoxelType type, const glm::dmat3& direction, uint64_t seed) 
     return v;
 }
 
+// Where pixel (x, y) of a w x h slice lies, as reslice.h defines it.
+glm::dvec3 pixelWorld(const SlicePlane& p, int w, int h, int x, int y) {
+    return p.center + double(x - w / 2) * p.pixelMm.x * p.right +
+           double(y - h / 2) * p.pixelMm.y * p.down;
+}
+
 // Every pixel inside the volume lies on a voxel centre and holds that voxel's value exactly;
 // pixels outside are NaN.
 void expectVoxelValues(const Volume& v, const SlicePlane& p, int w, int h) {
@@ -31,8 +37,7 @@ void expectVoxelValues(const Volume& v, const SlicePlane& p, int w, int h) {
     int inside = 0;
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
-            const glm::dvec3 world = p.center + double(x - w / 2) * p.pixelMm.x * p.right +
-                                     double(y - h / 2) * p.pixelMm.y * p.down;
+            const glm::dvec3 world = pixelWorld(p, w, h, x, y);
             const glm::dvec3 ijk = glm::round(v.placement().worldToIndex(world));
             const float got = s[size_t(y * w + x)];
             bool in = true;
@@ -103,8 +108,7 @@ TEST(Reslice, ObliqueSlicesAreTrilinear) {
     int inside = 0;
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
-            const glm::dvec3 world = p.center + double(x - w / 2) * p.pixelMm.x * p.right +
-                                     double(y - h / 2) * p.pixelMm.y * p.down;
+            const glm::dvec3 world = pixelWorld(p, w, h, x, y);
             const double want = reference(v, world);
             const float got = s[size_t(y * w + x)];
             if (std::isnan(want)) {
