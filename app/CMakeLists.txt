@@ -16,13 +16,14 @@ target_link_libraries(leapscope_app_core
   PRIVATE nlohmann_json::nlohmann_json PkgConfig::OIIO)
 
 # The fly-through's parts that need no window (the `fly` command, keys, numbered files, the
-# render worker, navigation set-up): unit-tested in leapscope_tests.
+# render worker, navigation set-up, the slice views' mappings): unit-tested in leapscope_tests.
 add_library(leapscope_fly_core STATIC
   fly/fly_command.cpp
   fly/keys.cpp
   fly/navigation_setup.cpp
   fly/numbered_file.cpp
   fly/render_worker.cpp
+  fly/slice_views.cpp
 )
 target_link_libraries(leapscope_fly_core PUBLIC leapscope_app_core)
 
@@ -66,7 +67,7 @@ if(GLFW_FOUND AND IMGUI_FOUND AND OpenGL_OpenGL_FOUND AND LEAPSCOPE_IMGUI_BACKEN
   target_link_libraries(leapscope_imgui_backends PUBLIC PkgConfig::IMGUI PkgConfig::GLFW OpenGL::OpenGL
                         ${CMAKE_DL_LIBS})
 
-  add_library(leapscope_fly STATIC fly/fly_app.cpp fly/overlay.cpp)
+  add_library(leapscope_fly STATIC fly/fly_app.cpp fly/overlay.cpp fly/slice_panel.cpp)
   target_link_libraries(leapscope_fly PUBLIC leapscope_fly_core leapscope_imgui_backends
                         PRIVATE PkgConfig::OIIO)
   target_link_libraries(leapscope PRIVATE leapscope_fly)

@@ -93,6 +93,34 @@ void FlightController::setPose(const glm::dvec3& positionMm, const glm::dquat& o
     arc_ = path_.nearestArc(position_, 0.0, path_.lengthMm());
 }
 
+bool FlightController::moveToLumenPoint(const glm::dvec3& pMm) {
+    if (!insideLumen(pMm)) return false;
+    // Up the gradient in quarter-voxel steps, for at most about 2 * minWallDistanceMm + 2 voxels
+    // (the farthest the nearest point at the minimum distance can be in a lumen wide enough).
+    const double need = settings_.minWallDistanceMm;
+    const int maxSteps = int(std::ceil((2.0 * need + 8.0 * subStepMm_) / subStepMm_));
+    glm::dvec3 p = pMm;
+    for (int i = 0; i < maxSteps && wallDistanceMm(p) < need; ++i) {
+        const glm::dvec3 g = wall_->gradient(p);
+        if (!(glm::length(g) > 1e-12)) return false;  // a flat field: nowhere to climb
+        p += glm::normalize(g) * subStepMm_;
+        if (!insideLumen(p)) return false;
+    }
+    if (wallDistanceMm(p) < need) return false;
+    setPose(p, orientation_);
+    return true;
+}
+
+void FlightController::lookToward(const glm::dvec3& pMm) {
+    const glm::dvec3 f = pMm - position_;
+    if (!(glm::length(f) > 1e-9)) return;
+    const glm::dvec3 fn = glm::normalize(f), oldUp = upOf(orientation_);
+    // Looking straight up, the old view turns into -up (the head tilts back); straight down, +up.
+    const bool alongUp = glm::length(glm::cross(fn, oldUp)) < 1e-6;
+    const glm::dvec3 up = alongUp ? -glm::dot(fn, oldUp) * forwardOf(orientation_) : oldUp;
+    setPose(position_, orientationFromAxes(fn, up));
+}
+
 double FlightController::wallDistanceMm(const glm::dvec3& p) const {
     return wall_->sample(p) - halfVoxelMm_;
 }

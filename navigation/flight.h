@@ -82,6 +82,15 @@ class FlightController {
     void placeOnCenterline(double arcMm, TravelDirection direction = TravelDirection::Forward);
     // Puts the camera anywhere (for tools and tests); nothing is checked.
     void setPose(const glm::dvec3& positionMm, const glm::dquat& orientation);
+    // Moves the camera to a point of the lumen (a click in a slice), keeping its orientation,
+    // under the hard rule: a point closer to the wall than minWallDistanceMm is pushed up the
+    // distance field's gradient until it is that far. False, and the camera stays, when p is not
+    // in the lumen or no point at the minimum distance is found within a few millimetres (a
+    // lumen narrower than twice the minimum).
+    bool moveToLumenPoint(const glm::dvec3& pMm);
+    // Turns the camera to look at p, its up kept as near the old up as possible (up kept when
+    // p is the camera's position; a view straight along the old up keeps the old view as up).
+    void lookToward(const glm::dvec3& pMm);
 
     const FlightSettings& settings() const { return settings_; }
     void setSettings(const FlightSettings& settings);  // validated like the constructor's

@@ -73,6 +73,21 @@ SlicePlane standardPlane(SliceOrientation orientation, const glm::dvec3& centerM
     return p;
 }
 
+// The centre pixel (width / 2, height / 2), integer division, lies at the plane's centre.
+glm::dvec3 slicePointMm(const SlicePlane& plane, int width, int height, const glm::dvec2& xy) {
+    const double u = (xy.x - 0.5 - double(width / 2)) * plane.pixelMm.x;
+    const double v = (xy.y - 0.5 - double(height / 2)) * plane.pixelMm.y;
+    return plane.center + u * plane.right + v * plane.down;
+}
+
+glm::dvec2 sliceImagePosition(const SlicePlane& plane, int width, int height, const glm::dvec3& p,
+                              double* offPlaneMm) {
+    const glm::dvec3 d = p - plane.center;
+    if (offPlaneMm) *offPlaneMm = glm::dot(d, plane.normal());
+    return {glm::dot(d, plane.right) / plane.pixelMm.x + 0.5 + double(width / 2),
+            glm::dot(d, plane.down) / plane.pixelMm.y + 0.5 + double(height / 2)};
+}
+
 namespace {
 
 // An index coordinate within 1e-6 of a voxel centre is that centre: a slice through voxel

@@ -47,6 +47,15 @@ SlicePlane standardPlane(SliceOrientation orientation, const glm::dvec3& centerM
                          const glm::dvec3& viewDirection = glm::dvec3(0.0, 0.0, 1.0),
                          const glm::dvec3& up = glm::dvec3(0.0, -1.0, 0.0));
 
+// Where image position xy of a width x height slice lies in the world (mm). xy is in pixel units
+// with the image convention of camera.h: pixel (i, j) covers [i, i + 1) x [j, j + 1), its centre
+// (i + 0.5, j + 0.5) is where reslice() samples it.
+glm::dvec3 slicePointMm(const SlicePlane& plane, int width, int height, const glm::dvec2& xy);
+// The inverse: the image position of world point p's projection onto the plane, and its signed
+// distance from the plane along normal() in `offPlaneMm` when that is not null.
+glm::dvec2 sliceImagePosition(const SlicePlane& plane, int width, int height, const glm::dvec3& p,
+                              double* offPlaneMm = nullptr);
+
 // The voxel values (HU for CT) of a width x height slice, row-major, y down; NaN outside the
 // volume. Multithreaded over rows; the values do not depend on the thread count.
 std::vector<float> reslice(const Volume& volume, const SlicePlane& plane, int width, int height);

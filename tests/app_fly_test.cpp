@@ -29,13 +29,15 @@ TEST(FlyKeys, EveryActionHasAKeyAndEveryKeyIsInTheHelp) {
          {FlyAction::ToggleAutopilot, FlyAction::ReverseDirection, FlyAction::SpeedUp,
           FlyAction::SpeedDown, FlyAction::CycleLeapMode, FlyAction::ToggleVerification,
           FlyAction::ToggleRecording, FlyAction::PlayPath, FlyAction::Screenshot,
-          FlyAction::ToggleHelp, FlyAction::Quit}) {
+          FlyAction::ToggleHelp, FlyAction::ToggleSlices, FlyAction::FocusOnCamera,
+          FlyAction::Quit}) {
         EXPECT_TRUE(reached.count(a)) << "action " << int(a) << " has no key";
     }
     std::string help;
     for (const KeyHelp& h : keyHelp()) help += std::string(h.keys) + "\n";
     for (const char* k : {"W", "S", "A", "D",  "Q",  "E",   "Arrows", "mouse", "Space", "R",  "+",
-                          "-", "L", "V", "F5", "F6", "F12", "P",      "H",     "F1",    "Esc"}) {
+                          "-", "L", "V", "F5", "F6", "F12", "P",      "H",     "F1",    "Esc",
+                          "Tab", "C", "Wheel", "Double-click", "Right drag"}) {
         EXPECT_NE(help.find(k), std::string::npos) << "help does not list " << k;
     }
     EXPECT_EQ(actionForKey(Key::F12), FlyAction::Screenshot);
@@ -251,6 +253,16 @@ TEST(ScreenshotCheck, RejectsABlankWindowAndAcceptsColonWithOverlay) {
     }
     const ShotSummary s = summarizeShot(rgb, w, h);
     EXPECT_EQ(shotProblems(s), "") << s.distinctColours << " colours, flesh " << s.fleshShare;
+    EXPECT_NE(shotProblems(s, true).find("no slice views"), std::string::npos);
+    // The right fifth in slice greys.
+    for (int y = 10; y < h; ++y) {
+        for (int x = 80; x < w; ++x) {
+            uint8_t* p = &rgb[(size_t(y) * w + x) * 3];
+            p[0] = p[1] = p[2] = uint8_t(60 + x);
+        }
+    }
+    const ShotSummary withSlices = summarizeShot(rgb, w, h);
+    EXPECT_EQ(shotProblems(withSlices, true), "") << "grey " << withSlices.greyShare;
 }
 
 // A command line with only `fly`, its runner `window` (none: built without the window).
@@ -289,6 +301,8 @@ TEST(FlyCommand, BadOptionsAreRefusedBeforeTheWindowOpens) {
         {{"fly", "--frames", "2", "--screenshot", "no-such-folder/shot.png"},
          "no-such-folder/shot.png: cannot write here: folder 'no-such-folder' does not exist"},
         {{"fly", "--leap", "fast"}, "--leap"},
+        {{"fly", "--click", "10,20"}, "--click: needs --frames N (batch mode)"},
+        {{"fly", "--frames", "2", "--click", "10"}, "--click"},
     };
     for (const auto& [args, expect] : cases) {
         std::ostringstream out, err;
@@ -314,7 +328,8 @@ TEST(FlyCommand, HandsTheOptionsAndTheSceneToTheWindow) {
         "transfer_function": {"preset": "colon"}, "camera": {"eye": [8, 8, -20], "look_at": [8, 8, 8]}})";
     std::ostringstream out, err;
     EXPECT_EQ(runFly({"fly", "--scene", file.string(), "--size", "320x200", "--frames", "3",
-                      "--verify", "--step", "0.25", "--shading", "on", "--leap", "oracle"},
+                      "--verify", "--step", "0.25", "--shading", "on", "--leap", "oracle",
+                      "--no-slices", "--click", "100,50.5"},
                      out, err, window),
               kExitVerifyFailed)
         << err.str();
@@ -324,6 +339,10 @@ TEST(FlyCommand, HandsTheOptionsAndTheSceneToTheWindow) {
     EXPECT_EQ(seen.frames, 3);
     EXPECT_TRUE(seen.verify);
     EXPECT_TRUE(seen.adaptive);
+    EXPECT_FALSE(seen.slices);
+    EXPECT_TRUE(seen.click);
+    EXPECT_EQ(seen.clickX, 100.0);
+    EXPECT_EQ(seen.clickY, 50.5);
     EXPECT_FALSE(seen.builtInColon);
     EXPECT_EQ(scene.settings.stepMm, 0.25);
     EXPECT_TRUE(scene.settings.shading);

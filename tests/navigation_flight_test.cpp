@@ -259,5 +259,60 @@ TEST(NavigationFlight, IgnoresNonFiniteInputAndRejectsBadSettings) {
     EXPECT_THROW(FlightController(nullptr, tubeAxis()), std::invalid_argument);
 }
 
+// A click in a slice: a lumen point far from the wall is taken as it is, one near the wall is
+// pushed to the minimum distance, a point in the wall is refused and the camera stays.
+TEST(NavigationFlight, MovesToAClickedLumenPointUnderTheWallRule) {
+    const Volume tube = makeTube();
+    FlightSettings settings;
+    settings.minWallDistanceMm = 3.0;
+    FlightController flight(fieldOf(tube), tubeAxis(), settings);
+    const glm::dquat facing = flight.orientation();
+
+    const glm::dvec3 open(40.0, 16.0, 14.0);
+    ASSERT_TRUE(flight.moveToLumenPoint(open));
+    EXPECT_EQ(flight.position(), open);
+    EXPECT_EQ(flight.orientation(), facing);
+
+    const glm::dvec3 nearWall(60.0, 15.0 + kTubeRadius - 1.2, 15.0);
+    ASSERT_TRUE(flight.moveToLumenPoint(nearWall));
+    EXPECT_GE(flight.wallDistanceMm(), settings.minWallDistanceMm);
+    EXPECT_GE(tubeClearance(flight.position()), settings.minWallDistanceMm - 0.5);  // see above
+    EXPECT_LT(glm::length(flight.position() - nearWall), settings.minWallDistanceMm + 1.0);
+    EXPECT_NEAR(flight.position().x, 60.0, 0.5);  // straight off the wall, not along the tube
+
+    const glm::dvec3 before = flight.position();
+    EXPECT_FALSE(flight.moveToLumenPoint({60.0, 15.0 + kTubeRadius + 2.0, 15.0}));  // the wall
+    EXPECT_FALSE(flight.moveToLumenPoint({500.0, 15.0, 15.0}));                     // outside
+    EXPECT_EQ(flight.position(), before);
+}
+
+TEST(NavigationFlight, NarrowerThanTwiceTheMinimumIsRefused) {
+    const Volume tube = makeTube();
+    FlightSettings settings;
+    settings.minWallDistanceMm = kTubeRadius + 1.0;  // no point of the tube is that far in
+    FlightController flight(fieldOf(tube), tubeAxis(), settings);
+    const glm::dvec3 before = flight.position();
+    EXPECT_FALSE(flight.moveToLumenPoint({50.0, 15.0, 15.0}));
+    EXPECT_EQ(flight.position(), before);
+}
+
+TEST(NavigationFlight, LooksTowardAPointKeepingUp) {
+    const Volume tube = makeTube();
+    FlightController flight(fieldOf(tube), tubeAxis());
+    flight.setPose({50.0, 15.0, 15.0}, orientationFromAxes({1, 0, 0}, {0, 0, 1}));
+    flight.lookToward({50.0, 20.0, 15.0});
+    const Camera c = flight.camera();
+    EXPECT_NEAR(glm::length(forwardOf(c) - glm::dvec3(0, 1, 0)), 0.0, 1e-12);
+    EXPECT_NEAR(glm::length(c.up - glm::dvec3(0, 0, 1)), 0.0, 1e-12);
+    EXPECT_EQ(flight.position(), glm::dvec3(50.0, 15.0, 15.0));  // turns, does not move
+
+    flight.lookToward({50.0, 20.0, 25.0 + 1e9});  // (almost) straight up: the head tilts back
+    const Camera up = flight.camera();
+    EXPECT_NEAR(forwardOf(up).z, 1.0, 1e-9);
+    EXPECT_NEAR(glm::length(up.up - glm::dvec3(0, -1, 0)), 0.0, 1e-6);
+    flight.lookToward(flight.position());  // nowhere to look: nothing changes
+    EXPECT_EQ(flight.camera().lookAt, up.lookAt);
+}
+
 }  // namespace
 }  // namespace leapscope

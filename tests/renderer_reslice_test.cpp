@@ -148,6 +148,26 @@ TEST(Reslice, FollowsTheRadiologicalOrientation) {
     }
 }
 
+// slicePointMm() puts each pixel's centre where reslice() samples it; sliceImagePosition()
+// inverts it and measures the distance off the plane.
+TEST(Reslice, ImagePositionsMapToTheSamplesAndBack) {
+    const SlicePlane p =
+        standardPlane(SliceOrientation::Oblique, {3.0, -4.0, 10.0}, 0.37, {0.3, -0.5, 0.8});
+    for (const auto& [w, h] : {std::pair{17, 15}, std::pair{16, 10}}) {
+        for (int y = 0; y < h; y += 3) {
+            for (int x = 0; x < w; x += 4) {
+                const glm::dvec3 c = slicePointMm(p, w, h, {x + 0.5, y + 0.5});
+                EXPECT_NEAR(glm::length(c - pixelWorld(p, w, h, x, y)), 0.0, 1e-12);
+                double off = 1.0;
+                const glm::dvec2 back = sliceImagePosition(p, w, h, c + 2.5 * p.normal(), &off);
+                EXPECT_NEAR(back.x, x + 0.5, 1e-9);
+                EXPECT_NEAR(back.y, y + 0.5, 1e-9);
+                EXPECT_NEAR(off, 2.5, 1e-12);
+            }
+        }
+    }
+}
+
 TEST(Reslice, WindowsMapHuToGreyAndRefuseBadNames) {
     const WindowLevel soft = windowPreset("soft-tissue");
     EXPECT_EQ(soft.width, 400.0);

@@ -5,11 +5,14 @@
 #include "app/fly/fly_app.h"
 
 #include "app/command_line.h"
+#include "app/fly/gl_texture.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
 #include "app/fly/numbered_file.h"
 #include "app/fly/overlay.h"
 #include "app/fly/render_worker.h"
+#include "app/fly/slice_panel.h"
+#include "app/fly/slice_views.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/image.h"
@@ -23,6 +26,7 @@
 #include <imgui_impl_opengl3.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -113,6 +117,12 @@ bool keyFromGlfw(int k, Key& out) {
         case GLFW_KEY_F1:
             out = Key::F1;
             return true;
+        case GLFW_KEY_TAB:
+            out = Key::Tab;
+            return true;
+        case GLFW_KEY_C:
+            out = Key::C;
+            return true;
         case GLFW_KEY_ESCAPE:
             out = Key::Escape;
             return true;
@@ -198,35 +208,6 @@ Image readBackBuffer(int w, int h) {
     }
     return img;
 }
-
-// The texture the CPU image is uploaded into, drawn behind the overlay.
-class FrameTexture {
-  public:
-    FrameTexture() {
-        glGenTextures(1, &id_);
-        glBindTexture(GL_TEXTURE_2D, id_);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);  // smooth upscaling
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    }
-    ~FrameTexture() { glDeleteTextures(1, &id_); }
-    FrameTexture(const FrameTexture&) = delete;
-    FrameTexture& operator=(const FrameTexture&) = delete;
-
-    void upload(const FrameResult& f) {
-        glBindTexture(GL_TEXTURE_2D, id_);
-        glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, f.width, f.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-                     f.rgba.data());
-    }
-    ImTextureID imguiId() const {
-        return reinterpret_cast<ImTextureID>(static_cast<intptr_t>(id_));
-    }
-
-  private:
-    GLuint id_ = 0;
-};
 
 // ---- Dear ImGui -----------------------------------------------------------------------------
 
@@ -322,7 +303,7 @@ void say(FlyState& s, std::ostream& log, const std::string& m, bool error = fals
 }
 
 void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Camera& camera,
-                  std::ostream& log) {
+                  SlicePanel& slices, std::ostream& log) {
     if (a == FlyAction::ToggleAutopilot && !nav.autopilotAvailable) {
         s.pilot.autopilot = false;
         say(s, log, "no centreline: the autopilot is not available", true);
@@ -344,6 +325,12 @@ void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Came
             break;
         case FlyAction::Quit:
             s.quit = true;
+            break;
+        case FlyAction::ToggleSlices:
+            slices.settings().show = !slices.settings().show;
+            break;
+        case FlyAction::FocusOnCamera:
+            slices.followCamera();
             break;
         case FlyAction::ToggleRecording:
             if (!s.recording) {
@@ -388,7 +375,8 @@ void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Came
     }
 }
 
-FrameRequest makeRequest(const FlyState& s, const Camera& camera, int w, int h, bool moving) {
+FrameRequest makeRequest(const FlyState& s, const Camera& camera, int w, int h, bool moving,
+                         bool depth) {
     FrameRequest r;
     r.camera = camera;
     r.tf = s.view.tf;
@@ -401,6 +389,7 @@ FrameRequest makeRequest(const FlyState& s, const Camera& camera, int w, int h, 
     r.adaptive = s.view.adaptive;
     r.targetMs = s.view.targetMs;
     r.baseScale = s.view.baseScale;
+    r.depth = depth && !s.view.verify;
     return r;
 }
 
@@ -431,7 +420,7 @@ FlyState startState(const FlyOptions& opt, const Scene& scene, const FlyNavigati
 class FlyLoop {
   public:
     FlyLoop(const FlyOptions& opt, const Scene& scene, FlyNavigation& nav, FlyState& state,
-            FlyWindow& window, Gui& gui, FrameTexture& texture, std::ostream& out,
+            FlyWindow& window, Gui& gui, GlTexture& texture, std::ostream& out,
             std::ostream& err)
         : opt_(opt),
           batch_(opt.frames > 0),
@@ -442,8 +431,10 @@ class FlyLoop {
           texture_(texture),
           out_(out),
           err_(err),
-          worker_(scene.volume) {
+          worker_(scene.volume),
+          slices_(scene.volume) {
         glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
+        slices_.settings().show = opt.slices;
     }
 
     // Until Esc or the window closes, or the last frame of a batch; returns the exit code.
@@ -453,18 +444,29 @@ class FlyLoop {
             const Clock::time_point now = Clock::now();
             const double dt = timeStep(now);
             const Camera before = nav_.flight->camera();
-            const FlightInput input = readInput(before, dt);
-            const Camera camera = moveCamera(input, dt);
-            int fbw = 0, fbh = 0;
+            int fbw = 0, fbh = 0, ww = 0, wh = 0;
             glfwGetFramebufferSize(window_.glfw(), &fbw, &fbh);
+            glfwGetWindowSize(window_.glfw(), &ww, &wh);
+            const FlyLayout layout = flyLayout(ww, wh, slices_.settings().show,
+                                               slices_.settings().share);
+            const FlightInput input = readInput(before, dt, layout);
+            Camera camera = moveCamera(input, dt);
 
             ImGui_ImplOpenGL3_NewFrame();
             ImGui_ImplGlfw_NewFrame();
             ImGui::NewFrame();
             const bool edited = drawSettings(s_.view, s_.pilot);
-            const uint64_t submitted = submitWhenChanged(camera, before, fbw, fbh, edited);
+            slices_.drawSettings(layout);
+            const bool scriptedClick = batch_ && opt_.click && frame == opt_.frames / 2;
+            if (applySliceMouse(layout, scriptedClick)) camera = cameraNow();
+            slices_.setCamera(camera);
+            // The 3-D view's size in framebuffer pixels (the window's may be scaled).
+            const double scale = ww > 0 ? double(fbw) / ww : 1.0;
+            const uint64_t submitted =
+                submitWhenChanged(camera, before, int(layout.view3d.width * scale),
+                                  int(layout.view3d.height * scale), edited);
             takeFrame(submitted);
-            drawOverlay(fbw, fbh);
+            drawOverlay(layout, camera);
             ImGui::Render();
             glViewport(0, 0, fbw, fbh);
             glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
@@ -495,21 +497,23 @@ class FlyLoop {
         return dt;
     }
 
-    // Input: key presses, held keys and mouse drag, unless ImGui has them.
-    FlightInput readInput(const Camera& before, double dt) {
+    // Input: key presses, held keys and mouse drag, unless ImGui has them. A drag looks around
+    // when it started in the 3-D view (in a slice it is the slice's).
+    FlightInput readInput(const Camera& before, double dt, const FlyLayout& layout) {
         const std::vector<Key> keys = window_.takePresses();
         double mx = 0, my = 0;
         glfwGetCursorPos(window_.glfw(), &mx, &my);
         const double dragX = mx - mouseX_, dragY = my - mouseY_;
         mouseX_ = mx;
         mouseY_ = my;
+        const bool down = glfwGetMouseButton(window_.glfw(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+        if (down && !leftWasDown_) dragIn3d_ = layout.view3d.contains(mx, my);
+        leftWasDown_ = down;
         const ImGuiIO& io = ImGui::GetIO();
-        const bool dragging =
-            !io.WantCaptureMouse &&
-            glfwGetMouseButton(window_.glfw(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+        const bool dragging = !io.WantCaptureMouse && down && dragIn3d_;
         HeldKeys held;
         if (!io.WantCaptureKeyboard) {
-            for (Key k : keys) handleAction(s_, actionForKey(k), nav_, before, err_);
+            for (Key k : keys) handleAction(s_, actionForKey(k), nav_, before, slices_, err_);
             held = window_.heldKeys();
         }
         return flightInputFromKeys(held, dragging ? dragX : 0.0, dragging ? dragY : 0.0, dt,
@@ -554,9 +558,10 @@ class FlyLoop {
             !submittedOnce_ || !sameView(camera, last_.camera) || moving != last_.moving ||
             fbw != last_.width || fbh != last_.height || edited ||
             // A key that changed a setting (L, V) counts as an edit too.
-            s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify;
+            s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify ||
+            slices_.settings().show != last_.depth;
         if (fbw <= 0 || fbh <= 0 || !changed) return 0;
-        last_ = makeRequest(s_, camera, fbw, fbh, moving);
+        last_ = makeRequest(s_, camera, fbw, fbh, moving, slices_.settings().show);
         submittedOnce_ = true;
         return worker_.submit(last_);
     }
@@ -570,18 +575,18 @@ class FlyLoop {
         std::swap(shown_, incoming_);
         haveFrame_ = true;
         ++fpsRenders_;
-        if (!shown_.rgba.empty()) texture_.upload(shown_);
+        if (!shown_.rgba.empty()) texture_.upload(shown_.rgba, shown_.width, shown_.height);
         if (batch_ && shown_.verified && shown_.differingPixels != 0) exitCode_ = kExitVerifyFailed;
     }
 
     // The statistics come after the frame is taken, so they describe the image on screen.
-    void drawOverlay(int fbw, int fbh) {
+    void drawOverlay(const FlyLayout& layout, const Camera& camera) {
         OverlayStatus st;
         st.guiFps = guiFps_;
         st.guiFrameMs = guiFps_ > 0 ? 1000.0 / guiFps_ : 0.0;
         st.frame = haveFrame_ ? &shown_ : nullptr;
-        st.fullWidth = fbw;
-        st.fullHeight = fbh;
+        st.fullWidth = last_.width;  // the 3-D view's
+        st.fullHeight = last_.height;
         st.renderFps = renderFps_;
         st.autopilotAvailable = nav_.autopilotAvailable;
         st.navigationNote = nav_.note;
@@ -595,10 +600,58 @@ class FlyLoop {
         st.messageIsError = s_.messageIsError;
         drawStats(s_.view, s_.pilot, st);
         drawHelp(s_.showHelp);
+        const ViewRect& r = layout.view3d;
         if (haveFrame_ && !shown_.rgba.empty()) {
-            ImGui::GetBackgroundDrawList()->AddImage(texture_.imguiId(), ImVec2(0, 0),
-                                                     ImGui::GetIO().DisplaySize);
+            ImGui::GetBackgroundDrawList()->AddImage(
+                texture_.imguiId(), ImVec2(float(r.x), float(r.y)),
+                ImVec2(float(r.x + r.width), float(r.y + r.height)));
         }
+        const ImVec2 mouse = ImGui::GetIO().MousePos;
+        slices_.draw(layout, haveFrame_ ? &shown_ : nullptr, camera, {mouse.x, mouse.y});
+    }
+
+    // The camera as the flight has it, with the view's field of view.
+    Camera cameraNow() const {
+        Camera c = nav_.flight->camera();
+        c.fovYDeg = s_.view.fovDeg;
+        return c;
+    }
+
+    // The mouse for the slice views (or --click's scripted click, taken at once): returns
+    // whether the camera moved or turned.
+    bool applySliceMouse(const FlyLayout& layout, bool scriptedClick) {
+        SliceMouse m = sliceMouseFromImGui();
+        double doubleClickTime = ImGui::GetIO().MouseDoubleClickTime;
+        if (scriptedClick) {
+            m = SliceMouse{};
+            m.pos = m.pressPos = {opt_.clickX, opt_.clickY};
+            m.free = m.leftPressed = m.leftClickReleased = true;
+            doubleClickTime = 0.0;
+        }
+        std::string message;
+        const CameraMove move =
+            slices_.handleMouse(layout, haveFrame_ ? &shown_ : nullptr, m, ImGui::GetTime(),
+                                doubleClickTime, message);
+        if (!message.empty()) say(s_, out_, message);
+        if (move.kind == CameraMove::Kind::None) return false;
+        const glm::dvec3 p = move.pointMm;
+        char where[96];
+        std::snprintf(where, sizeof where, "(%.1f, %.1f, %.1f) mm", p.x, p.y, p.z);
+        if (move.kind == CameraMove::Kind::LookAt) {
+            nav_.flight->lookToward(p);
+            say(s_, out_, std::string("camera turned toward ") + where);
+        } else if (nav_.flight->moveToLumenPoint(p)) {
+            slices_.followCamera();
+            const glm::dvec3 at = nav_.flight->position();
+            std::snprintf(where, sizeof where, "(%.1f, %.1f, %.1f) mm", at.x, at.y, at.z);
+            say(s_, out_, std::string("camera moved to ") + where);
+        } else {
+            say(s_, out_, std::string("not in the open lumen, the camera stays: ") + where, true);
+            return false;
+        }
+        s_.pilot.autopilot = false;  // the reader takes over where the camera now is
+        s_.playing = false;
+        return true;
     }
 
     // F12 / P, and --screenshot after the last batch frame: the back buffer, overlay included.
@@ -644,6 +697,11 @@ class FlyLoop {
     }
 
     void reportBatch() const {
+        const glm::dvec3 f = slices_.focus(), c = nav_.flight->position();
+        char line[160];
+        std::snprintf(line, sizeof line, "camera (%.2f, %.2f, %.2f) mm, slice focus (%.2f, %.2f, %.2f) mm%s\n",
+                      c.x, c.y, c.z, f.x, f.y, f.z, slices_.focusOnCamera() ? " (the camera)" : "");
+        out_ << line;
         out_ << "flew " << opt_.frames << " frames";
         if (haveFrame_ && shown_.verified) {
             out_ << ", verification: " << shown_.totalDifferingPixels << " pixels differ over "
@@ -658,7 +716,7 @@ class FlyLoop {
     FlyState& s_;
     FlyWindow& window_;
     Gui& gui_;
-    FrameTexture& texture_;
+    GlTexture& texture_;
     std::ostream &out_, &err_;
     int exitCode_ = kExitOk;
     // The worker and the frames: the one on screen, the next one, the last request.
@@ -672,6 +730,8 @@ class FlyLoop {
     double elapsed_ = 0.0, renderFps_ = 0.0, guiFps_ = 0.0;
     int fpsFrames_ = 0, fpsRenders_ = 0;
     double mouseX_ = 0, mouseY_ = 0;
+    bool leftWasDown_ = false, dragIn3d_ = false;
+    SlicePanel slices_;
 };
 
 }  // namespace
@@ -690,7 +750,7 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
     const std::unique_ptr<FlyWindow> window = FlyWindow::open(opt.width, opt.height, !batch);
     if (!window) return noDisplay(err, "no OpenGL 3.3 core window: " + glfwErrorText());
     Gui gui(window->glfw(), batch ? fs::path() : iniPath());
-    FrameTexture texture;
+    GlTexture texture;
     int exitCode = kExitOk;
     {
         FlyLoop loop(opt, scene, nav, state, *window, gui, texture, out, err);

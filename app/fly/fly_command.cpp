@@ -63,6 +63,8 @@ CLI::App* FlyCommand::add(CLI::App& root) {
         ->check(CLI::IsMember({"none", "buffer", "oracle"}));
     app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");
     app->add_flag("--no-adaptive", noAdaptive, "Always render at full resolution");
+    app->add_flag("--no-slices", noSlices,
+                  "Start without the slice views beside the 3-D view (Tab shows them)");
     app->add_option("--frames", frames,
                     "Batch mode: fly the autopilot for N frames, then exit (exit 1 if "
                     "verification found a difference)")
@@ -70,6 +72,12 @@ CLI::App* FlyCommand::add(CLI::App& root) {
     app->add_option("--screenshot", screenshot,
                     "Batch mode: write the window (with the overlay) to this PNG after the last "
                     "frame");
+    app->add_option("--click", click,
+                    "Batch mode: click the window at X,Y (pixels) halfway through, as the mouse "
+                    "would: in the 3-D view the slices go to the surface point under it, in a "
+                    "slice the camera moves there")
+        ->delimiter(',')
+        ->expected(2);
     app->footer(flyKeysFooter());
     return app;
 }
@@ -91,6 +99,9 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
                                    "needs --volume or --scene: the built-in colon is "
                                    "generated and has no DICOM series");
     }
+    if (!frames && !click.empty()) {
+        throw CLI::ValidationError("--click", "needs --frames N (batch mode)");
+    }
     checkOutput(screenshot, true);
     f.builtInColon = scene.empty() && volume.empty();
     f.pathFile = path;
@@ -98,6 +109,12 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     f.screenshot = screenshot;
     f.verify = verify;
     f.adaptive = !noAdaptive;
+    f.slices = !noSlices;
+    if (!click.empty()) {
+        f.click = true;
+        f.clickX = click[0];
+        f.clickY = click[1];
+    }
     // The scene's choices by value: the window may load the scene whenever it is ready.
     f.loadScene = [scene = scene, volume = volume, series = series, step = step, shading = shading,
                    leap = leap](std::ostream& e) {

@@ -6,6 +6,7 @@
 #include "app/fly/fly_options.h"
 
 #include <string>
+#include <vector>
 
 namespace leapscope {
 
@@ -17,7 +18,8 @@ struct FlyCommand : Command {
     std::string scene, volume, series, path, size, shading, leap, screenshot;
     int threadCount = 0, frames = 0;
     double step = 0.0;
-    bool verify = false, noAdaptive = false;
+    bool verify = false, noAdaptive = false, noSlices = false;
+    std::vector<double> click;
 
     CLI::App* add(CLI::App& root) override;
     int run(std::ostream& out, std::ostream& err) override;

@@ -21,6 +21,11 @@ struct FlyOptions {
     std::string screenshot;          // batch mode: write the window here at the end
     bool verify = false;             // start in verification mode
     bool adaptive = true;            // adaptive resolution while moving
+    bool slices = true;              // the slice views beside the 3-D view (Tab toggles)
+    // Batch mode: a left click at this window position halfway through the frames, taken as a
+    // mouse click is (3-D view: the slices go to the surface point; a slice: the camera moves).
+    bool click = false;
+    double clickX = 0.0, clickY = 0.0;
 };
 
 // Runs the window with the options; returns the exit code (command_line.h).

@@ -29,6 +29,10 @@ FlyAction actionForKey(Key key) {
         case Key::H:
         case Key::F1:
             return FlyAction::ToggleHelp;
+        case Key::Tab:
+            return FlyAction::ToggleSlices;
+        case Key::C:
+            return FlyAction::FocusOnCamera;
         case Key::Escape:
             return FlyAction::Quit;
         default:
@@ -118,6 +122,13 @@ const std::vector<KeyHelp>& keyHelp() {
         {"F5", "record a path / stop and save it (leapscope-path-NNN.json)"},
         {"F6", "play the last recorded path (or --path, or the colon's default path) / stop"},
         {"F12 or P", "screenshot of the window (leapscope-shot-NNN.png)"},
+        {"Tab", "slice views beside the 3-D view on / off"},
+        {"Click (3-D view)", "slices to the surface point under the cursor"},
+        {"Click (slice)", "camera to that point of the lumen, same direction"},
+        {"Double-click (slice)", "camera turns toward that point"},
+        {"Wheel (slice)", "page through the slices"},
+        {"Right drag (slice)", "window (left/right) and level (up/down)"},
+        {"C", "slices follow the camera again"},
         {"H or F1", "this help"},
         {"Esc", "quit"},
     };

@@ -35,6 +35,8 @@ enum class Key {
     P,
     H,
     F1,
+    Tab,
+    C,
     Escape,
     Count
 };
@@ -52,6 +54,8 @@ enum class FlyAction {
     PlayPath,            // F6
     Screenshot,          // F12, P
     ToggleHelp,          // H, F1
+    ToggleSlices,        // Tab: the slice views beside the 3-D view
+    FocusOnCamera,       // C: the slices follow the camera again
     Quit,                // Esc
 };
 

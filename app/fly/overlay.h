@@ -30,7 +30,7 @@ struct ViewSettings {
 struct OverlayStatus {
     double guiFps = 0.0, guiFrameMs = 0.0;
     const FrameResult* frame = nullptr;  // the frame on screen, null before the first
-    int fullWidth = 0, fullHeight = 0;   // the window's framebuffer
+    int fullWidth = 0, fullHeight = 0;   // the 3-D view in framebuffer pixels
     double renderFps = 0.0;              // frames delivered by the worker per second
     bool autopilotAvailable = true;
     std::string navigationNote;  // e.g. why there is no autopilot

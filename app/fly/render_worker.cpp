@@ -94,6 +94,8 @@ void RenderWorker::renderOne(const FrameRequest& r, FrameResult& f) {
     f.error.clear();
     f.verified = r.verify;
     f.differingPixels = 0;
+    f.camera = r.camera;
+    f.depth = DepthImage{};
     try {
         if (!r.verify) {
             const double estimate = msPerPixel_ * r.width * r.height;
@@ -101,7 +103,8 @@ void RenderWorker::renderOne(const FrameRequest& r, FrameResult& f) {
             f.scale =
                 r.moving && r.adaptive ? std::max(base, chooseScale(estimate, r.targetMs)) : base;
             const int w = std::max(1, r.width / f.scale), h = std::max(1, r.height / f.scale);
-            f.stats = render(volume_, r.tf, r.camera, w, h, r.settings, leaped_);
+            f.stats =
+                render(volume_, r.tf, r.camera, w, h, r.settings, leaped_, r.depth ? &f.depth : nullptr);
             msPerPixel_ = f.stats.totalMs / (double(w) * h);
             toRgba8(leaped_, f.rgba);
             f.width = w;

@@ -13,7 +13,7 @@
 //
 // Verification. Left half: the request's leap mode (Buffer when it is None); right half: plain
 // ray casting (LeapMode::None) from the same camera, or with showDiff the difference image
-// (x16, black when identical). differingPixels counts the pixels that differ; the worker also
+// (x16, black when identical); verification frames have no depth. differingPixels counts the pixels that differ; the worker also
 // keeps the total over every verification frame it rendered, even those the GUI never showed.
 #pragma once
 
@@ -44,12 +44,15 @@ struct FrameRequest {
     bool adaptive = true;
     double targetMs = 50.0;  // adaptive resolution aims at this time per frame
     int baseScale = 1;       // 1, 2 or 4: the user's resolution, at rest too (not in verification)
+    bool depth = false;      // also the first-hit depth (not in verification)
 };
 
 struct FrameResult {
     uint64_t requestId = 0;
     int width = 0, height = 0;  // of rgba
     std::vector<uint8_t> rgba;  // 8-bit RGBA over black, row-major, y down
+    Camera camera;              // the request's
+    DepthImage depth;           // of the image (width x height) when asked for, else empty
     int scale = 1;              // the image is the full size divided by this (1, 2 or 4)
     RenderStats stats;          // the leaped image (or the only one)
     bool verified = false;

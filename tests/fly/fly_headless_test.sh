@@ -3,6 +3,9 @@
 #   fly_headless_test.sh shot LEAPSCOPE CHECKER OUTDIR NAME [fly options...]
 #       leapscope fly under Xvfb for a few frames, then the screenshot rule; exit 77 (skip)
 #       only when xvfb-run is not installed.
+#   fly_headless_test.sh click LEAPSCOPE CHECKER OUTDIR NAME
+#       at 1280 x 800 with the slice views, a scripted click in the middle of the 3-D view: the
+#       slices must move to the surface point under it, and the screenshot show the slice views.
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -30,6 +33,34 @@ shot)
     fi
     exec "$checker" "$shot"
     ;;
+click)
+    checker=$3 outdir=$4 name=$5
+    if ! command -v xvfb-run >/dev/null 2>&1; then
+        echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
+        exit 77
+    fi
+    mkdir -p "$outdir"
+    shot="$outdir/$name.png"
+    rm -f "$shot"
+    out=$(LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
+        xvfb-run -a -s "-screen 0 1280x800x24" \
+        "$leapscope" fly --size 1280x800 --frames 12 --click 384,400 --screenshot "$shot" 2>&1)
+    rc=$?
+    echo "$out"
+    if [ $rc -ne 0 ]; then
+        echo "FAIL: leapscope fly exited with $rc"
+        exit 1
+    fi
+    if ! printf '%s' "$out" | grep -q "slices at the surface point"; then
+        echo "FAIL: the click did not move the slices to a surface point"
+        exit 1
+    fi
+    if printf '%s' "$out" | grep -q "slice focus .*(the camera)"; then
+        echo "FAIL: the slices still follow the camera after the click"
+        exit 1
+    fi
+    exec "$checker" "$shot" --slices
+    ;;
 nodisplay)
     out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
     rc=$?
@@ -47,7 +78,7 @@ nodisplay)
     echo "PASS"
     ;;
 *)
-    echo "usage: $0 shot|nodisplay ..." >&2
+    echo "usage: $0 shot|click|nodisplay ..." >&2
     exit 2
     ;;
 esac

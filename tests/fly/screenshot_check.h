@@ -15,6 +15,7 @@ struct ShotSummary {
     double fleshShare = 0.0;        // warm mucosa colours of the colon preset (r > g > b)
     int64_t overlayBluePixels = 0;  // ImGui's dark style: title bars, frames (blue > red)
     int64_t textPixels = 0;         // near-white: ImGui's text
+    double greyShare = 0.0;         // mid greys (r = g = b to 2 levels): the slice views' tissue
 };
 
 // `rgb` holds width * height * 3 bytes, row-major.
@@ -22,7 +23,7 @@ ShotSummary summarizeShot(const std::vector<uint8_t>& rgb, int width, int height
 
 // Empty when the shot passes; else what is missing, e.g. "no flesh-coloured pixels (0.0%)".
 // Pass: >= 64 distinct colours, commonest < 90%, flesh >= 2%, >= 100 overlay-blue and >= 30
-// text pixels.
-std::string shotProblems(const ShotSummary& s);
+// text pixels; with `slices` also >= 5% mid-grey pixels (the slice views).
+std::string shotProblems(const ShotSummary& s, bool slices = false);
 
 }  // namespace leapscope

@@ -1,15 +1,18 @@
-// leapscope_shot_check FILE.png: exit 0 when the fly-through screenshot shows the colon and the
-// overlay (screenshot_check.h), 1 with the reasons otherwise, 2 when the file cannot be read.
+// leapscope_shot_check FILE.png [--slices]: exit 0 when the fly-through screenshot shows the
+// colon and the overlay (and with --slices the slice views; screenshot_check.h), 1 with the
+// reasons otherwise, 2 when the file cannot be read.
 #include "tests/fly/screenshot_check.h"
 
 #include <OpenImageIO/imageio.h>
 
 #include <iostream>
 #include <memory>
+#include <string>
 
 int main(int argc, char** argv) {
-    if (argc != 2) {
-        std::cerr << "usage: leapscope_shot_check SCREENSHOT.png\n";
+    const bool slices = argc == 3 && std::string(argv[2]) == "--slices";
+    if (argc != 2 && !slices) {
+        std::cerr << "usage: leapscope_shot_check SCREENSHOT.png [--slices]\n";
         return 2;
     }
     auto in = OIIO::ImageInput::open(argv[1]);
@@ -28,12 +31,13 @@ int main(int argc, char** argv) {
     std::cout << argv[1] << ": " << spec.width << "x" << spec.height << ", " << s.distinctColours
               << " colours, commonest " << 100.0 * s.commonestShare << "%, flesh "
               << 100.0 * s.fleshShare << "%, overlay " << s.overlayBluePixels << " blue and "
-              << s.textPixels << " text pixels\n";
-    const std::string problems = leapscope::shotProblems(s);
+              << s.textPixels << " text pixels, grey " << 100.0 * s.greyShare << "%\n";
+    const std::string problems = leapscope::shotProblems(s, slices);
     if (!problems.empty()) {
         std::cerr << "FAIL: " << problems << "\n";
         return 1;
     }
-    std::cout << "PASS: the colon and the overlay are there\n";
+    std::cout << "PASS: the colon and the overlay" << (slices ? " and the slice views" : "")
+              << " are there\n";
     return 0;
 }
