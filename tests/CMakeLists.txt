@@ -39,3 +39,8 @@ endif()
 # Loading time of a 512 x 512 x 500 DICOM series (a benchmark run by hand, not by CTest).
 add_executable(leapscope_dicom_bench bench/dicom_load_bench.cpp dicom_writer.cpp)
 target_link_libraries(leapscope_dicom_bench PRIVATE leapscope_datasets leapscope_gdcm TBB::tbb)
+
+# Reslice time of axial, coronal, sagittal and oblique slices of the colon and a CT-sized volume
+# at 512 x 512 and 256 x 256 (a benchmark run by hand, not by CTest; it checks its slices first).
+add_executable(leapscope_reslice_bench bench/reslice_bench.cpp)
+target_link_libraries(leapscope_reslice_bench PRIVATE leapscope_datasets leapscope_renderer TBB::tbb)
