@@ -88,8 +88,9 @@ class FlightController {
     // in the lumen or no point at the minimum distance is found within a few millimetres (a
     // lumen narrower than twice the minimum).
     bool moveToLumenPoint(const glm::dvec3& pMm);
-    // Turns the camera to look at p, its up kept as near the old up as possible (up kept when
-    // p is the camera's position; a view straight along the old up keeps the old view as up).
+    // Turns the camera to look at p, its up kept as near the old up as possible. Nothing changes
+    // when p is the camera's position; looking straight along the old up (or down), the old view
+    // direction turns into -up (or +up), as a head tilts back (or forward).
     void lookToward(const glm::dvec3& pMm);
 
     const FlightSettings& settings() const { return settings_; }

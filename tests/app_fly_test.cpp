@@ -25,19 +25,19 @@ namespace fs = std::filesystem;
 TEST(FlyKeys, EveryActionHasAKeyAndEveryKeyIsInTheHelp) {
     std::set<FlyAction> reached;
     for (int k = 0; k < int(Key::Count); ++k) reached.insert(actionForKey(Key(k)));
-    for (FlyAction a :
-         {FlyAction::ToggleAutopilot, FlyAction::ReverseDirection, FlyAction::SpeedUp,
-          FlyAction::SpeedDown, FlyAction::CycleLeapMode, FlyAction::ToggleVerification,
-          FlyAction::ToggleRecording, FlyAction::PlayPath, FlyAction::Screenshot,
-          FlyAction::ToggleHelp, FlyAction::ToggleSlices, FlyAction::FocusOnCamera,
-          FlyAction::Quit}) {
+    for (FlyAction a : {FlyAction::ToggleAutopilot, FlyAction::ReverseDirection, FlyAction::SpeedUp,
+                        FlyAction::SpeedDown, FlyAction::CycleLeapMode,
+                        FlyAction::ToggleVerification, FlyAction::ToggleRecording,
+                        FlyAction::PlayPath, FlyAction::Screenshot, FlyAction::ToggleHelp,
+                        FlyAction::ToggleSlices, FlyAction::FocusOnCamera, FlyAction::Quit}) {
         EXPECT_TRUE(reached.count(a)) << "action " << int(a) << " has no key";
     }
     std::string help;
     for (const KeyHelp& h : keyHelp()) help += std::string(h.keys) + "\n";
-    for (const char* k : {"W", "S", "A", "D",  "Q",  "E",   "Arrows", "mouse", "Space", "R",  "+",
-                          "-", "L", "V", "F5", "F6", "F12", "P",      "H",     "F1",    "Esc",
-                          "Tab", "C", "Wheel", "Double-click", "Right drag"}) {
+    for (const char* k :
+         {"W", "S",  "A",   "D",   "Q", "E",     "Arrows",       "mouse",     "Space",
+          "R", "+",  "-",   "L",   "V", "F5",    "F6",           "F12",       "P",
+          "H", "F1", "Esc", "Tab", "C", "Wheel", "Double-click", "Right drag"}) {
         EXPECT_NE(help.find(k), std::string::npos) << "help does not list " << k;
     }
     EXPECT_EQ(actionForKey(Key::F12), FlyAction::Screenshot);

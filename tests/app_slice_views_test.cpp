@@ -111,12 +111,14 @@ TEST(SliceViews, ClicksMapToTheVoxelUnderTheCursor) {
                 ASSERT_TRUE(px.has_value());
                 const glm::dvec3 world =
                     slicePointMm(p, view.width, view.height, glm::dvec2(*px) + 0.5);
-                // The pixel's centre is within half a pixel of the marker, so within the
-                // marker's voxel when pixels are no larger than the voxel.
+                // The pixel's centre is within half a pixel's diagonal of the marker.
                 EXPECT_LE(glm::length(world - m), 0.5 * std::sqrt(2.0) * p.pixelMm.x + 1e-9);
-                if (p.pixelMm.x <= 1.0) {
-                    EXPECT_EQ(glm::round(v.placement().worldToIndex(world)), glm::dvec3(marker));
-                }
+                ASSERT_LE(p.pixelMm.x, 0.25) << "the volume fills the view";
+                EXPECT_EQ(glm::round(v.placement().worldToIndex(world)), glm::dvec3(marker));
+                // What the view shows there is the marker, trilinear from within a fifth of
+                // a voxel (spacings >= 1 mm): at least 1000 * 0.8^3.
+                const std::vector<float> s = reslice(v, p, view.width, view.height);
+                EXPECT_GE(s[size_t(px->y) * view.width + px->x], 512.0f);
             }
         }
     }
@@ -181,7 +183,8 @@ TEST(SliceViews, PlaneLinesFollowWhereThePlaneCutsTheSurface) {
     const std::vector<uint8_t> rgba =
         planeLinesOverlay(cam, depth, {{{3.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, {10, 20, 30}}});
     ASSERT_EQ(rgba.size(), size_t(w * h * 4));
-    const double footprint = 50.0 / frame.focalPixels() * 1.2;  // mm per pixel at z = 50, with slack
+    const double footprint =
+        50.0 / frame.focalPixels() * 1.2;  // mm per pixel at z = 50, with slack
     for (int y = 0; y < h; ++y) {
         int inRow = 0;
         for (int x = 0; x < w; ++x) {
@@ -194,6 +197,32 @@ TEST(SliceViews, PlaneLinesFollowWhereThePlaneCutsTheSurface) {
         }
         EXPECT_EQ(inRow, y < 8 ? 0 : 1) << "row " << y;
     }
+}
+
+// A fold in front of the wall: its pixels (z = 20) and the wall's (z = 50) lie on opposite sides
+// of the plane z = 35, but no surface crosses it, so there is no line along the fold's edge.
+TEST(SliceViews, NoPlaneLineAlongAFoldsSilhouette) {
+    const Camera cam = lookingAlongZ({0.0, 0.0, 0.0});
+    const int w = 40, h = 30;
+    const CameraFrame frame(cam, w, h);
+    DepthImage depth;
+    depth.resize(w, h);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            glm::dvec3 o, d;
+            frame.ray(x, y, o, d);
+            depth.t[size_t(y * w + x)] = float(((x < w / 2 ? 20.0 : 50.0) - o.z) / d.z);
+        }
+    }
+    const std::vector<uint8_t> none =
+        planeLinesOverlay(cam, depth, {{{0.0, 0.0, 35.0}, {0.0, 0.0, 1.0}, {1, 2, 3}}});
+    for (size_t i = 3; i < none.size(); i += 4) ASSERT_EQ(none[i], 0) << "pixel " << i / 4;
+    // The plane x = 1 cuts the wall (the fold lies at x < 0): a line, one pixel per row.
+    const std::vector<uint8_t> cut =
+        planeLinesOverlay(cam, depth, {{{1.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, {1, 2, 3}}});
+    int lines = 0;
+    for (size_t i = 3; i < cut.size(); i += 4) lines += cut[i] != 0;
+    EXPECT_EQ(lines, h);
 }
 
 TEST(SliceViews, ASingleClickWaitsForTheDoubleClickTime) {

@@ -420,8 +420,7 @@ FlyState startState(const FlyOptions& opt, const Scene& scene, const FlyNavigati
 class FlyLoop {
   public:
     FlyLoop(const FlyOptions& opt, const Scene& scene, FlyNavigation& nav, FlyState& state,
-            FlyWindow& window, Gui& gui, GlTexture& texture, std::ostream& out,
-            std::ostream& err)
+            FlyWindow& window, Gui& gui, GlTexture& texture, std::ostream& out, std::ostream& err)
         : opt_(opt),
           batch_(opt.frames > 0),
           nav_(nav),
@@ -447,8 +446,8 @@ class FlyLoop {
             int fbw = 0, fbh = 0, ww = 0, wh = 0;
             glfwGetFramebufferSize(window_.glfw(), &fbw, &fbh);
             glfwGetWindowSize(window_.glfw(), &ww, &wh);
-            const FlyLayout layout = flyLayout(ww, wh, slices_.settings().show,
-                                               slices_.settings().share);
+            const FlyLayout layout =
+                flyLayout(ww, wh, slices_.settings().show, slices_.settings().share);
             const FlightInput input = readInput(before, dt, layout);
             Camera camera = moveCamera(input, dt);
 
@@ -559,7 +558,7 @@ class FlyLoop {
             fbw != last_.width || fbh != last_.height || edited ||
             // A key that changed a setting (L, V) counts as an edit too.
             s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify ||
-            slices_.settings().show != last_.depth;
+            (slices_.settings().show && !s_.view.verify) != last_.depth;
         if (fbw <= 0 || fbh <= 0 || !changed) return 0;
         last_ = makeRequest(s_, camera, fbw, fbh, moving, slices_.settings().show);
         submittedOnce_ = true;
@@ -629,9 +628,8 @@ class FlyLoop {
             doubleClickTime = 0.0;
         }
         std::string message;
-        const CameraMove move =
-            slices_.handleMouse(layout, haveFrame_ ? &shown_ : nullptr, m, ImGui::GetTime(),
-                                doubleClickTime, message);
+        const CameraMove move = slices_.handleMouse(layout, haveFrame_ ? &shown_ : nullptr, m,
+                                                    ImGui::GetTime(), doubleClickTime, message);
         if (!message.empty()) say(s_, out_, message);
         if (move.kind == CameraMove::Kind::None) return false;
         const glm::dvec3 p = move.pointMm;
@@ -699,8 +697,9 @@ class FlyLoop {
     void reportBatch() const {
         const glm::dvec3 f = slices_.focus(), c = nav_.flight->position();
         char line[160];
-        std::snprintf(line, sizeof line, "camera (%.2f, %.2f, %.2f) mm, slice focus (%.2f, %.2f, %.2f) mm%s\n",
-                      c.x, c.y, c.z, f.x, f.y, f.z, slices_.focusOnCamera() ? " (the camera)" : "");
+        std::snprintf(line, sizeof line,
+                      "camera (%.2f, %.2f, %.2f) mm, slice focus (%.2f, %.2f, %.2f) mm%s\n", c.x,
+                      c.y, c.z, f.x, f.y, f.z, slices_.focusOnCamera() ? " (the camera)" : "");
         out_ << line;
         out_ << "flew " << opt_.frames << " frames";
         if (haveFrame_ && shown_.verified) {

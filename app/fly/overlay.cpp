@@ -144,7 +144,8 @@ bool drawSettings(ViewSettings& view, PilotState& pilot) {
     }
     changed |= ImGui::Checkbox("shading", &view.render.shading);
     float fov = float(view.fovDeg);
-    if (ImGui::SliderFloat("field of view", &fov, 20.0f, 140.0f, "%.0f deg")) {
+    if (ImGui::SliderFloat("field of view", &fov, 20.0f, 140.0f, "%.0f deg",
+                           ImGuiSliderFlags_AlwaysClamp)) {
         view.fovDeg = fov;
         changed = true;
     }

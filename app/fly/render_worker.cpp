@@ -103,8 +103,8 @@ void RenderWorker::renderOne(const FrameRequest& r, FrameResult& f) {
             f.scale =
                 r.moving && r.adaptive ? std::max(base, chooseScale(estimate, r.targetMs)) : base;
             const int w = std::max(1, r.width / f.scale), h = std::max(1, r.height / f.scale);
-            f.stats =
-                render(volume_, r.tf, r.camera, w, h, r.settings, leaped_, r.depth ? &f.depth : nullptr);
+            f.stats = render(volume_, r.tf, r.camera, w, h, r.settings, leaped_,
+                             r.depth ? &f.depth : nullptr);
             msPerPixel_ = f.stats.totalMs / (double(w) * h);
             toRgba8(leaped_, f.rgba);
             f.width = w;

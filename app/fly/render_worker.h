@@ -13,8 +13,9 @@
 //
 // Verification. Left half: the request's leap mode (Buffer when it is None); right half: plain
 // ray casting (LeapMode::None) from the same camera, or with showDiff the difference image
-// (x16, black when identical); verification frames have no depth. differingPixels counts the pixels that differ; the worker also
-// keeps the total over every verification frame it rendered, even those the GUI never showed.
+// (x16, black when identical); verification frames have no depth. differingPixels counts the pixels
+// that differ; the worker also keeps the total over every verification frame it rendered, even
+// those the GUI never showed.
 #pragma once
 
 #include "renderer/camera.h"

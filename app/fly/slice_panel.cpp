@@ -2,11 +2,13 @@
 
 #include <glm/geometric.hpp>
 #include <imgui.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 
 namespace leapscope {
 
@@ -20,8 +22,7 @@ ImU32 colourOf(SliceOrientation o, int alpha = 255) {
 ImVec2 im(const glm::dvec2& p) { return ImVec2(float(p.x), float(p.y)); }
 
 bool samePlane(const SlicePlane& a, const SlicePlane& b) {
-    return a.center == b.center && a.right == b.right && a.down == b.down &&
-           a.pixelMm == b.pixelMm;
+    return a.center == b.center && a.right == b.right && a.down == b.down && a.pixelMm == b.pixelMm;
 }
 
 // Text with a dark shadow, readable on any grey.
@@ -37,8 +38,8 @@ constexpr double kFovEdgeMm = 40.0;        // the field of view's edges drawn in
 
 const std::vector<const char*>& sliceWindowPresetNames() {
     static const std::vector<const char*> names{"lung / air (W 1500, L -200)",
-                                                "soft tissue (W 400, L 40)",
-                                                "bone (W 2000, L 500)", "(dragged)"};
+                                                "soft tissue (W 400, L 40)", "bone (W 2000, L 500)",
+                                                "(dragged)"};
     return names;
 }
 
@@ -60,7 +61,6 @@ SliceMouse sliceMouseFromImGui() {
 }
 
 void SlicePanel::setCamera(const Camera& camera) {
-    camera_ = camera;
     if (followCamera_) focus_ = camera.eye;
 }
 
@@ -73,9 +73,12 @@ CameraMove SlicePanel::handleMouse(const FlyLayout& layout, const FrameResult* f
             const ViewRect& r = layout.slices[i];
             const View& v = views_[i];
             if (r.empty() || !v.sampled || !r.contains(m.pos.x, m.pos.y)) continue;
-            if (m.wheel != 0.0f) {
-                const double pages = m.wheel > 0 ? std::ceil(m.wheel) : std::floor(m.wheel);
-                focus_ -= pages * pageStepMm(volume_, v.plane.normal()) * v.plane.normal();
+            // Whole notches page; a touchpad's fractions add up to them.
+            wheel_ += m.wheel;
+            const double pages = std::trunc(wheel_);
+            if (pages != 0.0) {
+                wheel_ -= pages;
+                focus_ += pages * pageStepMm(volume_, v.plane.normal()) * v.plane.normal();
                 followCamera_ = false;
             }
             if (m.rightDown && (m.delta.x != 0.0 || m.delta.y != 0.0)) {
@@ -84,8 +87,7 @@ CameraMove SlicePanel::handleMouse(const FlyLayout& layout, const FrameResult* f
             }
             if (m.leftPressed) {
                 const glm::dvec2 xy = viewToImage(r, v.width, v.height, m.pos);
-                clicks_.press({i, slicePointMm(v.plane, v.width, v.height, xy)}, now,
-                              m.leftDouble);
+                clicks_.press({i, slicePointMm(v.plane, v.width, v.height, xy)}, now, m.leftDouble);
             }
         }
         if (m.leftClickReleased && layout.view3d.contains(m.pressPos.x, m.pressPos.y) &&
@@ -93,8 +95,8 @@ CameraMove SlicePanel::handleMouse(const FlyLayout& layout, const FrameResult* f
             if (!frame || frame->depth.width == 0) {
                 message = "no surface to point at in this frame (verification frames have none)";
             } else {
-                const std::optional<glm::ivec2> px = pixelUnder(
-                    layout.view3d, frame->depth.width, frame->depth.height, m.pressPos);
+                const std::optional<glm::ivec2> px =
+                    pixelUnder(layout.view3d, frame->depth.width, frame->depth.height, m.pressPos);
                 const std::optional<glm::dvec3> p =
                     px ? surfacePointAt(frame->camera, frame->depth, *px) : std::nullopt;
                 if (!p) {
@@ -122,10 +124,10 @@ CameraMove SlicePanel::handleMouse(const FlyLayout& layout, const FrameResult* f
 }
 
 bool SlicePanel::updateView(View& v, const SlicePlane& plane, int width, int height) {
-    const bool resample = !v.sampled || width != v.width || height != v.height ||
-                          !samePlane(plane, v.plane);
+    const bool resample =
+        !v.sampled || width != v.width || height != v.height || !samePlane(plane, v.plane);
     if (resample) {
-        v.values = reslice(volume_, plane, width, height);
+        tbb::this_task_arena::isolate([&] { v.values = reslice(volume_, plane, width, height); });
         v.plane = plane;
         v.width = width;
         v.height = height;
@@ -145,12 +147,24 @@ bool SlicePanel::updateView(View& v, const SlicePlane& plane, int width, int hei
 void SlicePanel::draw(const FlyLayout& layout, const FrameResult* frame, const Camera& camera,
                       const glm::dvec2& mouse) {
     if (!settings_.show) return;
+    // A camera the slices cannot be set up for (its up along its view) skips this frame's
+    // slices and says why in the panel; the window goes on.
+    try {
+        error_.clear();
+        drawSlices(layout, frame, camera, mouse);
+    } catch (const std::exception& e) {
+        error_ = e.what();
+    }
+}
+
+void SlicePanel::drawSlices(const FlyLayout& layout, const FrameResult* frame,
+                            const Camera& camera, const glm::dvec2& mouse) {
     if (frame && settings_.linesIn3d && frame->depth.width > 0) drawLinesOver3d(layout, *frame);
-    // At most 60 resamplings a second: the window may draw faster, and the render worker needs
-    // the cores more than the slices need frames beyond that.
+    // At most about 80 resamplings a second (12 ms apart: every frame at 60 Hz, every other one
+    // at the loop's 120): the render worker needs the cores more than the slices need more.
     using Clock = std::chrono::steady_clock;
     const Clock::time_point t0 = Clock::now();
-    if (t0 - lastResample_ >= std::chrono::microseconds(16667)) {
+    if (t0 - lastResample_ >= std::chrono::milliseconds(12)) {
         bool resampled = false;
         for (int i = 0; i < kSliceViews; ++i) {
             const ViewRect& r = layout.slices[i];
@@ -165,18 +179,32 @@ void SlicePanel::draw(const FlyLayout& layout, const FrameResult* frame, const C
             resampleMs_ = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         }
     }
+    // The field of view's edges as the image on screen has them (a verification frame's
+    // halves are half as wide).
+    glm::ivec2 imageSize(layout.view3d.width, layout.view3d.height);
+    if (frame && frame->width > 0) {
+        imageSize = {frame->verified ? frame->width / 2 : frame->width, frame->height};
+    }
+    const CameraFrame cam(camera, std::max(imageSize.x, 1), std::max(imageSize.y, 1));
     for (int i = 0; i < kSliceViews; ++i) {
         if (!layout.slices[i].empty() && views_[i].sampled) {
-            drawView(i, layout.slices[i], camera, layout, mouse);
+            drawView(i, layout.slices[i], cam, mouse);
         }
     }
 }
 
 void SlicePanel::drawLinesOver3d(const FlyLayout& layout, const FrameResult& frame) {
+    // Following the camera, the planes pass through the frame's own eye (so one frame's lines
+    // are computed once), and the oblique plane, through the eye across the view, cuts nothing
+    // the camera sees.
     std::vector<PlaneLine> planes;
     for (int i = 0; i < kSliceViews; ++i) {
-        if (!views_[i].sampled) continue;
-        planes.push_back({focus_, views_[i].plane.normal(), sliceColour(kSliceViewOrder[i])});
+        const SliceOrientation o = kSliceViewOrder[i];
+        if (o == SliceOrientation::Oblique && (followCamera_ || !views_[i].sampled)) continue;
+        const glm::dvec3 n = o == SliceOrientation::Oblique
+                                 ? views_[i].plane.normal()
+                                 : standardPlane(o, glm::dvec3(0.0), 1.0).normal();
+        planes.push_back({followCamera_ ? frame.camera.eye : focus_, n, sliceColour(o)});
     }
     const bool same = frame.requestId == linesFrame_ && planes.size() == linesPlanes_.size() &&
                       std::equal(planes.begin(), planes.end(), linesPlanes_.begin(),
@@ -184,8 +212,10 @@ void SlicePanel::drawLinesOver3d(const FlyLayout& layout, const FrameResult& fra
                                      return a.point == b.point && a.normal == b.normal;
                                  });
     if (!same) {
-        lines_.upload(planeLinesOverlay(frame.camera, frame.depth, planes), frame.depth.width,
-                      frame.depth.height);
+        std::vector<uint8_t> rgba;
+        tbb::this_task_arena::isolate(
+            [&] { rgba = planeLinesOverlay(frame.camera, frame.depth, planes); });
+        lines_.upload(rgba, frame.depth.width, frame.depth.height);
         linesFrame_ = frame.requestId;
         linesPlanes_ = planes;
     }
@@ -194,7 +224,7 @@ void SlicePanel::drawLinesOver3d(const FlyLayout& layout, const FrameResult& fra
                                              ImVec2(float(r.x + r.width), float(r.y + r.height)));
 }
 
-void SlicePanel::drawView(int i, const ViewRect& r, const Camera& camera, const FlyLayout& layout,
+void SlicePanel::drawView(int i, const ViewRect& r, const CameraFrame& cam,
                           const glm::dvec2& mouse) {
     ImDrawList* dl = ImGui::GetBackgroundDrawList();
     const View& v = views_[i];
@@ -206,16 +236,15 @@ void SlicePanel::drawView(int i, const ViewRect& r, const Camera& camera, const 
         return imageToView(r, v.width, v.height, sliceImagePosition(v.plane, v.width, v.height, p));
     };
     // The camera: its field of view's edges (the corner rays, projected), view direction, eye.
-    const ViewRect& v3 = layout.view3d;
-    const CameraFrame cam(camera, std::max(v3.width, 1), std::max(v3.height, 1));
-    const glm::dvec2 eye = toView(camera.eye);
-    for (const glm::dvec2 corner : {glm::dvec2(0, 0), glm::dvec2(v3.width, 0),
-                                    glm::dvec2(0, v3.height), glm::dvec2(v3.width, v3.height)}) {
+    const double w = cam.width(), h = cam.height();
+    const glm::dvec2 eye = toView(cam.eye());
+    for (const glm::dvec2 corner :
+         {glm::dvec2(0, 0), glm::dvec2(w, 0), glm::dvec2(0, h), glm::dvec2(w, h)}) {
         glm::dvec3 origin, dir;
         cam.rayThrough(corner.x, corner.y, origin, dir);
         dl->AddLine(im(eye), im(toView(origin + kFovEdgeMm * dir)), IM_COL32(255, 255, 255, 110));
     }
-    dl->AddLine(im(eye), im(toView(camera.eye + kDirectionLineMm * cam.forward())),
+    dl->AddLine(im(eye), im(toView(cam.eye() + kDirectionLineMm * cam.forward())),
                 IM_COL32(255, 255, 255, 255), 2.0f);
     dl->AddCircleFilled(im(eye), 4.0f, IM_COL32(255, 255, 255, 255));
     if (!followCamera_) {  // the focus, where the slices cross
@@ -228,7 +257,7 @@ void SlicePanel::drawView(int i, const ViewRect& r, const Camera& camera, const 
     char line[128];
     if (o == SliceOrientation::Oblique) {
         std::snprintf(line, sizeof line, "oblique  %.1f mm ahead",
-                      glm::dot(focus_ - camera.eye, cam.forward()));
+                      glm::dot(focus_ - cam.eye(), cam.forward()));
     } else {
         const int axis = o == SliceOrientation::Axial ? 2 : o == SliceOrientation::Coronal ? 1 : 0;
         std::snprintf(line, sizeof line, "%s  %c %.1f mm", sliceOrientationName(o), "xyz"[axis],
@@ -284,6 +313,7 @@ void SlicePanel::drawSettings(const FlyLayout& layout) {
         if (ImGui::SmallButton("camera (C)")) followCamera_ = true;
     }
     ImGui::Text("last resampled in %.1f ms (4 views, windowed and uploaded)", resampleMs_);
+    if (!error_.empty()) ImGui::TextColored(ImVec4(1.0f, 0.25f, 0.2f, 1.0f), "%s", error_.c_str());
     ImGui::TextDisabled("click 3-D: focus  click slice: move  double-click: turn");
     ImGui::TextDisabled("wheel: page  right drag: window/level");
     ImGui::End();

@@ -4,8 +4,9 @@
 // dragging, and the lines where the slices cut the surface drawn over the 3-D view.
 //
 // A slice is resampled only when its plane or its size changed (while flying, every frame: the
-// planes pass through the moving camera; at most 60 times a second), and re-windowed when only
-// the window changed.
+// planes pass through the moving camera; at most every 12 ms), and re-windowed when only the
+// window changed. The slices' parallel work runs isolated from the render worker's tasks, so
+// the window never waits for a render.
 #pragma once
 
 #include "app/fly/gl_texture.h"
@@ -46,14 +47,14 @@ struct CameraMove {
 // The mouse this frame, in window coordinates.
 struct SliceMouse {
     glm::dvec2 pos{-1.0};
-    bool free = false;              // not over an ImGui window (which then has the mouse)
-    bool leftPressed = false;       // this frame
-    bool leftDouble = false;        // this press is a double click's second
+    bool free = false;               // not over an ImGui window (which then has the mouse)
+    bool leftPressed = false;        // this frame
+    bool leftDouble = false;         // this press is a double click's second
     bool leftClickReleased = false;  // released this frame without having been dragged
-    glm::dvec2 pressPos{-1.0};      // where the left button went down
-    float wheel = 0.0f;             // pages: > 0 away from the viewer (along -normal)
+    glm::dvec2 pressPos{-1.0};       // where the left button went down
+    float wheel = 0.0f;              // notches: > 0 away from the viewer (along normal())
     bool rightDown = false;
-    glm::dvec2 delta{0.0};          // movement since the last frame
+    glm::dvec2 delta{0.0};  // movement since the last frame
 };
 // ImGui's mouse state (after ImGui::NewFrame).
 SliceMouse sliceMouseFromImGui();
@@ -96,17 +97,20 @@ class SlicePanel {
     };
     // Returns whether the view was resampled.
     bool updateView(View& v, const SlicePlane& plane, int width, int height);
-    void drawView(int i, const ViewRect& r, const Camera& camera, const FlyLayout& layout,
-                  const glm::dvec2& mouse);
+    void drawSlices(const FlyLayout& layout, const FrameResult* frame, const Camera& camera,
+                    const glm::dvec2& mouse);
+    // `cam`: the camera for the 3-D image's size, whose field of view the view draws.
+    void drawView(int i, const ViewRect& r, const CameraFrame& cam, const glm::dvec2& mouse);
     void drawLinesOver3d(const FlyLayout& layout, const FrameResult& frame);
 
     const Volume& volume_;
     SliceViewSettings settings_;
     glm::dvec3 focus_{0.0};
     bool followCamera_ = true;
-    Camera camera_;
     std::array<View, kSliceViews> views_;
     SliceClicks clicks_;
+    std::string error_;        // why this frame's slices could not be drawn
+    double wheel_ = 0.0;       // wheel movement not yet a whole page
     double resampleMs_ = 0.0;  // the last frame that resampled
     std::chrono::steady_clock::time_point lastResample_{};
     // The lines over the 3-D view and what they were computed for.

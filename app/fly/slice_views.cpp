@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace leapscope {
 
@@ -26,13 +27,12 @@ FlyLayout flyLayout(int fbWidth, int fbHeight, bool showSlices, double sliceShar
 SlicePlane slicePlaneFor(SliceOrientation orientation, const Volume& volume,
                          const glm::dvec3& focus, const Camera& camera, int width, int height,
                          double zoom) {
-    const CameraFrame cam(camera, 1, 1);
-    SlicePlane p = standardPlane(orientation, focus, 1.0, cam.forward(), cam.up());
+    SlicePlane p = standardPlane(orientation, focus, 1.0, camera.lookAt - camera.eye, camera.up);
     // The volume's extent across the plane, from its world box.
     const glm::dvec3 lo = volume.boundsMinMm(), hi = volume.boundsMaxMm(), size = hi - lo;
     const auto across = [&](const glm::dvec3& a) { return glm::dot(glm::abs(a), size); };
-    const double fit = std::max(across(p.right) / std::max(width, 1),
-                                across(p.down) / std::max(height, 1));
+    const double fit =
+        std::max(across(p.right) / std::max(width, 1), across(p.down) / std::max(height, 1));
     const double z = std::max(zoom, 1.0);
     p.pixelMm = glm::dvec2(std::max(fit, 1e-6) / z);
     // The volume's centre, moved into the plane, at the view's centre (half a pixel from the
@@ -40,8 +40,8 @@ SlicePlane slicePlaneFor(SliceOrientation orientation, const Volume& volume,
     const glm::dvec3 c = 0.5 * (lo + hi), n = p.normal();
     const glm::dvec2 half(double(width / 2) + 0.5 - 0.5 * width,
                           double(height / 2) + 0.5 - 0.5 * height);
-    const glm::dvec3 fixed = c + glm::dot(focus - c, n) * n +
-                             fit * (half.x * p.right + half.y * p.down);
+    const glm::dvec3 fixed =
+        c + glm::dot(focus - c, n) * n + fit * (half.x * p.right + half.y * p.down);
     p.center = fixed + (focus - fixed) * (1.0 - 1.0 / z);
     return p;
 }
@@ -110,41 +110,48 @@ std::array<uint8_t, 3> sliceColour(SliceOrientation orientation) {
 std::vector<uint8_t> planeLinesOverlay(const Camera& camera, const DepthImage& depth,
                                        const std::vector<PlaneLine>& planes) {
     const int w = depth.width, h = depth.height;
-    const size_t n = size_t(w) * size_t(h), np = planes.size();
+    const size_t n = size_t(w) * size_t(h);
     std::vector<uint8_t> rgba(4 * n, 0);
-    if (n == 0 || np == 0) return rgba;
+    if (n == 0 || planes.empty()) return rgba;
     const CameraFrame frame(camera, w, h);
-    // Each pixel's side of each plane: +1, -1, or 0 where the ray hit nothing.
-    std::vector<int8_t> side(n * np, 0);
-    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
-        for (int y = rows.begin(); y != rows.end(); ++y) {
-            for (int x = 0; x < w; ++x) {
-                const float t = depth.at(x, y);
-                if (!std::isfinite(t)) continue;
-                const glm::dvec3 p = frame.pointOnRay(x, y, t);
-                const size_t i = size_t(y) * size_t(w) + size_t(x);
-                for (size_t k = 0; k < np; ++k) {
-                    side[i * np + k] = glm::dot(p - planes[k].point, planes[k].normal) < 0 ? -1 : 1;
-                }
-            }
+    const auto forRows = [h](auto&& row) {
+        tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
+            for (int y = r.begin(); y != r.end(); ++y) row(y);
+        });
+    };
+    // Each pixel's surface point; NaN where the ray hit nothing.
+    std::vector<glm::vec3> points(n, glm::vec3(std::numeric_limits<float>::quiet_NaN()));
+    forRows([&](int y) {
+        for (int x = 0; x < w; ++x) {
+            const float t = depth.at(x, y);
+            if (std::isfinite(t)) points[size_t(y) * w + x] = glm::vec3(frame.pointOnRay(x, y, t));
         }
     });
-    const auto crosses = [&](size_t a, size_t b, size_t k) {
-        const int8_t sa = side[a * np + k], sb = side[b * np + k];
-        return sa != 0 && sb != 0 && sa != sb;
+    // Neighbours lie on one stretch of surface when their points are within a few pixel
+    // footprints (a pixel at depth t spans t / f mm, more on a wall seen at a grazing angle);
+    // across a fold's silhouette they are far apart, and no plane is crossed there.
+    const bool persp = frame.projection() == Projection::Perspective;
+    const auto crosses = [&](size_t a, size_t b, const PlaneLine& pl) {
+        const glm::vec3 &pa = points[a], &pb = points[b];
+        if (std::isnan(pa.x) || std::isnan(pb.x)) return false;
+        const double footprint =
+            persp ? depth.t[a] / frame.focalPixels() : frame.pixelMm();
+        if (glm::length(glm::dvec3(pa - pb)) > 4.0 * footprint) return false;
+        return (glm::dot(glm::dvec3(pa) - pl.point, pl.normal) < 0) !=
+               (glm::dot(glm::dvec3(pb) - pl.point, pl.normal) < 0);
     };
-    for (int y = 0; y < h; ++y) {
+    forRows([&](int y) {
         for (int x = 0; x < w; ++x) {
             const size_t i = size_t(y) * size_t(w) + size_t(x);
-            for (size_t k = 0; k < np; ++k) {
-                if ((x + 1 < w && crosses(i, i + 1, k)) ||
-                    (y + 1 < h && crosses(i, i + size_t(w), k))) {
-                    std::copy(planes[k].rgb.begin(), planes[k].rgb.end(), &rgba[4 * i]);
+            for (const PlaneLine& pl : planes) {
+                if ((x + 1 < w && crosses(i, i + 1, pl)) ||
+                    (y + 1 < h && crosses(i, i + size_t(w), pl))) {
+                    std::copy(pl.rgb.begin(), pl.rgb.end(), &rgba[4 * i]);
                     rgba[4 * i + 3] = 255;
                 }
             }
         }
-    }
+    });
     return rgba;
 }
 

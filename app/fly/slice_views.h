@@ -55,7 +55,8 @@ FlyLayout flyLayout(int fbWidth, int fbHeight, bool showSlices, double sliceShar
 // The plane a view of width x height pixels shows through `focus` (world mm). At zoom 1 the
 // volume's whole extent across the plane fits the view and the image stays put while the focus
 // moves; zooming in scales about the focus, so it stays where it is on screen. The oblique
-// plane is perpendicular to the camera's view direction, right and up as the camera has them.
+// plane is perpendicular to the camera's view direction, right and up as the camera has them
+// (std::invalid_argument when the camera's up is parallel to its view).
 SlicePlane slicePlaneFor(SliceOrientation orientation, const Volume& volume,
                          const glm::dvec3& focus, const Camera& camera, int width, int height,
                          double zoom = 1.0);
@@ -88,8 +89,9 @@ WindowLevel dragWindow(const WindowLevel& w, double dx, double dy);
 
 // Where the planes cut what the 3-D view shows, for drawing over it: an RGBA image of the depth
 // image's size, transparent except on the pixels where the surface crosses one of the planes
-// (a pixel and its right or lower neighbour on opposite sides), which get that plane's colour.
-// Pixels that hit nothing never carry a line.
+// (a pixel and its right or lower neighbour on opposite sides, and on one stretch of surface:
+// not across a fold's silhouette), which get that plane's colour. Pixels that hit nothing never
+// carry a line.
 struct PlaneLine {
     glm::dvec3 point, normal;
     std::array<uint8_t, 3> rgb;
