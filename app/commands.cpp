@@ -72,6 +72,13 @@ void printStats(std::ostream& out, const RenderStats& s) {
     if (!s.leapNote.empty()) out << "        note: " << s.leapNote << "\n";
 }
 
+void printDepth(std::ostream& out, const DepthImage& depth, const std::string& path) {
+    const auto hit =
+        std::count_if(depth.t.begin(), depth.t.end(), [](float t) { return std::isfinite(t); });
+    out << "first-hit depth of " << hit << " of " << depth.t.size() << " pixels to " << path
+        << "\n";
+}
+
 // The views of bench and tradeoff when no path is given: with no scene, the built-in colon's
 // shipped path; else spread along the scene's centreline, or the scene's camera.
 std::vector<Camera> defaultViews(const SceneOptions& options, const Scene& s, int frames) {
@@ -81,7 +88,7 @@ std::vector<Camera> defaultViews(const SceneOptions& options, const Scene& s, in
 
 struct RenderCommand : Command {
     SceneOptions scene;
-    std::string leap, outPath, statsPath;
+    std::string leap, outPath, statsPath, depthPath;
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand("render", "Render one image of a scene (headless)");
@@ -91,6 +98,9 @@ struct RenderCommand : Command {
         app->add_option("--out", outPath, "Image to write (.png, .jpg, .tif, .exr, ...)")
             ->required();
         app->add_option("--stats", statsPath, "Write the render statistics as JSON here");
+        app->add_option("--depth", depthPath,
+                        "Write each pixel's first-hit depth (mm along its ray, inf where nothing "
+                        "was hit) as a float image (.exr, .tif)");
         return app;
     }
     int threads() const override { return scene.threads; }
@@ -98,16 +108,23 @@ struct RenderCommand : Command {
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(outPath, true);
         checkOutput(statsPath, false);
+        checkOutput(depthPath, true);
         Scene s = scene.load(err);
         if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
         Image img;
-        const RenderStats st = render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, img);
+        DepthImage depth;
+        const RenderStats st = render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, img,
+                                      depthPath.empty() ? nullptr : &depth);
         OutputSet outputs;
         writeImage(img, stageImage(outputs, outPath));
+        if (!depthPath.empty()) {
+            writeFloatImage(depth.t, depth.width, depth.height, stageImage(outputs, depthPath));
+        }
         if (!statsPath.empty()) outputs.stage(statsPath).write(statsJson(st, s).dump(2) + "\n");
         outputs.publish();
         out << "rendered " << s.volumeDescription << " at " << s.width << "x" << s.height << " to "
             << outPath << "\n";
+        if (!depthPath.empty()) printDepth(out, depth, depthPath);
         printStats(out, st);
         return kExitOk;
     }

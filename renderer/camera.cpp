@@ -60,6 +60,12 @@ void CameraFrame::ray(int x, int y, glm::dvec3& origin, glm::dvec3& direction) c
     rayThrough(x + 0.5, y + 0.5, origin, direction);
 }
 
+glm::dvec3 CameraFrame::pointOnRay(int x, int y, double t) const {
+    glm::dvec3 origin, direction;
+    ray(x, y, origin, direction);
+    return origin + t * direction;
+}
+
 void CameraFrame::rayThrough(double px, double py, glm::dvec3& origin,
                              glm::dvec3& direction) const {
     const double u = px - 0.5 * width_;

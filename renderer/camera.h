@@ -57,6 +57,8 @@ class CameraFrame {
     void ray(int x, int y, glm::dvec3& origin, glm::dvec3& direction) const;
     // Ray through image position (px, py) in pixel units (pixel (x, y) is (x + 0.5, y + 0.5)).
     void rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const;
+    // The world point (mm) at parameter t on pixel (x, y)'s ray (ray() + t * direction).
+    glm::dvec3 pointOnRay(int x, int y, double t) const;
 
   private:
     Projection projection_;

@@ -59,10 +59,11 @@ bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame&
 
 }  // namespace
 
-template <typename T, bool Shade>
+template <typename T, bool Shade, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
-           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k) {
+           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],
+           float depth[simd::kLanes], Counters& k) {
     using namespace simd;
     V3 o, d, dir;
     Vi j, jEnd;
@@ -80,6 +81,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
     checking &= active;
     V3 C{splat(0.0f), splat(0.0f), splat(0.0f)};
     Vf A = splat(0.0f);
+    Vi first = splat(-1);  // Depth: each lane's first visible sample, -1 until it has one
     int64_t n = 0, shaded = 0;
     // With shading, a lane whose sample is visible waits (pend) with that sample's position,
     // opacity and colour while other lanes walk on through transparent samples, until every
@@ -122,6 +124,8 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
             const Vf a = tf.alphaPacket(q);
             const Vi vis = go & (a > 0.0f);  // transparent samples change nothing
             if (any(vis)) {
+                // Taken when found: a shaded sample is composited steps later.
+                if constexpr (Depth) first = select(vis & (first < 0), j, first);
                 const V3 col = tf.rgbPacket(q);  // used in the visible lanes only
                 if constexpr (Shade) {
                     pend |= vis;
@@ -157,23 +161,32 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         }
     }
     for (int l = 0; l < lanes; ++l) out[l] = glm::vec4(C.x[l], C.y[l], C.z[l], A[l]);
+    if constexpr (Depth) {
+        for (int l = 0; l < lanes; ++l) {
+            depth[l] = first[l] < 0 ? std::numeric_limits<float>::infinity()
+                                    : static_cast<float>(first[l]) * f.dt;  // Ray::position()
+        }
+    }
     k.samples += n;
     k.gradient += 6 * shaded;
 }
 
-// march() for every voxel type, with and without shading (raycaster.cpp dispatches to them).
-#define LEAPSCOPE_MARCH(T, SHADE)                                                               \
-    template void march<T, SHADE>(const VolumeView<T>&, const ClassifiedTable&, const Frame&,   \
-                                  const Ray[], const int32_t[], const bool[], int, glm::vec4[], \
-                                  Counters&);
-LEAPSCOPE_MARCH(uint8_t, false)
-LEAPSCOPE_MARCH(uint8_t, true)
-LEAPSCOPE_MARCH(uint16_t, false)
-LEAPSCOPE_MARCH(uint16_t, true)
-LEAPSCOPE_MARCH(int16_t, false)
-LEAPSCOPE_MARCH(int16_t, true)
-LEAPSCOPE_MARCH(float, false)
-LEAPSCOPE_MARCH(float, true)
+// march() for every voxel type, with and without shading and depth (raycaster.cpp dispatches
+// to them).
+#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                           \
+    template void march<T, SHADE, DEPTH>(const VolumeView<T>&, const ClassifiedTable&,             \
+                                         const Frame&, const Ray[], const int32_t[], const bool[], \
+                                         int, glm::vec4[], float[], Counters&);
+#define LEAPSCOPE_MARCH_ALL(T)       \
+    LEAPSCOPE_MARCH(T, false, false) \
+    LEAPSCOPE_MARCH(T, false, true)  \
+    LEAPSCOPE_MARCH(T, true, false)  \
+    LEAPSCOPE_MARCH(T, true, true)
+LEAPSCOPE_MARCH_ALL(uint8_t)
+LEAPSCOPE_MARCH_ALL(uint16_t)
+LEAPSCOPE_MARCH_ALL(int16_t)
+LEAPSCOPE_MARCH_ALL(float)
+#undef LEAPSCOPE_MARCH_ALL
 #undef LEAPSCOPE_MARCH
 
 }  // namespace leapscope::detail

@@ -8,7 +8,9 @@
 // A plain ray composites samples j = jBegin .. jEnd-1 and skips, exactly, every sample whose
 // classified opacity is 0 (compositing it would change nothing). A leaped ray composites the
 // same samples from some s onwards with the same code, so its pixel is bit-identical to the
-// plain one iff every sample it starts past has opacity 0. Each start must be proved so.
+// plain one iff every sample it starts past has opacity 0. Each start must be proved so. Its
+// first-hit depth (the first sample of opacity above 0) is then the plain ray's too, index and
+// all.
 //
 // (1) Empty-cell test (detail/classified_table.h). A cell is empty when every corner-value range
 //     it can interpolate maps to table entries of opacity 0, widened by the rounding error of
@@ -143,13 +145,14 @@ struct KeepLeapBuffer {
     void operator()(LeapBuffer&) const {}
 };
 
-// One frame, specialised once per frame on the voxel type, the projection and shading.
-template <typename T, Projection P, bool Shade>
+// One frame, specialised once per frame on the voxel type, the projection, shading and whether
+// the first-hit depth is asked for (into `depth`, sized as the image, when Depth).
+template <typename T, Projection P, bool Shade, bool Depth>
 class FrameRenderer {
   public:
     FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
-                  const RenderSettings& s, Image& img)
-        : vol_(v), tf_(tf), f_(f), s_(s), img_(img) {}
+                  const RenderSettings& s, Image& img, DepthImage* depth)
+        : vol_(v), tf_(tf), f_(f), s_(s), img_(img), depth_(depth) {}
 
     // None: every ray from where it enters the volume.
     void plain(RenderStats& st) {
@@ -274,6 +277,7 @@ class FrameRenderer {
         Ray rays[simd::kLanes];
         int32_t j0[simd::kLanes];
         glm::vec4 out[simd::kLanes];
+        float t[simd::kLanes];
         int px[simd::kLanes], py[simd::kLanes];
         int n = 0;  // the pixels of this packet that lie in the tile
         for (int dy = 0; dy < kPacketH; ++dy) {
@@ -288,8 +292,11 @@ class FrameRenderer {
         for (int l = 0; l < simd::kLanes; l += kRayW) f_.makeRays(px + l, py + l, rays + l);
         bool check[simd::kLanes] = {};
         for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
-        march<T, Shade>(vol_, tf_, f_, rays, j0, check, n, out, k);
+        march<T, Shade, Depth>(vol_, tf_, f_, rays, j0, check, n, out, t, k);
         for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
+        if constexpr (Depth) {
+            for (int l = 0; l < n; ++l) depth_->t[size_t(py[l]) * img_.width + px[l]] = t[l];
+        }
     }
 
     VolumeView<T> vol_;
@@ -297,7 +304,18 @@ class FrameRenderer {
     const Frame& f_;
     const RenderSettings& s_;
     Image& img_;
+    DepthImage* depth_;
 };
+
+// Calls f with `b` as a type (std::true_type or std::false_type), for a template argument.
+template <typename F>
+void withConstant(bool b, F&& f) {
+    if (b) {
+        f(std::true_type{});
+    } else {
+        f(std::false_type{});
+    }
+}
 
 void checkSettings(const RenderSettings& s, int width, int height) {
     auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
@@ -320,12 +338,13 @@ void checkSettings(const RenderSettings& s, int width, int height) {
 template <typename Edit>
 RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const Camera& camera,
                         int width, int height, const RenderSettings& settings, Image& image,
-                        Edit&& edit) {
+                        DepthImage* depth, Edit&& edit) {
     checkSettings(settings, width, height);
     if (volume.voxelCount() <= 0) throw std::invalid_argument("volume is empty");
     const Frame f(camera, width, height, volume, settings);
     const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm);
     image.resize(width, height);
+    if (depth) depth->resize(width, height);
 
     RenderStats st;
     st.rays = int64_t(width) * height;
@@ -355,18 +374,19 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
                     break;
             }
         };
-        // Specialise the kernels once per frame on projection and shading.
+        // Specialise the kernels once per frame on projection, shading and depth.
         const bool persp = f.cam.projection() == Projection::Perspective;
-        if (persp && settings.shading) {
-            go(FrameRenderer<T, Projection::Perspective, true>(volume, table, f, settings, image));
-        } else if (persp) {
-            go(FrameRenderer<T, Projection::Perspective, false>(volume, table, f, settings, image));
-        } else if (settings.shading) {
-            go(FrameRenderer<T, Projection::Orthographic, true>(volume, table, f, settings, image));
-        } else {
-            go(FrameRenderer<T, Projection::Orthographic, false>(volume, table, f, settings,
-                                                                 image));
-        }
+        withConstant(persp, [&](auto perspective) {
+            withConstant(settings.shading, [&](auto shade) {
+                withConstant(depth != nullptr, [&](auto wantDepth) {
+                    constexpr Projection P = decltype(perspective)::value
+                                                 ? Projection::Perspective
+                                                 : Projection::Orthographic;
+                    go(FrameRenderer<T, P, decltype(shade)::value, decltype(wantDepth)::value>(
+                        volume, table, f, settings, image, depth));
+                });
+            });
+        });
     });
     if (st.leap == LeapMode::Buffer && st.raysLimited > 0) {
         std::ostringstream m;
@@ -381,15 +401,16 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
 
 #ifndef LEAPSCOPE_TEST_SEAMS
 RenderStats render(const Volume& volume, const TransferFunction& tf, const Camera& camera,
-                   int width, int height, const RenderSettings& settings, Image& image) {
-    return renderFrame(volume, tf, camera, width, height, settings, image, KeepLeapBuffer{});
+                   int width, int height, const RenderSettings& settings, Image& image,
+                   DepthImage* depth) {
+    return renderFrame(volume, tf, camera, width, height, settings, image, depth, KeepLeapBuffer{});
 }
 #else
 RenderStats testing::renderWithEditedLeapBuffer(const Volume& volume, const TransferFunction& tf,
                                                 const Camera& camera, int width, int height,
                                                 const RenderSettings& settings, Image& image,
                                                 const std::function<void(LeapBuffer&)>& edit) {
-    return renderFrame(volume, tf, camera, width, height, settings, image, edit);
+    return renderFrame(volume, tf, camera, width, height, settings, image, nullptr, edit);
 }
 #endif
 

@@ -1,6 +1,6 @@
 // Ray casting with optional space leaping.
 //
-//   RenderStats render(volume, tf, camera, settings, image)
+//   RenderStats render(volume, tf, camera, settings, image[, depth])
 //
 // Front-to-back compositing of post-classified, step-corrected samples on the lattice
 // t_j = j * dt (camera.h), with early ray termination and optional gradient shading by a
@@ -12,7 +12,8 @@
 //           before the timed part: the ideal any image-space first-hit leaping can reach.
 // Buffer and Oracle images are bit-identical to None wherever leaping runs (see raycaster.cpp,
 // "Why leaping is exact"). Where the conditions of the guarantee fail the renderer limits or
-// drops leaping and says so in RenderStats::leapNote.
+// drops leaping and says so in RenderStats::leapNote. Asked for, a frame also gives each pixel's
+// first-hit depth (DepthImage), the same in every leap mode.
 #pragma once
 
 #include "renderer/camera.h"
@@ -21,7 +22,9 @@
 #include "renderer/volume.h"
 
 #include <cstdint>
+#include <limits>
 #include <string>
+#include <vector>
 
 namespace leapscope {
 
@@ -81,9 +84,27 @@ struct RenderStats {
     double samplesPerRay() const { return rays ? double(samplesInterpolated) / rays : 0.0; }
 };
 
-// Renders into `image` (resized to width x height). Throws std::invalid_argument for bad
-// settings or a degenerate camera; never inside the per-sample loops.
+// Per pixel, the ray parameter t (mm along the pixel's ray, as camera.h parameterises it) of the
+// first sample whose classified opacity is not 0; +infinity where the ray has none.
+// CameraFrame::pointOnRay() gives its position in the world.
+struct DepthImage {
+    int width = 0, height = 0;
+    std::vector<float> t;  // row-major, y down
+
+    void resize(int w, int h) {  // every pixel +infinity
+        width = w;
+        height = h;
+        t.assign(static_cast<size_t>(w) * h, std::numeric_limits<float>::infinity());
+    }
+    float at(int x, int y) const { return t[size_t(y) * width + x]; }
+};
+
+// Renders into `image` (resized to width x height) and, when `depth` is not null, the first-hit
+// depth into it (resized too); without it a frame does no depth work at all. Throws
+// std::invalid_argument for bad settings or a degenerate camera; never inside the per-sample
+// loops.
 RenderStats render(const Volume& volume, const TransferFunction& tf, const Camera& camera,
-                   int width, int height, const RenderSettings& settings, Image& image);
+                   int width, int height, const RenderSettings& settings, Image& image,
+                   DepthImage* depth = nullptr);
 
 }  // namespace leapscope

@@ -6,19 +6,24 @@
 #include "app/scene.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/raycaster.h"
 #include "renderer/util/file_error.h"
 #include "tests/app_test_util.h"
 #include "tests/test_util.h"
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <sys/stat.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
+#include <vector>
 
 namespace leapscope {
 namespace {
@@ -116,6 +121,35 @@ TEST_F(Commands, RenderWritesTheImageAndStatistics) {
                            std::istreambuf_iterator<char>());
     EXPECT_NE(text.find("\"samples_interpolated\""), std::string::npos);
     EXPECT_NE(text.find("\"leap\": \"buffer\""), std::string::npos);
+    EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
+}
+
+// --depth writes the first-hit depth as a one-channel float image: the library's depths, +inf
+// where a ray saw nothing (a field of view wide enough that the corners miss the volume).
+TEST_F(Commands, RenderWritesTheFirstHitDepth) {
+    std::string text = test::readFile(ballScene());
+    text.replace(text.find("\"fov_deg\": 50"), 13, "\"fov_deg\": 100");
+    const fs::path scene = write("wide.json", text), exr = dir_ / "depth.exr";
+    const Result r = run({"render", "--scene", scene.string(), "--out",
+                          (dir_ / "ball.png").string(), "--depth", exr.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find(exr.string()), std::string::npos) << r.out;
+    auto in = OIIO::ImageInput::open(exr.string());
+    ASSERT_TRUE(in);
+    const OIIO::ImageSpec spec = in->spec();
+    EXPECT_EQ(spec.width, 48);
+    EXPECT_EQ(spec.height, 40);
+    ASSERT_EQ(spec.nchannels, 1);
+    std::vector<float> written(48 * 40);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 1, OIIO::TypeDesc::FLOAT, written.data()));
+
+    const Scene s = loadScene(scene);
+    Image img;
+    DepthImage depth;
+    render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, img, &depth);
+    EXPECT_EQ(written, depth.t);
+    EXPECT_EQ(written[0], std::numeric_limits<float>::infinity()) << "a corner misses the volume";
+    EXPECT_TRUE(std::isfinite(written[20 * 48 + 24])) << "the centre sees the ball";
     EXPECT_EQ(hiddenFiles(dir_), 0) << "temporary files left behind";
 }
 
@@ -309,6 +343,10 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
           missing + ".json"},
          missing + ".json",
          "does not exist"},
+        {{"render", "--scene", scene, "--out", (dir_ / "r.png").string(), "--depth",
+          (dir_ / "d.xyz").string()},
+         "d.xyz",
+         "no image writer"},
         {{"verify", "--scene", scene, "--diff", (dir_ / "d.nosuchformat").string()},
          "d.nosuchformat",
          "no image writer"},
@@ -340,6 +378,7 @@ TEST_F(Commands, UnwritableOutputsFailBeforeTheWork) {
         }
     }
     EXPECT_FALSE(fs::exists(dir_ / "r.png"));
+    EXPECT_FALSE(fs::exists(dir_ / "d.xyz"));
 }
 
 // A command's outputs are published together, once all are written: when the second fails while

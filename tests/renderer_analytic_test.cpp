@@ -2,9 +2,13 @@
 #include "renderer/raycaster.h"
 #include "renderer/verify.h"
 
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace leapscope {
 namespace {
@@ -141,6 +145,201 @@ TEST(RaycasterAnalytic, OpacityOneStopsAtTheFirstOpaqueSample) {
     const Image img = renderWith(v, tf, c, 4, 4, s, LeapMode::None, &st);
     EXPECT_EQ(img.at(2, 2), glm::vec4(0.2f, 0.4f, 0.6f, 1.0f));
     EXPECT_EQ(st.samplesInterpolated, 16);  // one sample per ray
+}
+
+// First-hit depth against closed forms: volumes holding the distance (mm) to a centre or to an
+// axis, and a transfer function stepping from opacity 0 to 1 at R, so that the lumen is a ball
+// or a tube of radius R.
+//
+// Where a depth can lie. A sample is visible when its interpolated value exceeds a threshold
+// within one table entry below R (the table spans the step's 1 mm in 4095 entries). A distance
+// is convex, so its trilinear interpolant lies above it (Jensen: the weights are a convex
+// combination that reproduces the sample's position) and exceeds it by at most half the largest
+// curvature in the cell, 1 / r, times sum_a h_a^2 u_a (1 - u_a) <= sum_a h_a^2 / 4 (Taylor about
+// the sample; h the spacing, u the sample's fractions in its cell). So a sample with distance R
+// or more is visible and one below R - margin is not: the first visible sample of a ray leaving
+// the lumen lies between where the ray crosses R - margin and one step past where it crosses R.
+double depthMargin(glm::dvec3 spacing, double radius) {
+    const double h2 = glm::dot(spacing, spacing);
+    // The cells of the samples that matter (distance R - margin - |h| or more) lie at r >= rMin.
+    const double rMin = radius - 3.0 * std::sqrt(h2);
+    return h2 / (8.0 * rMin) + 1.0 / 4095.0 + 1e-4;  // + float rounding of values and positions
+}
+constexpr double kRounding = 1e-4;  // mm: float sample positions against the double ray
+
+// A float volume whose voxels hold `distance` of their world position.
+template <typename F>
+Volume distanceVolume(glm::i64vec3 dims, glm::dvec3 spacing, glm::dvec3 origin,
+                      const glm::dmat3& direction, F distance) {
+    Volume v(VoxelType::F32, dims, spacing, origin, direction);
+    for (int64_t k = 0; k < dims.z; ++k)
+        for (int64_t j = 0; j < dims.y; ++j)
+            for (int64_t i = 0; i < dims.x; ++i) {
+                v.setValue(i, j, k, distance(v.placement().indexToWorld(glm::dvec3(i, j, k))));
+            }
+    return v;
+}
+
+// Opacity 0 below `radius`, 1 from it on.
+TransferFunction lumenOfRadius(double radius) {
+    return TransferFunction({{radius, {1, 0.8f, 0.6f, 0}}, {radius, {1, 0.8f, 0.6f, 1}}});
+}
+
+// Where the ray o + t d, starting inside the ball of radius r about c, leaves it.
+double leaveBall(glm::dvec3 o, glm::dvec3 d, glm::dvec3 c, double r) {
+    const glm::dvec3 q = o - c;
+    const double b = glm::dot(q, d);
+    return -b + std::sqrt(b * b - (glm::dot(q, q) - r * r));
+}
+
+// Where the ray o + t d, starting inside the tube of radius r about the line through c along the
+// unit vector a, leaves it; +infinity for a ray parallel to the line.
+double leaveTube(glm::dvec3 o, glm::dvec3 d, glm::dvec3 c, glm::dvec3 a, double r) {
+    const glm::dvec3 q = (o - c) - glm::dot(o - c, a) * a, e = d - glm::dot(d, a) * a;
+    const double ee = glm::dot(e, e), b = glm::dot(q, e);
+    if (ee == 0.0) return std::numeric_limits<double>::infinity();
+    return (-b + std::sqrt(b * b - ee * (glm::dot(q, q) - r * r))) / ee;
+}
+
+// Where the ray o + t d (o inside) leaves the box [lo, hi].
+double leaveBox(glm::dvec3 o, glm::dvec3 d, glm::dvec3 lo, glm::dvec3 hi) {
+    double t = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] != 0.0) t = std::min(t, ((d[a] > 0.0 ? hi[a] : lo[a]) - o[a]) / d[a]);
+    }
+    return t;
+}
+
+DepthImage depthOf(const Volume& v, const TransferFunction& tf, const Camera& c, int w, int h,
+                   LeapMode mode) {
+    RenderSettings s;
+    s.leap = mode;
+    Image img;
+    DepthImage depth;
+    render(v, tf, c, w, h, s, img, &depth);
+    return depth;
+}
+
+constexpr LeapMode kModes[] = {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle};
+
+TEST(RaycasterAnalyticDepth, FromTheCentreOfABallEveryDepthIsItsRadius) {
+    const glm::dvec3 c(19.5, 19.5, 19.5);
+    const double radius = 14.0;
+    const Volume v = distanceVolume({40, 40, 40}, glm::dvec3(1.0), glm::dvec3(0.0), glm::dmat3(1.0),
+                                    [&](glm::dvec3 p) { return glm::length(p - c); });
+    Camera cam;
+    cam.eye = c;
+    cam.lookAt = c + glm::dvec3(0.3, 0.2, 1.0);
+    cam.fovYDeg = 90.0;
+    const double margin = depthMargin(v.spacing(), radius), dt = RenderSettings{}.stepMm;
+    for (LeapMode mode : kModes) {
+        const DepthImage depth = depthOf(v, lumenOfRadius(radius), cam, 32, 24, mode);
+        ASSERT_EQ(depth.width, 32);
+        ASSERT_EQ(depth.height, 24);
+        for (int y = 0; y < 24; ++y)
+            for (int x = 0; x < 32; ++x) {
+                EXPECT_GE(depth.at(x, y), radius - margin) << x << ", " << y;
+                EXPECT_LE(depth.at(x, y), radius + dt + kRounding) << x << ", " << y;
+            }
+    }
+}
+
+TEST(RaycasterAnalyticDepth, OffCentreDepthsAreTheRaysDistancesToTheBallsWall) {
+    const glm::dvec3 c(19.5, 19.5, 19.5);
+    const double radius = 15.0;
+    const Volume v = distanceVolume({40, 40, 40}, glm::dvec3(1.0), glm::dvec3(0.0), glm::dmat3(1.0),
+                                    [&](glm::dvec3 p) { return glm::length(p - c); });
+    const double margin = depthMargin(v.spacing(), radius), dt = RenderSettings{}.stepMm;
+    Camera cam;
+    cam.eye = c + glm::dvec3(4.0, -3.0, 2.0);
+    cam.lookAt = c + glm::dvec3(-2.0, 1.0, 6.0);
+    cam.fovYDeg = 80.0;
+    cam.orthoHeightMm = 8.0;  // every ray starts well inside the ball
+    for (Projection p : {Projection::Perspective, Projection::Orthographic}) {
+        cam.projection = p;
+        const CameraFrame frame(cam, 32, 24);
+        for (LeapMode mode : kModes) {
+            const DepthImage depth = depthOf(v, lumenOfRadius(radius), cam, 32, 24, mode);
+            for (int y = 0; y < 24; ++y)
+                for (int x = 0; x < 32; ++x) {
+                    glm::dvec3 o, d;
+                    frame.ray(x, y, o, d);
+                    const double wall = leaveBall(o, d, c, radius);
+                    EXPECT_GE(depth.at(x, y), leaveBall(o, d, c, radius - margin))
+                        << projectionName(p) << " " << leapModeName(mode) << " " << x << ", " << y;
+                    EXPECT_LE(depth.at(x, y), wall + dt + kRounding)
+                        << projectionName(p) << " " << leapModeName(mode) << " " << x << ", " << y;
+                }
+        }
+    }
+}
+
+TEST(RaycasterAnalyticDepth, DepthsInATubeMeetItsWallOrAreInfiniteAlongIt) {
+    // A tube of radius 12 along z through the whole volume, seen from inside along its axis:
+    // the outer rays meet the wall, the central ones leave through the far end and see nothing.
+    const glm::dvec3 c(19.5, 19.5, 0.0), axis(0.0, 0.0, 1.0);
+    const double radius = 12.0;
+    const Volume v = distanceVolume({40, 40, 60}, glm::dvec3(1.0), glm::dvec3(0.0), glm::dmat3(1.0),
+                                    [&](glm::dvec3 p) { return std::hypot(p.x - c.x, p.y - c.y); });
+    const double margin = depthMargin(v.spacing(), radius), dt = RenderSettings{}.stepMm;
+    Camera cam;
+    cam.eye = {21.5, 19.0, 4.0};
+    cam.lookAt = cam.eye + axis;
+    cam.fovYDeg = 60.0;
+    const CameraFrame frame(cam, 41, 33);
+    for (LeapMode mode : kModes) {
+        const DepthImage depth = depthOf(v, lumenOfRadius(radius), cam, 41, 33, mode);
+        int walls = 0, throughs = 0;
+        for (int y = 0; y < 33; ++y)
+            for (int x = 0; x < 41; ++x) {
+                glm::dvec3 o, d;
+                frame.ray(x, y, o, d);
+                const double wall = leaveTube(o, d, c, axis, radius);
+                const double end = leaveBox(o, d, v.boundsMinMm(), v.boundsMaxMm());
+                const float t = depth.at(x, y);
+                if (wall + dt + kRounding <= end) {  // a sample past the wall is in the volume
+                    ++walls;
+                    EXPECT_GE(t, leaveTube(o, d, c, axis, radius - margin)) << x << ", " << y;
+                    EXPECT_LE(t, wall + dt + kRounding) << x << ", " << y;
+                } else if (leaveTube(o, d, c, axis, radius - margin) > end + kRounding) {
+                    ++throughs;
+                    EXPECT_EQ(t, std::numeric_limits<float>::infinity()) << x << ", " << y;
+                }
+            }
+        EXPECT_GT(walls, 500) << leapModeName(mode);
+        EXPECT_GT(throughs, 100) << leapModeName(mode);
+    }
+}
+
+TEST(RaycasterAnalyticDepth, PointsOnRaysAtTheDepthLieOnTheWallOfARotatedBall) {
+    // A rotated, anisotropic grid away from the origin: pointOnRay() is in world coordinates,
+    // where the ball is, not in the grid's axes the renderer works in.
+    const glm::dmat3 turn(glm::rotate(glm::dmat4(1.0), 0.7, glm::normalize(glm::dvec3(1, 2, 3))));
+    const glm::i64vec3 dims(40, 32, 26);
+    const glm::dvec3 spacing(0.8, 1.0, 1.25), origin(10.0, -20.0, 30.0);
+    const GridPlacement grid{origin, spacing, turn};
+    const glm::dvec3 c = grid.indexToWorld(0.5 * glm::dvec3(dims - glm::i64vec3(1)));
+    const double radius = 12.0;
+    const Volume v = distanceVolume(dims, spacing, origin, turn,
+                                    [&](glm::dvec3 p) { return glm::length(p - c); });
+    ASSERT_FALSE(v.placement().axisAligned());
+    const double margin = depthMargin(spacing, radius), dt = RenderSettings{}.stepMm;
+    Camera cam;
+    cam.eye = c + glm::dvec3(3.0, -2.0, 1.0);
+    cam.lookAt = cam.eye + glm::dvec3(1.0, 0.5, -0.3);
+    cam.up = {0.0, 0.0, 1.0};
+    cam.fovYDeg = 75.0;
+    const CameraFrame frame(cam, 40, 30);
+    for (LeapMode mode : kModes) {
+        const DepthImage depth = depthOf(v, lumenOfRadius(radius), cam, 40, 30, mode);
+        for (int y = 0; y < 30; ++y)
+            for (int x = 0; x < 40; ++x) {
+                const double r = glm::length(frame.pointOnRay(x, y, depth.at(x, y)) - c);
+                EXPECT_GE(r, radius - margin) << leapModeName(mode) << " " << x << ", " << y;
+                EXPECT_LE(r, radius + dt + kRounding)
+                    << leapModeName(mode) << " " << x << ", " << y;
+            }
+    }
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace leapscope {
@@ -458,6 +459,75 @@ TEST(LeapExactnessRotated, SignedPermutationsRenderAsTheAxisAlignedVolume) {
         ++compared;
     }
     EXPECT_GE(compared, 30);
+}
+
+// The index of the first pixel whose depths differ in bits (-1: none). A depth is a float or
+// +infinity, never NaN, so == compares the bits.
+int64_t firstDepthDifference(const DepthImage& a, const DepthImage& b) {
+    for (size_t i = 0; i < a.t.size(); ++i) {
+        if (!(a.t[i] == b.t[i])) return int64_t(i);
+    }
+    return -1;
+}
+
+// The first-hit depth over the random scenes. A leaped ray starts past samples of opacity 0
+// only, so its first visible sample is the plain ray's: depths are bit-identical in every mode,
+// shaded (where visible samples wait for the shading) or not. A pixel has opacity iff its ray
+// has a visible sample, so the depth is finite exactly there. Asking for the depth changes
+// neither the image nor the work.
+TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
+    int hitScenes[2] = {0, 0};  // scenes with a finite depth, orthographic and perspective
+    int leapedScenes = 0;       // scenes whose buffer mode leaped
+    for (int i = 0; i < 160; ++i) {
+        const uint64_t seed = 530000 + i;
+        const Scene s = randomScene(seed, i % 4 == 0);
+        bool hit = false;
+        for (const bool shading : {false, true}) {
+            RenderSettings set = s.settings;
+            set.shading = shading;
+            DepthImage plain;
+            for (LeapMode mode : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
+                set.leap = mode;
+                Image without, with;
+                DepthImage depth;
+                const RenderStats a =
+                    render(s.volume, s.tf, s.camera, s.width, s.height, set, without);
+                const RenderStats b =
+                    render(s.volume, s.tf, s.camera, s.width, s.height, set, with, &depth);
+                const std::string what = "seed " + std::to_string(seed) + ", " +
+                                         leapModeName(mode) + ", shading " +
+                                         std::to_string(shading) + "; " + s.what;
+                ASSERT_TRUE(compareImages(with, without).pass()) << what;
+                ASSERT_EQ(b.samplesInterpolated, a.samplesInterpolated) << what;
+                ASSERT_EQ(b.gradientSamples, a.gradientSamples) << what;
+                ASSERT_EQ(depth.width, s.width);
+                ASSERT_EQ(depth.height, s.height);
+                ASSERT_EQ(depth.t.size(), with.pixels.size());
+                for (size_t p = 0; p < depth.t.size(); ++p) {
+                    const float t = depth.t[p];
+                    ASSERT_EQ(std::isfinite(t), with.pixels[p].a > 0.0f)
+                        << "pixel " << p << ", " << what;
+                    ASSERT_TRUE(t >= 0.0f) << "pixel " << p << ", " << what;
+                    hit |= std::isfinite(t);
+                }
+                if (mode == LeapMode::None) {
+                    plain = depth;
+                    continue;
+                }
+                const int64_t d = firstDepthDifference(depth, plain);
+                ASSERT_EQ(d, -1) << "depth " << depth.t[d] << " instead of " << plain.t[d]
+                                 << " at pixel (" << d % s.width << ", " << d / s.width << "), "
+                                 << what;
+                leapedScenes += mode == LeapMode::Buffer && !shading && b.samplesLeaped > 0;
+            }
+        }
+        hitScenes[s.camera.projection == Projection::Perspective] += hit;
+    }
+    EXPECT_GE(hitScenes[0], 20) << "too few orthographic scenes saw anything";
+    EXPECT_GE(hitScenes[1], 40) << "too few perspective scenes saw anything";
+    EXPECT_GE(leapedScenes, 40) << "too few scenes leaped at all";
+    std::printf("depth: %d orthographic and %d perspective scenes hit, %d leaped\n", hitScenes[0],
+                hitScenes[1], leapedScenes);
 }
 
 TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {

@@ -33,11 +33,16 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
 //
 // check[l]: lane l is a leap ray whose first sample must be proved to lie in an empty cell
 // before anything is composited (the backtracking of the paper's section 4.4; by the proof it
-// never moves a ray, and RenderStats::backtrackSteps counts it if it does). Instantiated for
-// every voxel type, with and without shading (compositing.cpp).
-template <typename T, bool Shade>
+// never moves a ray, and RenderStats::backtrackSteps counts it if it does).
+//
+// Depth: depth[l] receives the t of lane l's first visible sample (Ray::position()'s, so the
+// same float in every leap mode), +infinity when it has none; without Depth, depth is not
+// touched and the kernel does nothing but composite. Instantiated for every voxel type, with and
+// without shading and depth (compositing.cpp).
+template <typename T, bool Shade, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
-           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes], Counters& k);
+           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],
+           float depth[simd::kLanes], Counters& k);
 
 }  // namespace leapscope::detail
