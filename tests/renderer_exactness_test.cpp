@@ -470,46 +470,49 @@ int64_t firstDepthDifference(const DepthImage& a, const DepthImage& b) {
     return -1;
 }
 
+// Renders `s` as `set` says with and without the first-hit depth into `depth`: asking for it
+// must change neither the image nor the work, and it must be finite exactly where the pixel has
+// opacity (a pixel has opacity iff its ray has a visible sample).
+void renderDepth(const Scene& s, const RenderSettings& set, const std::string& what,
+                 DepthImage& depth, RenderStats& st) {
+    Image without, with;
+    const RenderStats a = render(s.volume, s.tf, s.camera, s.width, s.height, set, without);
+    st = render(s.volume, s.tf, s.camera, s.width, s.height, set, with, &depth);
+    ASSERT_TRUE(compareImages(with, without).pass()) << what;
+    ASSERT_EQ(st.samplesInterpolated, a.samplesInterpolated) << what;
+    ASSERT_EQ(st.gradientSamples, a.gradientSamples) << what;
+    ASSERT_EQ(depth.width, s.width);
+    ASSERT_EQ(depth.height, s.height);
+    ASSERT_EQ(depth.t.size(), with.pixels.size());
+    for (size_t p = 0; p < depth.t.size(); ++p) {
+        ASSERT_EQ(std::isfinite(depth.t[p]), with.pixels[p].a > 0.0f)
+            << "pixel " << p << ", " << what;
+        ASSERT_GE(depth.t[p], 0.0f) << "pixel " << p << ", " << what;
+    }
+}
+
 // The first-hit depth over the random scenes. A leaped ray starts past samples of opacity 0
 // only, so its first visible sample is the plain ray's: depths are bit-identical in every mode,
-// shaded (where visible samples wait for the shading) or not. A pixel has opacity iff its ray
-// has a visible sample, so the depth is finite exactly there. Asking for the depth changes
-// neither the image nor the work.
+// shaded (where visible samples wait for the shading) or not.
 TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
     int hitScenes[2] = {0, 0};  // scenes with a finite depth, orthographic and perspective
     int leapedScenes = 0;       // scenes whose buffer mode leaped
     for (int i = 0; i < 160; ++i) {
         const uint64_t seed = 530000 + i;
         const Scene s = randomScene(seed, i % 4 == 0);
-        bool hit = false;
         for (const bool shading : {false, true}) {
             RenderSettings set = s.settings;
             set.shading = shading;
             DepthImage plain;
             for (LeapMode mode : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
                 set.leap = mode;
-                Image without, with;
-                DepthImage depth;
-                const RenderStats a =
-                    render(s.volume, s.tf, s.camera, s.width, s.height, set, without);
-                const RenderStats b =
-                    render(s.volume, s.tf, s.camera, s.width, s.height, set, with, &depth);
                 const std::string what = "seed " + std::to_string(seed) + ", " +
                                          leapModeName(mode) + ", shading " +
                                          std::to_string(shading) + "; " + s.what;
-                ASSERT_TRUE(compareImages(with, without).pass()) << what;
-                ASSERT_EQ(b.samplesInterpolated, a.samplesInterpolated) << what;
-                ASSERT_EQ(b.gradientSamples, a.gradientSamples) << what;
-                ASSERT_EQ(depth.width, s.width);
-                ASSERT_EQ(depth.height, s.height);
-                ASSERT_EQ(depth.t.size(), with.pixels.size());
-                for (size_t p = 0; p < depth.t.size(); ++p) {
-                    const float t = depth.t[p];
-                    ASSERT_EQ(std::isfinite(t), with.pixels[p].a > 0.0f)
-                        << "pixel " << p << ", " << what;
-                    ASSERT_TRUE(t >= 0.0f) << "pixel " << p << ", " << what;
-                    hit |= std::isfinite(t);
-                }
+                DepthImage depth;
+                RenderStats st;
+                renderDepth(s, set, what, depth, st);
+                if (::testing::Test::HasFatalFailure()) return;
                 if (mode == LeapMode::None) {
                     plain = depth;
                     continue;
@@ -518,10 +521,12 @@ TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
                 ASSERT_EQ(d, -1) << "depth " << depth.t[d] << " instead of " << plain.t[d]
                                  << " at pixel (" << d % s.width << ", " << d / s.width << "), "
                                  << what;
-                leapedScenes += mode == LeapMode::Buffer && !shading && b.samplesLeaped > 0;
+                leapedScenes += mode == LeapMode::Buffer && !shading && st.samplesLeaped > 0;
             }
+            const bool hit = std::any_of(plain.t.begin(), plain.t.end(),
+                                         [](float t) { return std::isfinite(t); });
+            hitScenes[s.camera.projection == Projection::Perspective] += hit && shading;  // once
         }
-        hitScenes[s.camera.projection == Projection::Perspective] += hit;
     }
     EXPECT_GE(hitScenes[0], 20) << "too few orthographic scenes saw anything";
     EXPECT_GE(hitScenes[1], 40) << "too few perspective scenes saw anything";
