@@ -148,8 +148,9 @@ TEST(RaycasterAnalytic, OpacityOneStopsAtTheFirstOpaqueSample) {
 }
 
 // First-hit depth against closed forms: volumes holding the distance (mm) to a centre or to an
-// axis, and a transfer function stepping from opacity 0 to 1 at R, so that the lumen is a ball
-// or a tube of radius R.
+// axis, and a transfer function stepping from opacity 0 to a faint 0.2 at R, so that the lumen
+// is a ball or a tube of radius R (and rays composite on past the wall: only the first visible
+// sample's depth is near it).
 //
 // Where a depth can lie. A sample is visible when its interpolated value exceeds a threshold
 // within one table entry below R (the table spans the step's 1 mm in 4095 entries). A distance
@@ -180,9 +181,9 @@ Volume distanceVolume(glm::i64vec3 dims, glm::dvec3 spacing, glm::dvec3 origin,
     return v;
 }
 
-// Opacity 0 below `radius`, 1 from it on.
+// Opacity 0 below `radius`, 0.2 from it on.
 TransferFunction lumenOfRadius(double radius) {
-    return TransferFunction({{radius, {1, 0.8f, 0.6f, 0}}, {radius, {1, 0.8f, 0.6f, 1}}});
+    return TransferFunction({{radius, {1, 0.8f, 0.6f, 0}}, {radius, {1, 0.8f, 0.6f, 0.2f}}});
 }
 
 // Where the ray o + t d, starting inside the ball of radius r about c, leaves it.
