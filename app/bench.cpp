@@ -5,6 +5,7 @@
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
 
@@ -81,7 +82,10 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress) {
     BenchResult r;
     r.machine = machineDescription();
-    r.threads = tbb::this_task_arena::max_concurrency();
+    // The arena's size, cut to --threads (a tbb::global_control limit the arena does not show).
+    r.threads = int(std::min<size_t>(
+        size_t(tbb::this_task_arena::max_concurrency()),
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
     r.frames = static_cast<int>(cameras.size());
     r.width = scene.width;
     r.height = scene.height;

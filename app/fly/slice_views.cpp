@@ -128,15 +128,16 @@ std::vector<uint8_t> planeLinesOverlay(const Camera& camera, const DepthImage& d
         }
     });
     // Neighbours lie on one stretch of surface when their points are within a few pixel
-    // footprints (a pixel at depth t spans t / f mm, more on a wall seen at a grazing angle);
-    // across a fold's silhouette they are far apart, and no plane is crossed there.
+    // footprints (a pixel at depth t spans t / f mm) plus a tenth of the depth (a wall seen at a
+    // grazing angle spreads neighbouring rays far along it); across a fold's silhouette the
+    // depth jumps by more, and no plane is crossed there.
     const bool persp = frame.projection() == Projection::Perspective;
     const auto crosses = [&](size_t a, size_t b, const PlaneLine& pl) {
         const glm::vec3 &pa = points[a], &pb = points[b];
         if (std::isnan(pa.x) || std::isnan(pb.x)) return false;
-        const double footprint =
-            persp ? depth.t[a] / frame.focalPixels() : frame.pixelMm();
-        if (glm::length(glm::dvec3(pa - pb)) > 4.0 * footprint) return false;
+        const double ta = depth.t[a];
+        const double near = 4.0 * (persp ? ta / frame.focalPixels() : frame.pixelMm()) + 0.1 * ta;
+        if (glm::length(glm::dvec3(pa - pb)) > near) return false;
         return (glm::dot(glm::dvec3(pa) - pl.point, pl.normal) < 0) !=
                (glm::dot(glm::dvec3(pb) - pl.point, pl.normal) < 0);
     };

@@ -55,6 +55,12 @@ click)
         echo "FAIL: the click did not move the slices to a surface point"
         exit 1
     fi
+    # The surface point lies ahead of the camera, at the wall, not at the eye.
+    away=$(printf '%s' "$out" | sed -n 's/.*surface point .* mm, \([0-9.]*\) mm from the camera.*/\1/p')
+    if ! awk -v d="${away:-0}" 'BEGIN { exit !(d > 1.0) }'; then
+        echo "FAIL: the surface point is ${away:-?} mm from the camera, not on a wall ahead"
+        exit 1
+    fi
     if printf '%s' "$out" | grep -q "slice focus .*(the camera)"; then
         echo "FAIL: the slices still follow the camera after the click"
         exit 1
