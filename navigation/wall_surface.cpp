@@ -1,0 +1,132 @@
+#include "navigation/wall_surface.h"
+
+#include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace leapscope {
+
+namespace {
+
+// Face f steps along axis f / 2, in the direction -1 (even f) or +1 (odd f).
+glm::i64vec3 faceStep(int f) {
+    glm::i64vec3 d(0);
+    d[f / 2] = f % 2 ? 1 : -1;
+    return d;
+}
+
+}  // namespace
+
+WallSurface::WallSurface(const DistanceField& field) : dims_(field.dims), grid_(field.grid) {
+    const int64_t B = kBrick;
+    bricks_ = (dims_ + (B - 1)) / B;
+    for (int f = 0; f < 6; ++f) {
+        normals_[size_t(f)] = grid_.toWorldAxes(glm::dvec3(faceStep(f)));
+    }
+    const glm::dvec3 s = grid_.spacing;
+    areas_ = {s.y * s.z, s.x * s.z, s.x * s.y};
+    brickRadiusMm_ = 0.5 * glm::length(s * double(B + 1));
+    const auto lumen = [&](int64_t i, int64_t j, int64_t k) {
+        return i >= 0 && j >= 0 && k >= 0 && i < dims_.x && j < dims_.y && k < dims_.z &&
+               field.at(i, j, k) > 0.0f;
+    };
+    // The cosine between face f and the wall's normal (the distance falls toward the wall),
+    // in 16 bits; a face whose voxel has no gradient counts in full.
+    const auto weight = [&](int64_t i, int64_t j, int64_t k, int f) {
+        const glm::dvec3 g = field.gradient(grid_.indexToWorld(glm::dvec3(i, j, k)));
+        const double len = glm::length(g);
+        const double c = len > 1e-12 ? std::abs(glm::dot(-g / len, normals_[size_t(f)])) : 1.0;
+        return std::max<uint64_t>(1, uint64_t(std::lround(c * double(kWeightMax))));
+    };
+    // One slab of bricks (fixed brick z) per task, each brick's elements in index order; the
+    // slabs are joined in order afterwards, so the order does not depend on the threads.
+    std::vector<std::vector<uint64_t>> slab(size_t(bricks_.z));
+    std::vector<std::vector<size_t>> slabCounts(size_t(bricks_.z));
+    tbb::parallel_for(int64_t(0), bricks_.z, [&](int64_t bz) {
+        std::vector<uint64_t>& out = slab[size_t(bz)];
+        std::vector<size_t>& counts = slabCounts[size_t(bz)];
+        for (int64_t by = 0; by < bricks_.y; ++by) {
+            for (int64_t bx = 0; bx < bricks_.x; ++bx) {
+                const size_t before = out.size();
+                for (int64_t k = bz * B; k < std::min(dims_.z, (bz + 1) * B); ++k)
+                    for (int64_t j = by * B; j < std::min(dims_.y, (by + 1) * B); ++j)
+                        for (int64_t i = bx * B; i < std::min(dims_.x, (bx + 1) * B); ++i) {
+                            if (!lumen(i, j, k)) continue;
+                            for (int f = 0; f < 6; ++f) {
+                                const glm::i64vec3 n = glm::i64vec3(i, j, k) + faceStep(f);
+                                if (lumen(n.x, n.y, n.z)) continue;
+                                const uint64_t key = uint64_t(field.index(i, j, k)) << 3 | uint64_t(f);
+                                out.push_back(key << kWeightBits | weight(i, j, k, f));
+                            }
+                        }
+                counts.push_back(out.size() - before);
+            }
+        }
+    });
+    brickStart_.reserve(size_t(brickCount()) + 1);
+    brickStart_.push_back(0);
+    for (int64_t bz = 0; bz < bricks_.z; ++bz) {
+        elements_.insert(elements_.end(), slab[size_t(bz)].begin(), slab[size_t(bz)].end());
+        for (size_t c : slabCounts[size_t(bz)]) brickStart_.push_back(brickStart_.back() + c);
+        std::vector<uint64_t>().swap(slab[size_t(bz)]);
+    }
+    for (size_t i = 0; i < elements_.size(); ++i) totalAreaMm2_ += areaMm2(i);
+}
+
+glm::i64vec3 WallSurface::voxel(size_t i) const {
+    const int64_t v = int64_t(elements_[i] >> (kWeightBits + 3));
+    return {v % dims_.x, (v / dims_.x) % dims_.y, v / (dims_.x * dims_.y)};
+}
+
+glm::dvec3 WallSurface::centerMm(size_t i) const {
+    return grid_.indexToWorld(glm::dvec3(voxel(i)) + 0.5 * glm::dvec3(faceStep(face(i))));
+}
+
+glm::dvec3 WallSurface::brickCenterMm(int64_t b) const {
+    const glm::i64vec3 bi(b % bricks_.x, (b / bricks_.x) % bricks_.y, b / (bricks_.x * bricks_.y));
+    return grid_.indexToWorld(glm::dvec3(bi * int64_t(kBrick)) + 0.5 * (kBrick - 1));
+}
+
+int64_t WallSurface::brickOf(const glm::i64vec3& v) const {
+    const glm::i64vec3 b = v / int64_t(kBrick);
+    return b.x + bricks_.x * (b.y + bricks_.y * b.z);
+}
+
+int64_t WallSurface::find(const glm::i64vec3& v, int face) const {
+    if (glm::any(glm::lessThan(v, glm::i64vec3(0))) || glm::any(glm::greaterThanEqual(v, dims_))) {
+        return -1;
+    }
+    const int64_t b = brickOf(v);
+    const uint64_t key = uint64_t(v.x + dims_.x * (v.y + dims_.y * v.z)) << 3 | uint64_t(face);
+    const auto first = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b)]);
+    const auto last = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b) + 1]);
+    const auto it = std::lower_bound(first, last, key << kWeightBits);
+    return it != last && *it >> kWeightBits == key ? int64_t(it - elements_.begin()) : -1;
+}
+
+int64_t WallSurface::nearestElement(const glm::dvec3& p) const {
+    const glm::dvec3 u = grid_.worldToIndex(p);
+    const glm::i64vec3 c(std::llround(u.x), std::llround(u.y), std::llround(u.z));
+    int64_t best = -1;
+    double bestD = std::numeric_limits<double>::infinity();
+    for (int64_t dz = -1; dz <= 1; ++dz)
+        for (int64_t dy = -1; dy <= 1; ++dy)
+            for (int64_t dx = -1; dx <= 1; ++dx) {
+                const glm::i64vec3 v = c + glm::i64vec3(dx, dy, dz);
+                for (int f = 0; f < 6; ++f) {
+                    // The face's centre in index units, measured in mm per axis.
+                    const glm::dvec3 fc = glm::dvec3(v) + 0.5 * glm::dvec3(faceStep(f));
+                    const double d = glm::length((fc - u) * grid_.spacing);
+                    if (d >= bestD) continue;
+                    const int64_t e = find(v, f);
+                    if (e >= 0) best = e, bestD = d;
+                }
+            }
+    return best;
+}
+
+}  // namespace leapscope

@@ -1,0 +1,79 @@
+// The colon wall as surface elements: the faces between the lumen's voxels and the rest, on the
+// lumen's work grid (navigation/lumen.h). What a reader has seen of the wall is counted on
+// these (navigation/coverage.h).
+//
+// An element is one face of a lumen voxel whose neighbour across it is not lumen: it lies half a
+// work voxel from the lumen voxel's centre and faces into the wall. Its area is the face's area
+// (the product of the two other spacings) times the cosine between the face's normal and the
+// wall's (the distance field's gradient at the voxel): the faces of a staircase then add up to
+// the area of the smooth wall they step along (a plain face count overstates a sphere by half).
+// Elements are 8 bytes each (the voxel's index, the face and the cosine in 16 bits) and grouped
+// by bricks of 8 x 8 x 8 voxels, so a frame visits only the bricks near the camera. The surface is found in one pass over the work grid, multithreaded by brick slabs;
+// its order does not depend on the thread count.
+#pragma once
+
+#include "navigation/distance_field.h"
+
+#include <glm/ext/vector_int3_sized.hpp>
+#include <glm/vec3.hpp>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace leapscope {
+
+class WallSurface {
+  public:
+    static constexpr int kBrick = 8;  // voxels per brick side
+
+    // The faces of the lumen `field` (distance > 0: lumen; a DistanceField of segmentLumen).
+    explicit WallSurface(const DistanceField& field);
+
+    size_t size() const { return elements_.size(); }
+    double totalAreaMm2() const { return totalAreaMm2_; }
+
+    // Element i: its lumen voxel (work-grid index), its face (0..5: -x, +x, -y, +y, -z, +z in
+    // grid axes), its centre and its unit normal into the wall (world mm), its area.
+    glm::i64vec3 voxel(size_t i) const;
+    int face(size_t i) const { return int(elements_[i] >> kWeightBits & 7u); }
+    glm::dvec3 centerMm(size_t i) const;
+    glm::dvec3 normal(size_t i) const { return normals_[size_t(face(i))]; }
+    double areaMm2(size_t i) const {
+        return areas_[size_t(face(i)) / 2] * double(elements_[i] & kWeightMax) / kWeightMax;
+    }
+
+    // Bricks: the elements of brick b are [brickBegin(b), brickBegin(b + 1)).
+    glm::i64vec3 bricks() const { return bricks_; }
+    int64_t brickCount() const { return bricks_.x * bricks_.y * bricks_.z; }
+    size_t brickBegin(int64_t b) const { return brickStart_[size_t(b)]; }
+    // A brick's world bounding sphere (centre and radius, mm), the faces included.
+    glm::dvec3 brickCenterMm(int64_t b) const;
+    double brickRadiusMm() const { return brickRadiusMm_; }
+
+    // The element of face `face` of lumen voxel `voxel`, or -1 when that face is not wall.
+    int64_t find(const glm::i64vec3& voxel, int face) const;
+    // The element nearest to world point p among the faces of the lumen voxels around it (the
+    // 3 x 3 x 3 voxels about p's nearest voxel), or -1 when there is none: the element a
+    // first-hit position lies on.
+    int64_t nearestElement(const glm::dvec3& pMm) const;
+
+    const GridPlacement& grid() const { return grid_; }
+    glm::i64vec3 dims() const { return dims_; }
+
+  private:
+    static constexpr int kWeightBits = 16;
+    static constexpr uint64_t kWeightMax = (uint64_t(1) << kWeightBits) - 1;
+    int64_t brickOf(const glm::i64vec3& v) const;
+
+    glm::i64vec3 dims_{0}, bricks_{0};
+    GridPlacement grid_;
+    // (voxel index << 3 | face) << 16 | cosine * 65535, by brick, then by index and face.
+    std::vector<uint64_t> elements_;
+    std::vector<size_t> brickStart_;  // brickCount() + 1 offsets
+    std::array<glm::dvec3, 6> normals_{};
+    std::array<double, 3> areas_{};  // a face across axis a has area areas_[a]
+    double totalAreaMm2_ = 0.0, brickRadiusMm_ = 0.0;
+};
+
+}  // namespace leapscope
