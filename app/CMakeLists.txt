@@ -5,6 +5,7 @@ add_library(leapscope_app_core STATIC
   command_line.cpp
   command_options.cpp
   commands.cpp
+  coverage_command.cpp
   plot.cpp
   scene.cpp
   tradeoff.cpp

@@ -1,7 +1,9 @@
 #include "app/bench.h"
 
 #include "app/plot.h"
+#include "navigation/coverage.h"
 #include "navigation/default_path.h"
+#include "navigation/lumen.h"
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
@@ -10,10 +12,12 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <ostream>
 #include <sstream>
@@ -78,6 +82,29 @@ std::vector<Camera> benchCameras(const RecordedPath& path, int frames) {
     return cams;
 }
 
+namespace {
+
+void benchCoverage(const Scene& scene, const std::vector<Camera>& cameras, BenchResult& r,
+                   std::ostream& progress) {
+    progress << "bench: segmenting the lumen for coverage..." << std::flush;
+    const Lumen lumen = segmentLumen(scene.volume);
+    CoverageMap map(std::make_shared<const WallSurface>(lumen.distance));
+    r.wallElements = map.surface().size();
+    progress << " " << r.wallElements << " wall elements\n";
+    Image img;
+    DepthImage depth;
+    for (const Camera& c : cameras) {
+        render(scene.volume, scene.tf, c, scene.width, scene.height, scene.settings, img, &depth);
+        const auto t0 = std::chrono::steady_clock::now();
+        map.markFrame(c, depth, 0);
+        r.coverageMs.push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count());
+    }
+}
+
+}  // namespace
+
 BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress) {
     BenchResult r;
@@ -128,6 +155,7 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
         progress << "\rbench: frame " << (f + 1) << " of " << cameras.size() << std::flush;
     }
     progress << "\n";
+    if (options.coverage) benchCoverage(scene, cameras, r, progress);
     return r;
 }
 
@@ -159,6 +187,14 @@ void printBench(const BenchResult& r, std::ostream& out) {
                       "filling take %.0f%% of its frame; %lld leap rays depth-limited\n",
                       100.0 * r.oracleSavingShare(), 100.0 * leap / b->mean(),
                       (long long)b->raysLimited);
+        out << line;
+    }
+    if (!r.coverageMs.empty()) {
+        std::vector<double> ms = r.coverageMs;
+        std::snprintf(line, sizeof line,
+                      "coverage: marking a view's %zu wall elements takes %.2f ms (median; max "
+                      "%.2f ms)\n",
+                      r.wallElements, percentile(ms, 0.5), *std::max_element(ms.begin(), ms.end()));
         out << line;
     }
     bool exact = true;
@@ -195,6 +231,9 @@ std::string benchJson(const BenchResult& r) {
             e["leap_ms"] = m.leapMs;
         }
         j["modes"][leapModeName(m.mode)] = e;
+    }
+    if (!r.coverageMs.empty()) {
+        j["coverage"] = {{"wall_elements", r.wallElements}, {"marking_ms", r.coverageMs}};
     }
     return j.dump(2) + "\n";
 }

@@ -20,6 +20,10 @@ struct BenchOptions {
     int frames = 24;
     int repeat = 3;  // renders of each view per mode; the median time is kept
     std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer, LeapMode::Oracle};
+    // Also time the coverage accounting of each view (navigation/coverage.h): the lumen and its
+    // wall are set up once, untimed; each view is rendered once more with its first-hit depth,
+    // and marking it is the timed phase.
+    bool coverage = false;
 };
 
 struct BenchModeResult {
@@ -40,6 +44,8 @@ struct BenchResult {
     int frames = 0, width = 0, height = 0, repeat = 1;
     std::string path;  // what the frames follow
     std::vector<BenchModeResult> modes;
+    std::vector<double> coverageMs;  // BenchOptions::coverage: marking each view
+    size_t wallElements = 0;
     const BenchModeResult* find(LeapMode m) const;
     // (t_none - t_buffer) / (t_none - t_oracle) from the mean frame times; NaN if unavailable.
     double oracleSavingShare() const;

@@ -4,6 +4,7 @@
 
 #include "app/bench.h"
 #include "app/command_options.h"
+#include "app/coverage_command.h"
 #include "app/scene.h"
 #include "app/slice_command.h"
 #include "app/tradeoff.h"
@@ -241,6 +242,7 @@ struct MakeColonCommand : Command {
 struct BenchCommand : Command {
     SceneOptions scene;
     int frames = 24, repeat = 3;
+    bool coverage = false;
     std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile;
 
     CLI::App* add(CLI::App& root) override {
@@ -260,6 +262,9 @@ struct BenchCommand : Command {
                         "Write a chart of every view's time per mode here (.png, .jpg, ...)");
         app->add_option("--path", pathFile, "Recorded path to play (default: the built-in colon's)")
             ->check(CLI::ExistingFile);
+        app->add_flag("--coverage", coverage,
+                      "Also time the coverage accounting of each view (marking what it shows of "
+                      "the wall)");
         return app;
     }
     int threads() const override { return scene.threads; }
@@ -283,6 +288,7 @@ struct BenchCommand : Command {
         BenchOptions opt;
         opt.frames = frames;
         opt.repeat = repeat;
+        opt.coverage = coverage;
         opt.modes.clear();
         std::istringstream list(modes);
         for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));
@@ -435,18 +441,22 @@ struct TradeoffCommand : Command {
 
 struct MakePathCommand : Command {
     std::string outPath;
+    bool reverse = false;
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand(
             "make-path", "Write the default autopilot path through the built-in colon");
         app->add_option("--out", outPath, "Recorded path (JSON) to write")->required();
+        app->add_flag("--reverse", reverse,
+                      "The retrograde flight instead: the same path flown back, looking ahead");
         return app;
     }
 
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(outPath, false);
         const Scene s = SceneOptions{}.load(err);
-        const RecordedPath path = defaultColonFlightPath(s.truthCenterline());
+        const RecordedPath forward = defaultColonFlightPath(s.truthCenterline());
+        const RecordedPath path = reverse ? reversedPath(forward) : forward;
         writeRecordedPath(path, outPath);
         out << "wrote " << outPath << ": " << path.poses.size() << " poses, "
             << path.durationSeconds() << " s through the built-in colon\n";
@@ -574,6 +584,7 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(std::make_unique<InfoCommand>());
     commandLine.add(std::make_unique<SeriesCommand>());
     commandLine.add(makeSliceCommand());
+    commandLine.add(makeCoverageCommand());
 }
 
 }  // namespace leapscope

@@ -101,6 +101,20 @@ PathPose poseFromCamera(double t, const Camera& camera) {
     return p;
 }
 
+RecordedPath reversedPath(const RecordedPath& path) {
+    RecordedPath r;
+    if (path.poses.empty()) return r;
+    const double t0 = path.poses.front().t, t1 = path.poses.back().t;
+    const glm::dquat halfTurn = glm::angleAxis(M_PI, glm::dvec3(0.0, 1.0, 0.0));  // camera's up
+    for (auto it = path.poses.rbegin(); it != path.poses.rend(); ++it) {
+        PathPose p = *it;
+        p.t = t0 + (t1 - it->t);
+        p.orientation = glm::normalize(it->orientation * halfTurn);
+        r.poses.push_back(p);
+    }
+    return r;
+}
+
 Camera cameraFromPose(const PathPose& pose) {
     Camera c;
     c.projection = Projection::Perspective;

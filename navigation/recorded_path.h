@@ -59,6 +59,11 @@ void appendPose(RecordedPath& path, const PathPose& pose);
 PathPose samplePath(const RecordedPath& path, double t,
                     PathInterpolation interpolation = PathInterpolation::CatmullRom);
 
+// The retrograde flight of `path`: the same positions in the opposite order and time (starting
+// at the first pose's time), each view turned half round about the camera's up, so the camera
+// looks ahead the other way. Reversing twice gives the path back (orientations up to sign).
+RecordedPath reversedPath(const RecordedPath& path);
+
 // Writing validates like reading, so a written file always reads back; it is atomic
 // (temporary file, then rename). Reading (renderer/util/json_reader.h) checks every value: the
 // format string, a known version, keys (no unknown key, none given twice), finite numbers,

@@ -181,6 +181,35 @@ TEST_F(NavigationRecordedPath, CameraAndPoseConvertBothWays) {
     EXPECT_THROW(poseFromCamera(0.0, c), std::invalid_argument);
 }
 
+TEST_F(NavigationRecordedPath, ReversedFliesTheSamePositionsBackLookingTheOtherWay) {
+    RecordedPath path;
+    for (int i = 0; i < 5; ++i) {
+        Camera c;
+        c.eye = {double(i) * 3.0, 1.0 + 0.2 * i * i, 2.0};
+        c.lookAt = c.eye + glm::dvec3(1.0, 0.1 * i, 0.0);
+        c.up = {0.0, 0.0, 1.0};
+        appendPose(path, poseFromCamera(2.0 + 0.5 * i, c));
+    }
+    const RecordedPath back = reversedPath(path);
+    ASSERT_EQ(back.poses.size(), path.poses.size());
+    EXPECT_EQ(back.poses.front().t, 2.0);
+    EXPECT_EQ(back.durationSeconds(), path.durationSeconds());
+    for (size_t i = 0; i < path.poses.size(); ++i) {
+        const PathPose& a = path.poses[i];
+        const PathPose& b = back.poses[path.poses.size() - 1 - i];
+        EXPECT_EQ(b.position, a.position);
+        EXPECT_NEAR(glm::length(forwardOf(b.orientation) + forwardOf(a.orientation)), 0.0, 1e-12);
+        EXPECT_NEAR(glm::length(upOf(b.orientation) - upOf(a.orientation)), 0.0, 1e-12);
+    }
+    const RecordedPath twice = reversedPath(back);
+    for (size_t i = 0; i < path.poses.size(); ++i) {
+        EXPECT_EQ(twice.poses[i].t, path.poses[i].t);
+        EXPECT_NEAR(std::abs(glm::dot(twice.poses[i].orientation, path.poses[i].orientation)), 1.0,
+                    1e-12);
+    }
+    EXPECT_TRUE(reversedPath(RecordedPath{}).poses.empty());
+}
+
 TEST_F(NavigationRecordedPath, RejectsEveryProblemWithItsPlace) {
     const std::string ok = pose("0");
     expectRejected("{\"format\": ", "not valid JSON");
