@@ -34,8 +34,9 @@ if(LEAPSCOPE_HAVE_FLY)
            COMMAND sh ${fly_test_script} click $<TARGET_FILE:leapscope>
                    $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-slices-shot)
   add_test(NAME fly_without_display COMMAND sh ${fly_test_script} nodisplay $<TARGET_FILE:leapscope>)
+  # The first of them generates the colon into the build's cache: minutes in a sanitizer build.
   set_tests_properties(fly_screenshot_headless fly_verify_headless fly_slices_click_headless PROPERTIES
-                       TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
+                       TIMEOUT 400 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()
 

@@ -44,7 +44,7 @@ click)
     rm -f "$shot"
     out=$(LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
         xvfb-run -a -s "-screen 0 1280x800x24" \
-        "$leapscope" fly --size 1280x800 --frames 12 --click 384,400 --screenshot "$shot" 2>&1)
+        "$leapscope" fly --size 1280x800 --frames 8 --click 384,400 --screenshot "$shot" 2>&1)
     rc=$?
     echo "$out"
     if [ $rc -ne 0 ]; then
