@@ -16,8 +16,9 @@ target_link_libraries(leapscope_app_core
   PRIVATE nlohmann_json::nlohmann_json PkgConfig::OIIO)
 
 # The fly-through's parts that need no window (the `fly` command, keys, numbered files, the
-# render worker, navigation set-up, the slice views' mappings): unit-tested in leapscope_tests.
+# render worker, navigation set-up, the slice views' mappings, coverage): unit-tested in leapscope_tests.
 add_library(leapscope_fly_core STATIC
+  fly/coverage_view.cpp
   fly/fly_command.cpp
   fly/keys.cpp
   fly/navigation_setup.cpp
@@ -67,7 +68,8 @@ if(GLFW_FOUND AND IMGUI_FOUND AND OpenGL_OpenGL_FOUND AND LEAPSCOPE_IMGUI_BACKEN
   target_link_libraries(leapscope_imgui_backends PUBLIC PkgConfig::IMGUI PkgConfig::GLFW OpenGL::OpenGL
                         ${CMAKE_DL_LIBS})
 
-  add_library(leapscope_fly STATIC fly/fly_app.cpp fly/overlay.cpp fly/slice_panel.cpp)
+  add_library(leapscope_fly STATIC fly/coverage_panel.cpp fly/fly_app.cpp fly/overlay.cpp
+            fly/slice_panel.cpp)
   target_link_libraries(leapscope_fly PUBLIC leapscope_fly_core leapscope_imgui_backends
                         PRIVATE PkgConfig::OIIO)
   target_link_libraries(leapscope PRIVATE leapscope_fly)

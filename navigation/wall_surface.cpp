@@ -4,6 +4,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -96,36 +97,56 @@ int64_t WallSurface::brickOf(const glm::i64vec3& v) const {
     return b.x + bricks_.x * (b.y + bricks_.y * b.z);
 }
 
-int64_t WallSurface::find(const glm::i64vec3& v, int face) const {
+std::pair<size_t, size_t> WallSurface::facesOf(const glm::i64vec3& v) const {
     if (glm::any(glm::lessThan(v, glm::i64vec3(0))) || glm::any(glm::greaterThanEqual(v, dims_))) {
-        return -1;
+        return {0, 0};
     }
     const int64_t b = brickOf(v);
-    const uint64_t key = uint64_t(v.x + dims_.x * (v.y + dims_.y * v.z)) << 3 | uint64_t(face);
+    const uint64_t index = uint64_t(v.x + dims_.x * (v.y + dims_.y * v.z));
     const auto first = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b)]);
     const auto last = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b) + 1]);
-    const auto it = std::lower_bound(first, last, key << kWeightBits);
-    return it != last && *it >> kWeightBits == key ? int64_t(it - elements_.begin()) : -1;
+    const auto lo = std::lower_bound(first, last, index << (3 + kWeightBits));
+    auto hi = lo;
+    while (hi != last && *hi >> (3 + kWeightBits) == index) ++hi;  // at most 6 faces
+    return {size_t(lo - elements_.begin()), size_t(hi - elements_.begin())};
+}
+
+int64_t WallSurface::find(const glm::i64vec3& v, int f) const {
+    const auto [first, last] = facesOf(v);
+    for (size_t e = first; e < last; ++e) {
+        if (face(e) == f) return int64_t(e);
+    }
+    return -1;
 }
 
 int64_t WallSurface::nearestElement(const glm::dvec3& p) const {
+    // The 27 voxels about p's nearest voxel, nearest first.
+    static const std::array<glm::i64vec3, 27> order = [] {
+        std::array<glm::i64vec3, 27> o;
+        for (int i = 0; i < 27; ++i) o[size_t(i)] = glm::i64vec3(i % 3 - 1, i / 3 % 3 - 1, i / 9 - 1);
+        std::stable_sort(o.begin(), o.end(), [](const glm::i64vec3& a, const glm::i64vec3& b) {
+            return glm::dot(glm::dvec3(a), glm::dvec3(a)) < glm::dot(glm::dvec3(b), glm::dvec3(b));
+        });
+        return o;
+    }();
     const glm::dvec3 u = grid_.worldToIndex(p);
     const glm::i64vec3 c(std::llround(u.x), std::llround(u.y), std::llround(u.z));
+    const glm::dvec3 s2 = grid_.spacing * grid_.spacing;
     int64_t best = -1;
-    double bestD = std::numeric_limits<double>::infinity();
-    for (int64_t dz = -1; dz <= 1; ++dz)
-        for (int64_t dy = -1; dy <= 1; ++dy)
-            for (int64_t dx = -1; dx <= 1; ++dx) {
-                const glm::i64vec3 v = c + glm::i64vec3(dx, dy, dz);
-                for (int f = 0; f < 6; ++f) {
-                    // The face's centre in index units, measured in mm per axis.
-                    const glm::dvec3 fc = glm::dvec3(v) + 0.5 * glm::dvec3(faceStep(f));
-                    const double d = glm::length((fc - u) * grid_.spacing);
-                    if (d >= bestD) continue;
-                    const int64_t e = find(v, f);
-                    if (e >= 0) best = e, bestD = d;
-                }
-            }
+    double bestD2 = std::numeric_limits<double>::infinity();
+    for (const glm::i64vec3& o : order) {
+        const glm::i64vec3 v = c + o;
+        // A voxel's faces lie on its box: one no nearer than the best face so far is skipped
+        // without a search, so usually only a voxel or two are searched.
+        const glm::dvec3 gap = glm::max(glm::abs(glm::dvec3(v) - u) - 0.5, 0.0);
+        if (glm::dot(gap * gap, s2) >= bestD2) continue;
+        const auto [first, last] = facesOf(v);
+        for (size_t e = first; e < last; ++e) {
+            const glm::dvec3 d = glm::dvec3(v) + 0.5 * glm::dvec3(faceStep(face(e))) - u;
+            const double d2 = glm::dot(d * d, s2);
+            if (d2 < bestD2) best = int64_t(e), bestD2 = d2;
+        }
+    }
     return best;
 }
 

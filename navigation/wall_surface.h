@@ -19,6 +19,7 @@
 
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace leapscope {
@@ -54,8 +55,9 @@ class WallSurface {
     // The element of face `face` of lumen voxel `voxel`, or -1 when that face is not wall.
     int64_t find(const glm::i64vec3& voxel, int face) const;
     // The element nearest to world point p among the faces of the lumen voxels around it (the
-    // 3 x 3 x 3 voxels about p's nearest voxel), or -1 when there is none: the element a
-    // first-hit position lies on.
+    // 3 x 3 x 3 voxels about p's nearest voxel; a tie goes to either), or -1 when there is
+    // none: the element a first-hit position lies on. The voxels are visited nearest first, and
+    // one whose box is no nearer than the best face so far is skipped without a search.
     int64_t nearestElement(const glm::dvec3& pMm) const;
 
     const GridPlacement& grid() const { return grid_; }
@@ -65,6 +67,8 @@ class WallSurface {
     static constexpr int kWeightBits = 16;
     static constexpr uint64_t kWeightMax = (uint64_t(1) << kWeightBits) - 1;
     int64_t brickOf(const glm::i64vec3& v) const;
+    // The elements of voxel v, [first, last): empty when it has none or lies off the grid.
+    std::pair<size_t, size_t> facesOf(const glm::i64vec3& v) const;
 
     glm::i64vec3 dims_{0}, bricks_{0};
     GridPlacement grid_;

@@ -33,8 +33,11 @@ if(LEAPSCOPE_HAVE_FLY)
   add_test(NAME fly_slices_click_headless
            COMMAND sh ${fly_test_script} click $<TARGET_FILE:leapscope>
                    $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-slices-shot)
+  add_test(NAME fly_coverage_headless
+           COMMAND sh ${fly_test_script} coverage $<TARGET_FILE:leapscope> ${fly_test_dir})
   add_test(NAME fly_without_display COMMAND sh ${fly_test_script} nodisplay $<TARGET_FILE:leapscope>)
-  set_tests_properties(fly_screenshot_headless fly_verify_headless fly_slices_click_headless PROPERTIES
+  set_tests_properties(fly_screenshot_headless fly_verify_headless fly_slices_click_headless
+                       fly_coverage_headless PROPERTIES
                        TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()

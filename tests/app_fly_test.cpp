@@ -29,7 +29,8 @@ TEST(FlyKeys, EveryActionHasAKeyAndEveryKeyIsInTheHelp) {
                         FlyAction::SpeedDown, FlyAction::CycleLeapMode,
                         FlyAction::ToggleVerification, FlyAction::ToggleRecording,
                         FlyAction::PlayPath, FlyAction::Screenshot, FlyAction::ToggleHelp,
-                        FlyAction::ToggleSlices, FlyAction::FocusOnCamera, FlyAction::Quit}) {
+                        FlyAction::ToggleSlices, FlyAction::FocusOnCamera,
+                        FlyAction::NextMissedRegion, FlyAction::ToggleTint, FlyAction::Quit}) {
         EXPECT_TRUE(reached.count(a)) << "action " << int(a) << " has no key";
     }
     std::string help;
@@ -37,12 +38,15 @@ TEST(FlyKeys, EveryActionHasAKeyAndEveryKeyIsInTheHelp) {
     for (const char* k :
          {"W", "S",  "A",   "D",   "Q", "E",     "Arrows",       "mouse",     "Space",
           "R", "+",  "-",   "L",   "V", "F5",    "F6",           "F12",       "P",
-          "H", "F1", "Esc", "Tab", "C", "Wheel", "Double-click", "Right drag"}) {
+          "H", "F1", "Esc", "Tab", "C", "N",     "T",            "Wheel",     "Double-click",
+          "Right drag"}) {
         EXPECT_NE(help.find(k), std::string::npos) << "help does not list " << k;
     }
     EXPECT_EQ(actionForKey(Key::F12), FlyAction::Screenshot);
     EXPECT_EQ(actionForKey(Key::P), FlyAction::Screenshot);
     EXPECT_EQ(actionForKey(Key::W), FlyAction::None) << "movement keys act while held";
+    EXPECT_EQ(actionForKey(Key::N), FlyAction::NextMissedRegion);
+    EXPECT_EQ(actionForKey(Key::T), FlyAction::ToggleTint);
 }
 
 TEST(FlyKeys, HeldKeysMapToTheFlightAxes) {

@@ -5,6 +5,7 @@
 #include "app/fly/fly_app.h"
 
 #include "app/command_line.h"
+#include "app/fly/coverage_panel.h"
 #include "app/fly/gl_texture.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
@@ -13,6 +14,7 @@
 #include "app/fly/render_worker.h"
 #include "app/fly/slice_panel.h"
 #include "app/fly/slice_views.h"
+#include "navigation/camera_path.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/image.h"
@@ -122,6 +124,12 @@ bool keyFromGlfw(int k, Key& out) {
             return true;
         case GLFW_KEY_C:
             out = Key::C;
+            return true;
+        case GLFW_KEY_N:
+            out = Key::N;
+            return true;
+        case GLFW_KEY_T:
+            out = Key::T;
             return true;
         case GLFW_KEY_ESCAPE:
             out = Key::Escape;
@@ -292,6 +300,9 @@ struct FlyState {
     bool havePlayPath = false, playing = false;
     double playSeconds = 0.0;
     bool screenshotWanted = false;
+    // Since N took the camera to a missed region, until the autopilot is on again: frames count
+    // for the review pass.
+    bool reviewing = false;
     std::string message;
     bool messageIsError = false;
 };
@@ -303,7 +314,7 @@ void say(FlyState& s, std::ostream& log, const std::string& m, bool error = fals
 }
 
 void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Camera& camera,
-                  SlicePanel& slices, std::ostream& log) {
+                  SlicePanel& slices, CoveragePanel& coverage, std::ostream& log) {
     if (a == FlyAction::ToggleAutopilot && !nav.autopilotAvailable) {
         s.pilot.autopilot = false;
         say(s, log, "no centreline: the autopilot is not available", true);
@@ -331,6 +342,17 @@ void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Came
             break;
         case FlyAction::FocusOnCamera:
             slices.followCamera();
+            break;
+        case FlyAction::NextMissedRegion:
+            if (!coverage.available() || nav.centerline.empty()) {
+                say(s, log, "no missed regions to visit: that needs the lumen and its centreline",
+                    true);
+            } else {
+                coverage.wantNextRegion();
+            }
+            break;
+        case FlyAction::ToggleTint:
+            coverage.settings().tint = !coverage.settings().tint;
             break;
         case FlyAction::ToggleRecording:
             if (!s.recording) {
@@ -431,7 +453,8 @@ class FlyLoop {
           out_(out),
           err_(err),
           worker_(scene.volume),
-          slices_(scene.volume) {
+          slices_(scene.volume),
+          coverage_(nav.wall) {
         glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
         slices_.settings().show = opt.slices;
     }
@@ -448,6 +471,8 @@ class FlyLoop {
             glfwGetWindowSize(window_.glfw(), &ww, &wh);
             const FlyLayout layout =
                 flyLayout(ww, wh, slices_.settings().show, slices_.settings().share);
+            coverage_.update(elapsed_);
+            visitNextRegionWhenReady();  // before the input, so the autopilot is off at once
             const FlightInput input = readInput(before, dt, layout);
             Camera camera = moveCamera(input, dt);
 
@@ -512,7 +537,9 @@ class FlyLoop {
         const bool dragging = !io.WantCaptureMouse && down && dragIn3d_;
         HeldKeys held;
         if (!io.WantCaptureKeyboard) {
-            for (Key k : keys) handleAction(s_, actionForKey(k), nav_, before, slices_, err_);
+            for (Key k : keys) {
+                handleAction(s_, actionForKey(k), nav_, before, slices_, coverage_, err_);
+            }
             held = window_.heldKeys();
         }
         return flightInputFromKeys(held, dragging ? dragX : 0.0, dragging ? dragY : 0.0, dt,
@@ -547,20 +574,52 @@ class FlyLoop {
         return camera;
     }
 
+    // N, once the missed regions are found from what has been seen so far: the camera goes to
+    // the next one's viewpoint on the centreline, looking at it, for the reader to inspect.
+    void visitNextRegionWhenReady() {
+        if (!coverage_.nextRegionReady()) return;
+        FlyCoverage& c = *coverage_.coverage();
+        const RegionStop stop = nextRegionStop(c.tour(), nav_.centerline, *nav_.lumen,
+                                               c.map().settings().viewDistanceMm, s_.view.fovDeg);
+        const size_t count = c.tour().regions().size();
+        char text[200];
+        if (!stop.index) {
+            std::snprintf(text, sizeof text,
+                          "no missed region of %.0f mm^2 or more left to visit (%zu found%s)",
+                          double(coverage_.settings().minRegionMm2), count,
+                          stop.skipped ? ", some with no viewpoint on the centreline" : "");
+            say(s_, out_, text, stop.skipped > 0);
+            return;
+        }
+        const Camera& view = stop.camera;
+        nav_.flight->setPose(view.eye, orientationFromAxes(view.lookAt - view.eye, view.up));
+        s_.pilot.autopilot = false;
+        s_.playing = false;
+        s_.reviewing = true;
+        coverage_.visiting(*stop.index);
+        const MissedRegion& r = c.tour().regions()[*stop.index];
+        std::snprintf(text, sizeof text, "region %zu of %zu: %.0f mm^2 at (%.1f, %.1f, %.1f) mm",
+                      *stop.index + 1, count, r.areaMm2, r.centerMm.x, r.centerMm.y, r.centerMm.z);
+        std::string m = text;
+        if (stop.skipped) m += " (" + std::to_string(stop.skipped) + " skipped: no viewpoint)";
+        say(s_, out_, m);
+    }
+
     // Hands the worker a new request when the view or a setting changed (`edited`: in the
     // settings panel), or the camera came to rest (then the full-size frame follows). Returns
     // the request's id, 0 when none was made.
     uint64_t submitWhenChanged(const Camera& camera, const Camera& before, int fbw, int fbh,
                                bool edited) {
         const bool moving = !sameView(camera, before);
+        const bool depth = slices_.settings().show || coverage_.available();
         const bool changed =
             !submittedOnce_ || !sameView(camera, last_.camera) || moving != last_.moving ||
             fbw != last_.width || fbh != last_.height || edited ||
             // A key that changed a setting (L, V) counts as an edit too.
             s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify ||
-            (slices_.settings().show && !s_.view.verify) != last_.depth;
+            (depth && !s_.view.verify) != last_.depth;
         if (fbw <= 0 || fbh <= 0 || !changed) return 0;
-        last_ = makeRequest(s_, camera, fbw, fbh, moving, slices_.settings().show);
+        last_ = makeRequest(s_, camera, fbw, fbh, moving, depth);
         submittedOnce_ = true;
         return worker_.submit(last_);
     }
@@ -575,6 +634,8 @@ class FlyLoop {
         haveFrame_ = true;
         ++fpsRenders_;
         if (!shown_.rgba.empty()) texture_.upload(shown_.rgba, shown_.width, shown_.height);
+        if (s_.pilot.autopilot) s_.reviewing = false;
+        coverage_.mark(shown_, coveragePass(s_.pilot, s_.reviewing));
         if (batch_ && shown_.verified && shown_.differingPixels != 0) exitCode_ = kExitVerifyFailed;
     }
 
@@ -604,6 +665,10 @@ class FlyLoop {
             ImGui::GetBackgroundDrawList()->AddImage(
                 texture_.imguiId(), ImVec2(float(r.x), float(r.y)),
                 ImVec2(float(r.x + r.width), float(r.y + r.height)));
+        }
+        coverage_.drawTint(layout, haveFrame_ ? &shown_ : nullptr);
+        if (coverage_.drawWindow(coveragePass(s_.pilot, s_.reviewing))) {
+            handleAction(s_, FlyAction::NextMissedRegion, nav_, camera, slices_, coverage_, err_);
         }
         const ImVec2 mouse = ImGui::GetIO().MousePos;
         slices_.draw(layout, haveFrame_ ? &shown_ : nullptr, camera, {mouse.x, mouse.y});
@@ -707,6 +772,15 @@ class FlyLoop {
                  << shown_.verifiedFrames << " frames";
         }
         out_ << "\n";
+        if (const FlyCoverage* cov = coverage_.coverage()) {
+            const CoverageFigures& seen = cov->figures();
+            std::snprintf(line, sizeof line,
+                          "coverage %.1f%% of %.0f cm^2 (forward %.1f%%, backward %.1f%%, review "
+                          "%.1f%%)\n",
+                          100.0 * seen.total, cov->map().surface().totalAreaMm2() / 100.0,
+                          100.0 * seen.forward, 100.0 * seen.backward, 100.0 * seen.review);
+            out_ << line;
+        }
     }
 
     const FlyOptions& opt_;
@@ -731,6 +805,7 @@ class FlyLoop {
     double mouseX_ = 0, mouseY_ = 0;
     bool leftWasDown_ = false, dragIn3d_ = false;
     SlicePanel slices_;
+    CoveragePanel coverage_;
 };
 
 }  // namespace

@@ -33,6 +33,10 @@ FlyAction actionForKey(Key key) {
             return FlyAction::ToggleSlices;
         case Key::C:
             return FlyAction::FocusOnCamera;
+        case Key::N:
+            return FlyAction::NextMissedRegion;
+        case Key::T:
+            return FlyAction::ToggleTint;
         case Key::Escape:
             return FlyAction::Quit;
         default:
@@ -129,6 +133,8 @@ const std::vector<KeyHelp>& keyHelp() {
         {"Wheel (slice)", "page through the slices"},
         {"Right drag (slice)", "window (left/right) and level (up/down)"},
         {"C", "slices follow the camera again"},
+        {"N", "camera to the next missed region (largest first), looking at it"},
+        {"T", "tint the wall not seen yet on / off"},
         {"H or F1", "this help"},
         {"Esc", "quit"},
     };

@@ -37,6 +37,8 @@ enum class Key {
     F1,
     Tab,
     C,
+    N,
+    T,
     Escape,
     Count
 };
@@ -56,6 +58,8 @@ enum class FlyAction {
     ToggleHelp,          // H, F1
     ToggleSlices,        // Tab: the slice views beside the 3-D view
     FocusOnCamera,       // C: the slices follow the camera again
+    NextMissedRegion,    // N: the camera to the next missed region of the wall
+    ToggleTint,          // T: the unseen wall tinted in the 3-D view
     Quit,                // Esc
 };
 

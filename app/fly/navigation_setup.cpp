@@ -4,7 +4,9 @@
 #include "navigation/lumen.h"
 #include "navigation/recorded_path.h"
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <ostream>
 
@@ -34,6 +36,19 @@ std::vector<glm::dvec3> stubLine(const Camera& c) {
 void startAtSceneCamera(FlightController& f, const Camera& c) {
     const PathPose pose = poseFromCamera(0.0, c);
     f.setPose(pose.position, pose.orientation);
+}
+
+std::shared_ptr<const WallSurface> wallSurface(const DistanceField& lumen, std::ostream& err) {
+    err << "finding the wall surface..." << std::flush;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto wall = std::make_shared<const WallSurface>(lumen);
+    char line[96];
+    std::snprintf(line, sizeof line, " %zu elements, %.0f cm^2 (%.0f ms)\n", wall->size(),
+                  wall->totalAreaMm2() / 100.0,
+                  std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                      .count());
+    err << line;
+    return wall;
 }
 
 }  // namespace
@@ -70,11 +85,14 @@ FlyNavigation setUpNavigation(const Scene& scene, std::ostream& err) {
         }
     }
     wall = std::make_shared<const DistanceField>(std::move(lumen.distance));
+    nav.lumen = wall;
+    nav.wall = wallSurface(*wall, err);
     if (line.size() >= 2) {
         nav.flight = std::make_unique<FlightController>(wall, line, fs);
         nav.autopilotAvailable = true;
         // A little way in from the end cap, where the lumen is open ahead.
         nav.flight->placeOnCenterline(0.05 * polylineLengthMm(line));
+        nav.centerline = std::move(line);
     } else {
         nav.flight = std::make_unique<FlightController>(wall, stubLine(scene.camera), fs);
         startAtSceneCamera(*nav.flight, scene.camera);

@@ -6,6 +6,9 @@
 #   fly_headless_test.sh click LEAPSCOPE CHECKER OUTDIR NAME
 #       at 1280 x 800 with the slice views, a scripted click in the middle of the 3-D view: the
 #       slices must move to the surface point under it, and the screenshot show the slice views.
+#   fly_headless_test.sh coverage LEAPSCOPE OUTDIR
+#       a short batch flight along the colon: the wall surface is found and the coverage line at
+#       the end reports part of the wall seen, all of it going forward.
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -67,6 +70,39 @@ click)
     fi
     exec "$checker" "$shot" --slices
     ;;
+coverage)
+    outdir=$3
+    if ! command -v xvfb-run >/dev/null 2>&1; then
+        echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
+        exit 77
+    fi
+    mkdir -p "$outdir"
+    out=$(LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
+        xvfb-run -a -s "-screen 0 1280x800x24" \
+        "$leapscope" fly --size 640x400 --frames 20 2>&1)
+    rc=$?
+    echo "$out"
+    if [ $rc -ne 0 ]; then
+        echo "FAIL: leapscope fly exited with $rc"
+        exit 1
+    fi
+    if ! printf '%s' "$out" | grep -q "wall surface\.\.\. [0-9]* elements"; then
+        echo "FAIL: no wall surface was found"
+        exit 1
+    fi
+    line=$(printf '%s' "$out" | grep "^coverage ")
+    seen=$(printf '%s' "$line" | sed -n 's/^coverage \([0-9.]*\)% of [0-9]* cm^2 (forward \([0-9.]*\)%, backward 0.0%, review 0.0%)$/\1 \2/p')
+    if [ -z "$seen" ]; then
+        echo "FAIL: no coverage line of the expected form: '$line'"
+        exit 1
+    fi
+    # The autopilot flew forward only: everything seen was seen in the forward pass.
+    if ! echo "$seen" | awk '{ exit !($1 > 0 && $1 == $2) }'; then
+        echo "FAIL: expected a coverage above 0, all of it forward: '$line'"
+        exit 1
+    fi
+    echo "PASS"
+    ;;
 nodisplay)
     out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
     rc=$?
@@ -84,7 +120,7 @@ nodisplay)
     echo "PASS"
     ;;
 *)
-    echo "usage: $0 shot|click|nodisplay ..." >&2
+    echo "usage: $0 shot|click|coverage|nodisplay ..." >&2
     exit 2
     ;;
 esac
