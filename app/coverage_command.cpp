@@ -64,28 +64,6 @@ int playPass(const Volume& volume, const Scene& scene, const RecordedPath& path,
     return frames;
 }
 
-// The part of `region` still unseen, as a region of its own (area, centre, anchor, normal).
-MissedRegion unseenPart(const CoverageMap& map, const MissedRegion& region) {
-    const WallSurface& s = map.surface();
-    MissedRegion m;
-    for (uint32_t e : region.elements) {
-        if (map.seen(e)) continue;
-        m.elements.push_back(e);
-        m.areaMm2 += s.areaMm2(e);
-        m.centerMm += s.areaMm2(e) * s.centerMm(e);
-        m.normal += s.areaMm2(e) * s.normal(e);
-    }
-    if (m.areaMm2 <= 0.0) return m;
-    m.centerMm /= m.areaMm2;
-    if (glm::length(m.normal) > 0.0) m.normal = glm::normalize(m.normal);
-    double best = 1e300;
-    for (uint32_t e : m.elements) {
-        const double d = glm::length(s.centerMm(e) - m.centerMm);
-        if (d < best) best = d, m.anchorMm = s.centerMm(e);
-    }
-    return m;
-}
-
 // --review: each missed region is looked at from the centreline, as a reader flying to it
 // would, and what the view shows is marked as the review pass. A region larger than one view
 // gets up to kReviewLooks looks, each at the part still unseen, until 90% of it is seen.
@@ -102,9 +80,9 @@ void review(const Volume& volume, const Scene& scene, const std::vector<glm::dve
     for (size_t i = 0; i < r.missed.size(); ++i) {
         bool visited = false;
         for (int look = 0; look < kReviewLooks && map.seenShare(r.missed[i]) < 0.9; ++look) {
-            const MissedRegion rest = unseenPart(map, r.missed[i]);
+            const MissedRegion rest = map.unseenPart(r.missed[i]);
             const std::optional<Camera> view = viewpointFor(
-                rest, line, lumen.distance, o.coverage.viewDistanceMm, scene.camera.fovYDeg);
+                rest, line, lumen.distance, o.coverage.viewDistanceMm, o.reviewFovDeg);
             if (!view) break;
             render(volume, scene.tf, *view, o.width, o.height, rs, image, &depth);
             if (map.markFrame(*view, depth, kReviewPass) == 0) break;  // nothing more to see
@@ -234,6 +212,10 @@ void printReport(const CoverageReport& r, std::ostream& out) {
         const CoverageReport::Polyp& p = r.polyps[i];
         out << "polyp " << i + 1 << " (" << p.radiusMm << " mm):";
         for (double s : p.seenShare) {
+            if (std::isnan(s)) {
+                out << " (no wall within reach of it)";
+                break;
+            }
             std::snprintf(line, sizeof line, " %.0f%%%s", 100.0 * s, s >= 0.5 ? " seen" : "");
             out << line;
         }
@@ -316,7 +298,8 @@ struct CoverageCommand : Command {
             ->check(numberIn(0.0, 1e9));
         app->add_option("--json", jsonPath, "Write the report as JSON");
         app->add_option("--map", mapPath,
-                        "Write a picture of the unseen wall (coronal projection, 1 mm pixels)");
+                        "Write a picture of the unseen wall (a coronal projection, red where it "
+                        "was not seen)");
         return app;
     }
 
@@ -330,7 +313,6 @@ struct CoverageCommand : Command {
         }
         Scene s = scene.load(err);
         if (scene.size.empty()) s.width = s.height = 256;
-        if (fov > 0.0) s.camera.fovYDeg = fov;  // the review's looks
         CoverageRunOptions o = options(s, err);
         const CoverageReport r = runCoverage(s, o, err);
         printReport(r, out);
@@ -371,6 +353,7 @@ struct CoverageCommand : Command {
         o.coverage.viewDistanceMm = viewDistance;
         o.minRegionMm2 = minRegion;
         o.review = reviewRegions;
+        o.reviewFovDeg = fov > 0.0 ? fov : o.paths.front().poses.front().fovDeg;
         o.map = !mapPath.empty();
         return o;
     }

@@ -28,7 +28,8 @@ struct CoverageRunOptions {
     CoverageSettings coverage;
     double minRegionMm2 = 100.0;
     bool review = false;
-    bool map = false;  // draw CoverageReport::map
+    double reviewFovDeg = 70.0;  // the review's looks
+    bool map = false;            // draw CoverageReport::map
 };
 
 struct CoverageReport {

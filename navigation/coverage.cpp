@@ -40,6 +40,18 @@ glm::i64vec3 halfUnits(const WallSurface& s, size_t e) {
     return c;
 }
 
+// A region's centre and normal from their area-weighted sums, and its anchor: the centre of its
+// element nearest to the centre.
+void finishRegion(const WallSurface& s, MissedRegion& m) {
+    m.centerMm /= m.areaMm2;
+    if (glm::length(m.normal) > 0.0) m.normal = glm::normalize(m.normal);
+    double best = std::numeric_limits<double>::infinity();
+    for (uint32_t e : m.elements) {
+        const double d = glm::length(s.centerMm(e) - m.centerMm);
+        if (d < best) best = d, m.anchorMm = s.centerMm(e);
+    }
+}
+
 uint64_t keyOf(const glm::i64vec3& c) {  // half-voxel coordinates are below 2^21 per axis
     return uint64_t(c.x + 1) | uint64_t(c.y + 1) << 21 | uint64_t(c.z + 1) << 42;
 }
@@ -92,14 +104,15 @@ int64_t CoverageMap::markFrame(const Camera& camera, const DepthImage& depth, in
                     if (!(z > 0.0) || dist > reach) continue;
                     // Facing: the ray goes into the wall, within the grazing limit.
                     const glm::dvec3 ray = persp ? v / dist : fwd;
-                    if (!(glm::dot(ray, s.normal(e)) > cosGrazing_)) continue;
+                    const double cosine = glm::dot(ray, s.normal(e));
+                    if (!(cosine > cosGrazing_)) continue;
                     const double k = persp ? scale / z : scale;
                     const double px = 0.5 * w + glm::dot(v, right) * k;
                     const double py = 0.5 * h - glm::dot(v, up) * k;
                     if (!(px >= 0.0 && py >= 0.0 && px < w && py < h)) continue;
                     const float hit = depth.at(int(px), int(py));
                     const double t = persp ? dist : z;
-                    if (!(std::abs(double(hit) - t) <= tolerance_)) continue;  // inf: nothing hit
+                    if (!(std::abs(double(hit) - t) <= tolerance_)) continue;  // inf: no hit
                     bits_[e] |= bit;
                     ++fresh;
                 }
@@ -124,6 +137,9 @@ double CoverageMap::coverage(uint8_t passes) const {
 
 std::vector<MissedRegion> CoverageMap::missedRegions(double minAreaMm2, uint8_t passes) const {
     const WallSurface& s = *surface_;
+    if (glm::any(glm::greaterThanEqual(s.dims(), glm::i64vec3(1 << 19)))) {  // keyOf's 21 bits
+        throw std::invalid_argument("coverage: the lumen grid is too large for missed regions");
+    }
     std::unordered_map<uint64_t, uint32_t> unseen;  // half-voxel centre -> element
     for (size_t e = 0; e < s.size(); ++e) {
         if (!(bits_[e] & passes)) unseen.emplace(keyOf(halfUnits(s, e)), uint32_t(e));
@@ -136,8 +152,11 @@ std::vector<MissedRegion> CoverageMap::missedRegions(double minAreaMm2, uint8_t 
                 for (int64_t dx = -2; dx <= 2; ++dx) {
                     const int64_t d2 = dx * dx + dy * dy + dz * dz;
                     const int64_t big = std::max({std::abs(dx), std::abs(dy), std::abs(dz)});
-                    // Edge neighbours: (2, 0, 0) in a plane, (1, 1, 0) at an angle.
-                    if (!((d2 == 4 && big == 2) || (d2 == 2 && big == 1))) continue;
+                    // Edge neighbours: (2, 0, 0) in the face's plane, (1, 1, 0) at an angle;
+                    // not (2, 0, 0) along its normal, the face across a one-voxel gap.
+                    const bool inPlane = d2 == 4 && big == 2 && (c.x % 2 == 0 || dx == 0) &&
+                                         (c.y % 2 == 0 || dy == 0) && (c.z % 2 == 0 || dz == 0);
+                    if (!(inPlane || (d2 == 2 && big == 1))) continue;
                     const auto it = unseen.find(keyOf(c + glm::i64vec3(dx, dy, dz)));
                     if (it != unseen.end()) comp.join(e, it->second);
                 }
@@ -161,19 +180,27 @@ std::vector<MissedRegion> CoverageMap::missedRegions(double minAreaMm2, uint8_t 
     std::vector<MissedRegion> kept;
     for (MissedRegion& m : regions) {
         if (m.areaMm2 < minAreaMm2) continue;
-        m.centerMm /= m.areaMm2;
-        if (glm::length(m.normal) > 0.0) m.normal = glm::normalize(m.normal);
-        double best = std::numeric_limits<double>::infinity();
-        for (uint32_t e : m.elements) {
-            const double d = glm::length(s.centerMm(e) - m.centerMm);
-            if (d < best) best = d, m.anchorMm = s.centerMm(e);
-        }
+        finishRegion(s, m);
         kept.push_back(std::move(m));
     }
     std::stable_sort(kept.begin(), kept.end(), [](const MissedRegion& a, const MissedRegion& b) {
         return a.areaMm2 > b.areaMm2;
     });
     return kept;
+}
+
+MissedRegion CoverageMap::unseenPart(const MissedRegion& region, uint8_t passes) const {
+    const WallSurface& s = *surface_;
+    MissedRegion m;
+    for (uint32_t e : region.elements) {
+        if (bits_[e] & passes) continue;
+        m.elements.push_back(e);
+        m.areaMm2 += s.areaMm2(e);
+        m.centerMm += s.areaMm2(e) * s.centerMm(e);
+        m.normal += s.areaMm2(e) * s.normal(e);
+    }
+    if (m.areaMm2 > 0.0) finishRegion(s, m);
+    return m;
 }
 
 double CoverageMap::seenShare(const MissedRegion& region, uint8_t passes) const {

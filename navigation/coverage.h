@@ -5,12 +5,15 @@
 //   - inside the field of view (it projects into the image, in front of the camera),
 //   - within the viewing distance (default 50 mm: at 70 degrees and 512 pixels a 6 mm polyp
 //     there still spans about 40 pixels, while farther wall is dim and small),
-//   - facing the camera (the view direction has a positive component into the wall; an
-//     optional grazing limit tightens this), and
+//   - facing the camera (the ray has a positive component into the wall, along the smooth
+//     wall's normal; an optional grazing limit tightens this), and
 //   - not occluded: the first visible sample of the pixel it projects to (the render's first-hit
 //     depth) lies within `depthToleranceMm` of the element along the ray. The element lies on
 //     the voxel faces of the lumen, the rendered wall where the transfer function turns opaque:
-//     they are apart by up to about a work voxel, hence the default tolerance of 1.5 work voxels.
+//     they are apart by up to about a work voxel along the normal, hence the default tolerance
+//     of 1.5 work voxels. It is not widened for slanting rays (along which that gap grows): a
+//     wider one counts wall behind a thin fold as seen. So wall seen at a grazing angle may
+//     count as unseen, never the other way.
 // Each element is decided on its own (one projection per element, not one element per pixel),
 // so far walls whose elements are smaller than a pixel are counted correctly.
 //
@@ -64,6 +67,10 @@ class CoverageMap {
     // Connected patches of elements not seen in `passes` (elements sharing an edge), with at
     // least minAreaMm2, largest first.
     std::vector<MissedRegion> missedRegions(double minAreaMm2, uint8_t passes = 0xff) const;
+
+    // The part of `region` not seen in `passes` yet, as a region of its own (its area, centre,
+    // anchor and normal), to look at next.
+    MissedRegion unseenPart(const MissedRegion& region, uint8_t passes = 0xff) const;
 
     // The share of a region's area seen in `passes`; a region counts as seen once half of it is.
     double seenShare(const MissedRegion& region, uint8_t passes = 0xff) const;

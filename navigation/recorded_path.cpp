@@ -101,16 +101,39 @@ PathPose poseFromCamera(double t, const Camera& camera) {
     return p;
 }
 
-RecordedPath reversedPath(const RecordedPath& path) {
+namespace {
+
+// The point `ahead` mm along the polyline from vertex k (its last vertex when it is shorter).
+glm::dvec3 pointAhead(const std::vector<PathPose>& poses, size_t k, double ahead) {
+    for (size_t i = k; i + 1 < poses.size(); ++i) {
+        const glm::dvec3 a = poses[i].position, b = poses[i + 1].position;
+        const double len = glm::length(b - a);
+        if (len >= ahead) return a + (b - a) * (ahead / len);
+        ahead -= len;
+    }
+    return poses.back().position;
+}
+
+}  // namespace
+
+RecordedPath reversedPath(const RecordedPath& path, double lookAheadMm) {
     RecordedPath r;
     if (path.poses.empty()) return r;
     const double t0 = path.poses.front().t, t1 = path.poses.back().t;
-    const glm::dquat halfTurn = glm::angleAxis(M_PI, glm::dvec3(0.0, 1.0, 0.0));  // camera's up
     for (auto it = path.poses.rbegin(); it != path.poses.rend(); ++it) {
         PathPose p = *it;
         p.t = t0 + (t1 - it->t);
-        p.orientation = glm::normalize(it->orientation * halfTurn);
         r.poses.push_back(p);
+    }
+    const glm::dquat halfTurn = glm::angleAxis(M_PI, glm::dvec3(0.0, 1.0, 0.0));  // camera's up
+    for (size_t k = 0; k < r.poses.size(); ++k) {
+        PathPose& p = r.poses[k];
+        const glm::dvec3 view = pointAhead(r.poses, k, lookAheadMm) - p.position;
+        const glm::dvec3 up = upOf(p.orientation);
+        const bool aimed = glm::length(view) > 1e-6 &&
+                           glm::length(glm::cross(glm::normalize(view), up)) > 1e-6;
+        p.orientation = aimed ? orientationFromAxes(view, up)
+                              : glm::normalize(p.orientation * halfTurn);
     }
     return r;
 }

@@ -60,9 +60,11 @@ PathPose samplePath(const RecordedPath& path, double t,
                     PathInterpolation interpolation = PathInterpolation::CatmullRom);
 
 // The retrograde flight of `path`: the same positions in the opposite order and time (starting
-// at the first pose's time), each view turned half round about the camera's up, so the camera
-// looks ahead the other way. Reversing twice gives the path back (orientations up to sign).
-RecordedPath reversedPath(const RecordedPath& path);
+// at the first pose's time), each camera looking at the point lookAheadMm ahead along the
+// reversed path (as the default flight looks ahead along the centreline; in a bend a half turn of
+// the old view would look at the outer wall), its up as near the old one as possible. At the
+// end of the path, and where the view would be along the old up, the old view turned half round.
+RecordedPath reversedPath(const RecordedPath& path, double lookAheadMm = 20.0);
 
 // Writing validates like reading, so a written file always reads back; it is atomic
 // (temporary file, then rename). Reading (renderer/util/json_reader.h) checks every value: the

@@ -20,6 +20,29 @@ glm::i64vec3 faceStep(int f) {
     return d;
 }
 
+// Octahedral coordinates of a unit vector, 12 bits each (Meyer et al. 2010): about 0.05 degrees.
+uint64_t encodeNormal(const glm::dvec3& n) {
+    const double l1 = std::abs(n.x) + std::abs(n.y) + std::abs(n.z);
+    glm::dvec2 p(n.x / l1, n.y / l1);
+    if (n.z < 0.0) {
+        p = glm::dvec2((1.0 - std::abs(p.y)) * (p.x >= 0.0 ? 1.0 : -1.0),
+                       (1.0 - std::abs(p.x)) * (p.y >= 0.0 ? 1.0 : -1.0));
+    }
+    const auto q = [](double v) { return uint64_t(std::lround((v + 1.0) * 0.5 * 4095.0)); };
+    return q(p.x) << 12 | q(p.y);
+}
+
+glm::dvec3 decodeNormal(uint64_t bits) {
+    const glm::dvec2 p(double(bits >> 12 & 4095u) / 4095.0 * 2.0 - 1.0,
+                       double(bits & 4095u) / 4095.0 * 2.0 - 1.0);
+    glm::dvec3 n(p.x, p.y, 1.0 - std::abs(p.x) - std::abs(p.y));
+    if (n.z < 0.0) {
+        n.x = (1.0 - std::abs(p.y)) * (p.x >= 0.0 ? 1.0 : -1.0);
+        n.y = (1.0 - std::abs(p.x)) * (p.y >= 0.0 ? 1.0 : -1.0);
+    }
+    return glm::normalize(n);
+}
+
 }  // namespace
 
 WallSurface::WallSurface(const DistanceField& field) : dims_(field.dims), grid_(field.grid) {
@@ -35,13 +58,13 @@ WallSurface::WallSurface(const DistanceField& field) : dims_(field.dims), grid_(
         return i >= 0 && j >= 0 && k >= 0 && i < dims_.x && j < dims_.y && k < dims_.z &&
                field.at(i, j, k) > 0.0f;
     };
-    // The cosine between face f and the wall's normal (the distance falls toward the wall),
-    // in 16 bits; a face whose voxel has no gradient counts in full.
-    const auto weight = [&](int64_t i, int64_t j, int64_t k, int f) {
+    // The wall's normal at face f of voxel (i, j, k): the distance falls toward the wall; the
+    // face's own where the gradient vanishes or points away from the face.
+    const auto normal = [&](int64_t i, int64_t j, int64_t k, int f) {
         const glm::dvec3 g = field.gradient(grid_.indexToWorld(glm::dvec3(i, j, k)));
         const double len = glm::length(g);
-        const double c = len > 1e-12 ? std::abs(glm::dot(-g / len, normals_[size_t(f)])) : 1.0;
-        return std::max<uint64_t>(1, uint64_t(std::lround(c * double(kWeightMax))));
+        const glm::dvec3 n = len > 1e-12 ? -g / len : normals_[size_t(f)];
+        return encodeNormal(glm::dot(n, normals_[size_t(f)]) > 0.0 ? n : normals_[size_t(f)]);
     };
     // One slab of bricks (fixed brick z) per task, each brick's elements in index order; the
     // slabs are joined in order afterwards, so the order does not depend on the threads.
@@ -61,7 +84,7 @@ WallSurface::WallSurface(const DistanceField& field) : dims_(field.dims), grid_(
                                 const glm::i64vec3 n = glm::i64vec3(i, j, k) + faceStep(f);
                                 if (lumen(n.x, n.y, n.z)) continue;
                                 const uint64_t key = uint64_t(field.index(i, j, k)) << 3 | uint64_t(f);
-                                out.push_back(key << kWeightBits | weight(i, j, k, f));
+                                out.push_back(key << kNormalBits | normal(i, j, k, f));
                             }
                         }
                 counts.push_back(out.size() - before);
@@ -78,8 +101,16 @@ WallSurface::WallSurface(const DistanceField& field) : dims_(field.dims), grid_(
     for (size_t i = 0; i < elements_.size(); ++i) totalAreaMm2_ += areaMm2(i);
 }
 
+glm::dvec3 WallSurface::normal(size_t i) const {
+    return decodeNormal(elements_[i] & ((uint64_t(1) << kNormalBits) - 1));
+}
+
+double WallSurface::areaMm2(size_t i) const {
+    return areas_[size_t(face(i)) / 2] * std::max(0.0, glm::dot(normal(i), faceNormal(i)));
+}
+
 glm::i64vec3 WallSurface::voxel(size_t i) const {
-    const int64_t v = int64_t(elements_[i] >> (kWeightBits + 3));
+    const int64_t v = int64_t(elements_[i] >> (kNormalBits + 3));
     return {v % dims_.x, (v / dims_.x) % dims_.y, v / (dims_.x * dims_.y)};
 }
 
@@ -105,9 +136,9 @@ std::pair<size_t, size_t> WallSurface::facesOf(const glm::i64vec3& v) const {
     const uint64_t index = uint64_t(v.x + dims_.x * (v.y + dims_.y * v.z));
     const auto first = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b)]);
     const auto last = elements_.begin() + std::ptrdiff_t(brickStart_[size_t(b) + 1]);
-    const auto lo = std::lower_bound(first, last, index << (3 + kWeightBits));
+    const auto lo = std::lower_bound(first, last, index << (3 + kNormalBits));
     auto hi = lo;
-    while (hi != last && *hi >> (3 + kWeightBits) == index) ++hi;  // at most 6 faces
+    while (hi != last && *hi >> (3 + kNormalBits) == index) ++hi;  // at most 6 faces
     return {size_t(lo - elements_.begin()), size_t(hi - elements_.begin())};
 }
 

@@ -3,12 +3,14 @@
 // these (navigation/coverage.h).
 //
 // An element is one face of a lumen voxel whose neighbour across it is not lumen: it lies half a
-// work voxel from the lumen voxel's centre and faces into the wall. Its area is the face's area
-// (the product of the two other spacings) times the cosine between the face's normal and the
-// wall's (the distance field's gradient at the voxel): the faces of a staircase then add up to
-// the area of the smooth wall they step along (a plain face count overstates a sphere by half).
-// Elements are 8 bytes each (the voxel's index, the face and the cosine in 16 bits) and grouped
-// by bricks of 8 x 8 x 8 voxels, so a frame visits only the bricks near the camera. The surface is found in one pass over the work grid, multithreaded by brick slabs;
+// work voxel from the lumen voxel's centre. Its normal is the smooth wall's, into the wall (the
+// distance field's gradient at the voxel, falling toward the wall; the face's own where the
+// gradient vanishes), and its area is the face's (the product of the two other spacings) times
+// the cosine between the two: the faces of a staircase then add up to the area of the smooth wall
+// they step along (a plain face count overstates a sphere by half), and a wall at an angle to
+// the grid faces a camera as the wall does, not as its steps do. Elements are 8 bytes each (the
+// voxel's index, the face and the normal in 24 bits, octahedral) and grouped by bricks of
+// 8 x 8 x 8 voxels, so a frame visits only the bricks near the camera. The surface is found in one pass over the work grid, multithreaded by brick slabs;
 // its order does not depend on the thread count.
 #pragma once
 
@@ -35,14 +37,14 @@ class WallSurface {
     double totalAreaMm2() const { return totalAreaMm2_; }
 
     // Element i: its lumen voxel (work-grid index), its face (0..5: -x, +x, -y, +y, -z, +z in
-    // grid axes), its centre and its unit normal into the wall (world mm), its area.
+    // grid axes), its centre (world mm), the wall's unit normal there and the face's (into the
+    // wall, world axes), its area.
     glm::i64vec3 voxel(size_t i) const;
-    int face(size_t i) const { return int(elements_[i] >> kWeightBits & 7u); }
+    int face(size_t i) const { return int(elements_[i] >> kNormalBits & 7u); }
     glm::dvec3 centerMm(size_t i) const;
-    glm::dvec3 normal(size_t i) const { return normals_[size_t(face(i))]; }
-    double areaMm2(size_t i) const {
-        return areas_[size_t(face(i)) / 2] * double(elements_[i] & kWeightMax) / kWeightMax;
-    }
+    glm::dvec3 normal(size_t i) const;
+    glm::dvec3 faceNormal(size_t i) const { return normals_[size_t(face(i))]; }
+    double areaMm2(size_t i) const;
 
     // Bricks: the elements of brick b are [brickBegin(b), brickBegin(b + 1)).
     glm::i64vec3 bricks() const { return bricks_; }
@@ -64,15 +66,14 @@ class WallSurface {
     glm::i64vec3 dims() const { return dims_; }
 
   private:
-    static constexpr int kWeightBits = 16;
-    static constexpr uint64_t kWeightMax = (uint64_t(1) << kWeightBits) - 1;
+    static constexpr int kNormalBits = 24;  // two 12-bit octahedral coordinates
     int64_t brickOf(const glm::i64vec3& v) const;
     // The elements of voxel v, [first, last): empty when it has none or lies off the grid.
     std::pair<size_t, size_t> facesOf(const glm::i64vec3& v) const;
 
     glm::i64vec3 dims_{0}, bricks_{0};
     GridPlacement grid_;
-    // (voxel index << 3 | face) << 16 | cosine * 65535, by brick, then by index and face.
+    // (voxel index << 3 | face) << 24 | the normal, by brick, then by index and face.
     std::vector<uint64_t> elements_;
     std::vector<size_t> brickStart_;  // brickCount() + 1 offsets
     std::array<glm::dvec3, 6> normals_{};

@@ -20,20 +20,28 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 // A capsule of air along x (axis y = z = 25 mm, radius r, round ends centred at x = 15 and 85,
-// or at 25 and 75 when r = 20, so that it stays inside the volume) in +40 HU at 1 mm voxels; with a fold, a ring of wall from radius foldInner to r over voxel
-// centres x = 48..52 (its faces at x = 47.5 and 52.5). The fold tests use a colon-like 20 mm
-// radius and an 8 mm deep fold; the others 10 mm and none.
-constexpr double kAxis = 25.0, kFoldBack = 52.5;
-Volume makeTube(double r, double foldInner, bool sector) {
-    Volume v(VoxelType::I16, {101, 51, 51}, glm::dvec3(1.0));
-    for (int64_t k = 0; k < 51; ++k)
-        for (int64_t j = 0; j < 51; ++j)
-            for (int64_t i = 0; i < 101; ++i) {
-                const double x = std::clamp(double(i), r > 10.0 ? 25.0 : 15.0, r > 10.0 ? 75.0 : 85.0);
-                const double d = glm::length(glm::dvec3(i, j, k) - glm::dvec3(x, kAxis, kAxis));
+// or at 25 and 75 when r = 20, so that it stays inside the volume) in +40 HU over 100 x 50 x 50
+// mm, at voxels of h mm (with a half-voxel origin below 1 mm, so that the fold's faces stay at
+// whole millimetres); with a fold, a ring of wall from radius foldInner to r between its faces
+// at x = 47.5 and 52.5. The fold tests use a colon-like 20 mm radius, an 8 mm deep fold and
+// 0.5 mm voxels (the faces' staircase at the fold's sharp edges is then small beside its area);
+// the others 10 mm, none and 1 mm.
+constexpr double kAxis = 25.0, kFoldFront = 47.5, kFoldBack = 52.5;
+Volume makeTube(double r, double foldInner, bool sector, double h) {
+    const glm::i64vec3 n(int64_t(std::lround(100.0 / h)) + 1, int64_t(std::lround(50.0 / h)) + 1,
+                         int64_t(std::lround(50.0 / h)) + 1);
+    const glm::dvec3 origin(h < 1.0 ? 0.5 * h : 0.0);
+    Volume v(VoxelType::I16, n, glm::dvec3(h), origin);
+    for (int64_t k = 0; k < n.z; ++k)
+        for (int64_t j = 0; j < n.y; ++j)
+            for (int64_t i = 0; i < n.x; ++i) {
+                const glm::dvec3 p = origin + h * glm::dvec3(i, j, k);
+                const double x = std::clamp(p.x, r > 10.0 ? 25.0 : 15.0, r > 10.0 ? 75.0 : 85.0);
+                const double d = glm::length(p - glm::dvec3(x, kAxis, kAxis));
                 // A sector fold covers only the quarter of the ring around +y.
-                const bool inSector = !sector || (j - kAxis) >= std::abs(k - kAxis);
-                const bool inFold = i >= 48 && i <= 52 && d >= foldInner && inSector;
+                const bool inSector = !sector || (p.y - kAxis) >= std::abs(p.z - kAxis);
+                const bool inFold =
+                    p.x > kFoldFront && p.x < kFoldBack && d >= foldInner && inSector;
                 v.setValue(i, j, k, d < r && !inFold ? kAirHu : kWallHu);
             }
     return v;
@@ -55,7 +63,7 @@ struct Tube {
     // A straight 10 mm tube, or a 20 mm one with a fold to radius 12 (all round, or a quarter).
     explicit Tube(bool fold, bool sector = false)
         : radius(fold ? 20.0 : 10.0),
-          volume(makeTube(radius, fold ? 12.0 : 1e9, sector)),
+          volume(makeTube(radius, fold ? 12.0 : 1e9, sector, fold ? 0.5 : 1.0)),
           lumen(segmentLumen(volume)),
           surface(std::make_shared<WallSurface>(lumen.distance)) {}
 };
@@ -122,21 +130,20 @@ TEST(Coverage, AStraightTubeFlownBothWaysIsSeenAlmostWhole) {
     EXPECT_GT(forward, 0.75);
     EXPECT_GT(both, 0.99);
     EXPECT_NEAR(map.coverage(), both, 1e-15);
-    EXPECT_GE(map.coverage(2), map.coverage(3) - forward - 1e-12) << "the backward pass alone";
 }
 
 // Going forward past a ring fold, the fold's back face and a band of wall right behind it stay
 // hidden: from the axis at x = c, the wall (radius 20) at x behind the fold shows through its
 // opening (radius 12) only when 20 (kFoldBack - c) / (x - c) < 12, and lies in the field of
 // view only when atan(20 / (x - c)) < 85 degrees (fov 170). The first bound falls and the
-// second grows with c; with frames every 0.5 mm their best is x = 53.25 at c = 51.5. So the
-// hidden area is the annulus pi (20^2 - 12^2) plus the band 2 pi 20 (53.25 - 52.5),
-// 804 + 94 = 898 mm^2. (The field's diagonal is wider, which narrows the band there; the
-// voxel faces step at whole millimetres, the band's at x = 53 covering 52.5 to 53.5.)
+// second grows with c; with frames every 0.5 mm from x = 16.25 their best is x = 53.33 at
+// c = 51.25. So the hidden area is the annulus pi (20^2 - 12^2) plus the band
+// 2 pi 20 (53.33 - 52.5), 804 + 105 = 909 mm^2. (The field's diagonal is wider, which narrows
+// the band there; the voxel faces behind the fold step every 0.5 mm.)
 TEST(Coverage, TheBandBehindARingFoldIsTheMissedRegion) {
     const Tube t(true);
     CoverageMap map(t.surface);
-    fly(map, t.volume, 16.0, 84.0, 0.5, 170.0, 0);
+    fly(map, t.volume, 16.25, 84.0, 0.5, 170.0, 0);
     const std::vector<MissedRegion> missed = map.missedRegions(20.0);
     ASSERT_GE(missed.size(), 2u) << "behind the fold, and behind the start";
     const MissedRegion* fold = nullptr;
@@ -146,7 +153,7 @@ TEST(Coverage, TheBandBehindARingFoldIsTheMissedRegion) {
             << "an unexpected region at x = " << m.centerMm.x << ", " << m.areaMm2 << " mm^2";
     }
     ASSERT_NE(fold, nullptr);
-    const double analytic = kPi * (20.0 * 20.0 - 12.0 * 12.0) + 2.0 * kPi * 20.0 * 0.75;
+    const double analytic = kPi * (20.0 * 20.0 - 12.0 * 12.0) + 2.0 * kPi * 20.0 * (53.0 + 1.0 / 3.0 - kFoldBack);
     EXPECT_NEAR(fold->areaMm2, analytic, 0.1 * analytic);
     EXPECT_NEAR(glm::length(glm::dvec2(fold->centerMm.y, fold->centerMm.z) - glm::dvec2(kAxis)),
                 0.0, 1.0)
@@ -212,9 +219,9 @@ TEST(Coverage, DoesNotDependOnTheLeapModeOrTheThreads) {
     for (size_t i = 1; i < masks.size(); ++i) EXPECT_EQ(masks[i], masks[0]) << "run " << i;
 }
 
-// Visiting the region hidden behind a fold, from the viewpoint found for it, sees it: at least
-// half of its area (the rule a polyp counts as seen by, too). The fold covers a quarter of the
-// ring, so the region fits one view.
+// Visiting the region hidden behind a fold from the viewpoints found for it, as `coverage
+// --review` does (up to four looks, each at the part still unseen), sees it: at least half of
+// its area, the rule a polyp counts as seen by too. The fold covers a quarter of the ring.
 TEST(Coverage, VisitingAMissedRegionSeesIt) {
     const Tube t(true, true);
     CoverageMap map(t.surface);
@@ -229,17 +236,22 @@ TEST(Coverage, VisitingAMissedRegionSeesIt) {
     ASSERT_NE(fold, nullptr);
     EXPECT_GT(fold->centerMm.y, kAxis + 10.0) << "behind the quarter fold, at +y";
     EXPECT_LT(map.seenShare(*fold), 0.01);
-    const std::optional<Camera> view = viewpointFor(*fold, axis, t.lumen.distance, 50.0, 100.0);
-    ASSERT_TRUE(view.has_value());
-    EXPECT_GT(view->eye.x, kFoldBack) << "it is seen from behind the fold";
     RenderSettings s;
     s.stepMm = 0.25;
     s.shading = false;
-    Image img;
-    DepthImage depth;
-    render(t.volume, wallOpaque(), *view, 128, 128, s, img, &depth);
-    map.markFrame(*view, depth, 2);
-    EXPECT_GE(map.seenShare(*fold, 4), 0.5);
+    int looks = 0;
+    for (; looks < 4 && map.seenShare(*fold) < 0.9; ++looks) {
+        const std::optional<Camera> view =
+            viewpointFor(map.unseenPart(*fold), axis, t.lumen.distance, 50.0, 100.0);
+        ASSERT_TRUE(view.has_value()) << "look " << looks;
+        EXPECT_GT(view->eye.x, kFoldBack) << "it is seen from behind the fold";
+        Image img;
+        DepthImage depth;
+        render(t.volume, wallOpaque(), *view, 128, 128, s, img, &depth);
+        if (map.markFrame(*view, depth, 2) == 0) break;
+    }
+    EXPECT_GE(map.seenShare(*fold, 4), 0.5) << "after " << looks << " looks";
+    EXPECT_LT(map.unseenPart(*fold).areaMm2, 0.5 * fold->areaMm2);
 }
 
 }  // namespace

@@ -181,12 +181,15 @@ TEST_F(NavigationRecordedPath, CameraAndPoseConvertBothWays) {
     EXPECT_THROW(poseFromCamera(0.0, c), std::invalid_argument);
 }
 
-TEST_F(NavigationRecordedPath, ReversedFliesTheSamePositionsBackLookingTheOtherWay) {
+// The retrograde flight: the positions flown back, each camera looking 20 mm ahead along the
+// way back; a straight path reversed twice looks as it did.
+TEST_F(NavigationRecordedPath, ReversedFliesTheSamePositionsBackLookingAhead) {
     RecordedPath path;
-    for (int i = 0; i < 5; ++i) {
+    for (int i = 0; i < 12; ++i) {  // a quarter circle of radius 40 mm, 5 mm apart
+        const double a = i * 5.0 / 40.0;
         Camera c;
-        c.eye = {double(i) * 3.0, 1.0 + 0.2 * i * i, 2.0};
-        c.lookAt = c.eye + glm::dvec3(1.0, 0.1 * i, 0.0);
+        c.eye = {40.0 * std::cos(a), 40.0 * std::sin(a), 2.0};
+        c.lookAt = c.eye + glm::dvec3(-std::sin(a), std::cos(a), 0.0);
         c.up = {0.0, 0.0, 1.0};
         appendPose(path, poseFromCamera(2.0 + 0.5 * i, c));
     }
@@ -194,17 +197,33 @@ TEST_F(NavigationRecordedPath, ReversedFliesTheSamePositionsBackLookingTheOtherW
     ASSERT_EQ(back.poses.size(), path.poses.size());
     EXPECT_EQ(back.poses.front().t, 2.0);
     EXPECT_EQ(back.durationSeconds(), path.durationSeconds());
-    for (size_t i = 0; i < path.poses.size(); ++i) {
-        const PathPose& a = path.poses[i];
-        const PathPose& b = back.poses[path.poses.size() - 1 - i];
-        EXPECT_EQ(b.position, a.position);
-        EXPECT_NEAR(glm::length(forwardOf(b.orientation) + forwardOf(a.orientation)), 0.0, 1e-12);
-        EXPECT_NEAR(glm::length(upOf(b.orientation) - upOf(a.orientation)), 0.0, 1e-12);
+    const size_t n = path.poses.size();
+    for (size_t k = 0; k < n; ++k) {
+        const PathPose& b = back.poses[k];
+        EXPECT_EQ(b.position, path.poses[n - 1 - k].position);
+        EXPECT_NEAR(glm::length(upOf(b.orientation) - glm::dvec3(0, 0, 1)), 0.0, 1e-9);
+        if (k + 4 < n) {  // 20 mm ahead is (a hair past) the pose four steps on
+            const glm::dvec3 want = glm::normalize(back.poses[k + 4].position - b.position);
+            EXPECT_NEAR(glm::length(forwardOf(b.orientation) - want), 0.0, 1e-3) << k;  // 4 chords: 19.99 mm
+        }
     }
-    const RecordedPath twice = reversedPath(back);
-    for (size_t i = 0; i < path.poses.size(); ++i) {
-        EXPECT_EQ(twice.poses[i].t, path.poses[i].t);
-        EXPECT_NEAR(std::abs(glm::dot(twice.poses[i].orientation, path.poses[i].orientation)), 1.0,
+    // The last pose has nothing ahead: the old view turned half round.
+    EXPECT_NEAR(glm::length(forwardOf(back.poses.back().orientation) +
+                            forwardOf(path.poses.front().orientation)),
+                0.0, 1e-9);
+
+    RecordedPath line;
+    for (int i = 0; i < 10; ++i) {
+        Camera c;
+        c.eye = {3.0 * i, 1.0, 2.0};
+        c.lookAt = c.eye + glm::dvec3(1.0, 0.0, 0.0);
+        c.up = {0.0, 1.0, 1.0};
+        appendPose(line, poseFromCamera(double(i), c));
+    }
+    const RecordedPath twice = reversedPath(reversedPath(line));
+    for (size_t i = 0; i + 1 < line.poses.size(); ++i) {
+        EXPECT_EQ(twice.poses[i].t, line.poses[i].t);
+        EXPECT_NEAR(std::abs(glm::dot(twice.poses[i].orientation, line.poses[i].orientation)), 1.0,
                     1e-12);
     }
     EXPECT_TRUE(reversedPath(RecordedPath{}).poses.empty());
