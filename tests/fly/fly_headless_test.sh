@@ -14,46 +14,43 @@
 set -u
 mode=$1
 leapscope=$2
-case "$mode" in
-shot)
-    checker=$3 outdir=$4 name=$5
-    shift 5
+
+# leapscope fly under Xvfb with the options given, the colon's cache in OUTDIR (inside the
+# build folder, so a clean build starts clean); its output in $out, and echoed. Exits 77 (skip)
+# when xvfb-run is not installed, 1 when fly fails.
+#   fly_under_xvfb OUTDIR [fly options...]
+fly_under_xvfb() {
+    dir=$1
+    shift
     if ! command -v xvfb-run >/dev/null 2>&1; then
         echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
         exit 77
     fi
-    mkdir -p "$outdir"
-    shot="$outdir/$name.png"
-    rm -f "$shot"
-    # The colon's cache inside the build folder, so a clean build starts clean.
-    LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
-        xvfb-run -a -s "-screen 0 1280x800x24" \
-        "$leapscope" fly --size 256x256 --frames 10 --screenshot "$shot" "$@"
-    rc=$?
-    if [ $rc -ne 0 ]; then
-        echo "FAIL: leapscope fly exited with $rc"
-        exit 1
-    fi
-    exec "$checker" "$shot"
-    ;;
-click)
-    checker=$3 outdir=$4 name=$5
-    if ! command -v xvfb-run >/dev/null 2>&1; then
-        echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
-        exit 77
-    fi
-    mkdir -p "$outdir"
-    shot="$outdir/$name.png"
-    rm -f "$shot"
-    out=$(LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
-        xvfb-run -a -s "-screen 0 1280x800x24" \
-        "$leapscope" fly --size 1280x800 --frames 8 --click 384,400 --screenshot "$shot" 2>&1)
+    mkdir -p "$dir"
+    out=$(LEAPSCOPE_CACHE_DIR="$dir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
+        xvfb-run -a -s "-screen 0 1280x800x24" "$leapscope" fly "$@" 2>&1)
     rc=$?
     echo "$out"
     if [ $rc -ne 0 ]; then
         echo "FAIL: leapscope fly exited with $rc"
         exit 1
     fi
+}
+
+case "$mode" in
+shot)
+    checker=$3 outdir=$4 name=$5
+    shift 5
+    shot="$outdir/$name.png"
+    rm -f "$shot"
+    fly_under_xvfb "$outdir" --size 256x256 --frames 10 --screenshot "$shot" "$@"
+    exec "$checker" "$shot"
+    ;;
+click)
+    checker=$3 outdir=$4 name=$5
+    shot="$outdir/$name.png"
+    rm -f "$shot"
+    fly_under_xvfb "$outdir" --size 1280x800 --frames 8 --click 384,400 --screenshot "$shot"
     if ! printf '%s' "$out" | grep -q "slices at the surface point"; then
         echo "FAIL: the click did not move the slices to a surface point"
         exit 1
@@ -72,20 +69,7 @@ click)
     ;;
 coverage)
     outdir=$3
-    if ! command -v xvfb-run >/dev/null 2>&1; then
-        echo "xvfb-run is not installed (apt-get install xvfb xauth): skipping"
-        exit 77
-    fi
-    mkdir -p "$outdir"
-    out=$(LEAPSCOPE_CACHE_DIR="$outdir/cache" LIBGL_ALWAYS_SOFTWARE=1 \
-        xvfb-run -a -s "-screen 0 1280x800x24" \
-        "$leapscope" fly --size 640x400 --frames 20 2>&1)
-    rc=$?
-    echo "$out"
-    if [ $rc -ne 0 ]; then
-        echo "FAIL: leapscope fly exited with $rc"
-        exit 1
-    fi
+    fly_under_xvfb "$outdir" --size 640x400 --frames 20
     if ! printf '%s' "$out" | grep -q "wall surface\.\.\. [0-9]* elements"; then
         echo "FAIL: no wall surface was found"
         exit 1
