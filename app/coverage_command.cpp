@@ -26,8 +26,6 @@ double msSince(Clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-constexpr int kReviewPass = 7;
-
 uint8_t passesUpTo(size_t n) { return uint8_t((1u << n) - 1u); }  // passes 0 .. n-1
 
 // The polyps' seen shares for `passes`: the wall within a work voxel of the polyp's sphere.
@@ -41,8 +39,7 @@ void addPolypShares(CoverageReport& r, const CoverageMap& map, uint8_t passes) {
 
 // One pass: the path's poses, `rate` per second (the last at its end), rendered and marked.
 int playPass(const Volume& volume, const Scene& scene, const RecordedPath& path, int pass,
-             const CoverageRunOptions& o, CoverageMap& map, CoverageReport& r,
-             std::ostream& err) {
+             const CoverageRunOptions& o, CoverageMap& map, CoverageReport& r, std::ostream& err) {
     RenderSettings rs = scene.settings;
     rs.shading = false;  // the first-hit depth does not depend on shading
     const double t0 = path.poses.front().t, d = path.durationSeconds();
@@ -69,8 +66,8 @@ int playPass(const Volume& volume, const Scene& scene, const RecordedPath& path,
 // gets up to kReviewLooks looks, each at the part still unseen, until 90% of it is seen.
 constexpr int kReviewLooks = 4;
 void review(const Volume& volume, const Scene& scene, const std::vector<glm::dvec3>& line,
-            const Lumen& lumen, const CoverageRunOptions& o, CoverageMap& map,
-            CoverageReport& r, std::ostream& err) {
+            const Lumen& lumen, const CoverageRunOptions& o, CoverageMap& map, CoverageReport& r,
+            std::ostream& err) {
     RenderSettings rs = scene.settings;
     rs.shading = false;
     Progress progress(err, "reviewing " + std::to_string(r.missed.size()) + " missed regions");
@@ -81,8 +78,8 @@ void review(const Volume& volume, const Scene& scene, const std::vector<glm::dve
         bool visited = false;
         for (int look = 0; look < kReviewLooks && map.seenShare(r.missed[i]) < 0.9; ++look) {
             const MissedRegion rest = map.unseenPart(r.missed[i]);
-            const std::optional<Camera> view = viewpointFor(
-                rest, line, lumen.distance, o.coverage.viewDistanceMm, o.reviewFovDeg);
+            const std::optional<Camera> view =
+                viewpointFor(rest, line, lumen.distance, o.coverage.viewDistanceMm, o.reviewFovDeg);
             if (!view) break;
             render(volume, scene.tf, *view, o.width, o.height, rs, image, &depth);
             if (map.markFrame(*view, depth, kReviewPass) == 0) break;  // nothing more to see
@@ -123,7 +120,8 @@ Image unseenMap(const CoverageMap& map, const std::vector<MissedRegion>& missed,
             const size_t i = size_t(y / kZoom) * w + size_t(x / kZoom);
             if (all[i] <= 0.0) continue;
             const float u = float(unseen[i] / all[i]);
-            img.at(x, y) = glm::vec4(0.55f + 0.45f * u, 0.55f * (1.0f - u), 0.55f * (1.0f - u), 1.0f);
+            img.at(x, y) =
+                glm::vec4(0.55f + 0.45f * u, 0.55f * (1.0f - u), 0.55f * (1.0f - u), 1.0f);
         }
     }
     for (const MissedRegion& m : missed) {  // a ring of 5 mm radius
@@ -156,7 +154,8 @@ CoverageReport runCoverage(const Scene& scene, const CoverageRunOptions& o, std:
         << " cm^2 (" << r.surfaceMs << " ms)\n";
     CoverageMap map(surface, o.coverage);
     if (scene.truth) {
-        for (const ColonTruth::Polyp& p : scene.truth->polyps) r.polyps.push_back({p.centerMm, p.radiusMm, {}});
+        for (const ColonTruth::Polyp& p : scene.truth->polyps)
+            r.polyps.push_back({p.centerMm, p.radiusMm, {}});
     }
     int frames = 0;
     for (size_t p = 0; p < o.paths.size(); ++p) {

@@ -17,10 +17,11 @@
 // Each element is decided on its own (one projection per element, not one element per pixel),
 // so far walls whose elements are smaller than a pixel are counted correctly.
 //
-// Passes. Each frame is counted for a pass (0 to 7: e.g. 0 forward, 1 backward, 2 review); an
-// element keeps one bit per pass, and coverage can be asked for any set of passes. Marking
-// visits only the bricks of elements within the viewing distance; it is multithreaded by brick
-// and its result does not depend on the thread count (each element is decided by itself).
+// Passes. Each frame is counted for a pass (0 to 7: the window counts 0 forward, 1 backward and
+// kReviewPass for review); an element keeps one bit per pass, and coverage can be asked for any set
+// of passes. Marking visits only the bricks of elements within the viewing distance; it is
+// multithreaded by brick and its result does not depend on the thread count (each element is
+// decided by itself).
 #pragma once
 
 #include "navigation/wall_surface.h"
@@ -36,6 +37,10 @@
 
 namespace leapscope {
 
+// The pass looks at missed regions count for, in the window and in `leapscope coverage`;
+// flights take the passes below it.
+constexpr int kReviewPass = 7;
+
 struct CoverageSettings {
     double viewDistanceMm = 50.0;
     double maxGrazingDeg = 90.0;    // angle from the wall's normal; 90: any facing element
@@ -44,9 +49,9 @@ struct CoverageSettings {
 
 struct MissedRegion {
     double areaMm2 = 0.0;
-    glm::dvec3 centerMm{0.0};   // area-weighted mean of its elements' centres
-    glm::dvec3 anchorMm{0.0};   // the centre of its element nearest to centerMm
-    glm::dvec3 normal{0.0};     // area-weighted mean normal into the wall (unit)
+    glm::dvec3 centerMm{0.0};  // area-weighted mean of its elements' centres
+    glm::dvec3 anchorMm{0.0};  // the centre of its element nearest to centerMm
+    glm::dvec3 normal{0.0};    // area-weighted mean normal into the wall (unit)
     std::vector<uint32_t> elements;
 };
 
@@ -62,7 +67,9 @@ class CoverageMap {
     // Seen area / total area over the passes in `passes` (bit p: pass p), 0 when there is no wall.
     double coverage(uint8_t passes = 0xff) const;
     double seenAreaMm2(uint8_t passes = 0xff) const;
-    bool seen(size_t element, uint8_t passes = 0xff) const { return (bits_[element] & passes) != 0; }
+    bool seen(size_t element, uint8_t passes = 0xff) const {
+        return (bits_[element] & passes) != 0;
+    }
 
     // Connected patches of elements not seen in `passes` (elements sharing an edge), with at
     // least minAreaMm2, largest first.

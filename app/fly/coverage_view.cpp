@@ -16,19 +16,18 @@ int coveragePass(const PilotState& pilot, bool reviewing) {
 
 CoverageFigures coverageFigures(const CoverageMap& map) {
     const WallSurface& s = map.surface();
-    double any = 0.0, pass[3] = {0.0, 0.0, 0.0};
+    double any = 0.0, forward = 0.0, backward = 0.0, review = 0.0;
     for (size_t e = 0; e < s.size(); ++e) {
         if (!map.seen(e)) continue;
         const double a = s.areaMm2(e);
         any += a;
-        for (int p = 0; p < 3; ++p) {
-            if (map.seen(e, uint8_t(1u << p))) pass[p] += a;
-        }
+        if (map.seen(e, uint8_t(1u << kForwardPass))) forward += a;
+        if (map.seen(e, uint8_t(1u << kBackwardPass))) backward += a;
+        if (map.seen(e, uint8_t(1u << kReviewPass))) review += a;
     }
     const double total = s.totalAreaMm2();
     if (!(total > 0.0)) return {};
-    return {any / total, pass[kForwardPass] / total, pass[kBackwardPass] / total,
-            pass[kReviewPass] / total};
+    return {any / total, forward / total, backward / total, review / total};
 }
 
 TintImage unseenTint(const Camera& camera, const DepthImage& depth, const CoverageMap& map,
@@ -40,20 +39,21 @@ TintImage unseenTint(const Camera& camera, const DepthImage& depth, const Covera
     out.rgba.assign(size_t(out.width) * size_t(out.height) * 4, 0);
     const CameraFrame frame(camera, depth.width, depth.height);
     const WallSurface& s = map.surface();
-    tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& r) {
-        for (int j = r.begin(); j != r.end(); ++j) {
-            const int y = std::min(j * step + step / 2, depth.height - 1);
-            for (int i = 0; i < out.width; ++i) {
-                const int x = std::min(i * step + step / 2, depth.width - 1);
-                const float t = depth.at(x, y);
-                if (!std::isfinite(t)) continue;
-                const int64_t e = s.nearestElement(frame.pointOnRay(x, y, t));
-                if (e < 0 || map.seen(size_t(e))) continue;
-                std::copy(rgba.begin(), rgba.end(),
-                          &out.rgba[(size_t(j) * size_t(out.width) + size_t(i)) * 4]);
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& r) {
+            for (int j = r.begin(); j != r.end(); ++j) {
+                const int y = std::min(j * step + step / 2, depth.height - 1);
+                for (int i = 0; i < out.width; ++i) {
+                    const int x = std::min(i * step + step / 2, depth.width - 1);
+                    const float t = depth.at(x, y);
+                    if (!std::isfinite(t)) continue;
+                    const int64_t e = s.nearestElement(frame.pointOnRay(x, y, t));
+                    if (e < 0 || map.seen(size_t(e))) continue;
+                    std::copy(rgba.begin(), rgba.end(),
+                              &out.rgba[(size_t(j) * size_t(out.width) + size_t(i)) * 4]);
+                }
             }
-        }
-    });
+        });
     return out;
 }
 

@@ -25,7 +25,7 @@
 
 namespace leapscope {
 
-constexpr int kForwardPass = 0, kBackwardPass = 1, kReviewPass = 2;
+constexpr int kForwardPass = 0, kBackwardPass = 1;  // and kReviewPass (navigation/coverage.h)
 
 // The pass a frame counts for: review from a jump to a missed region until the autopilot is
 // switched on again, backward while the autopilot flies in reverse, else forward (manual
