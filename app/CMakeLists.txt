@@ -20,6 +20,7 @@ target_link_libraries(leapscope_app_core
 # render worker, navigation set-up, the slice views' mappings, coverage): unit-tested in leapscope_tests.
 add_library(leapscope_fly_core STATIC
   fly/coverage_view.cpp
+  fly/findings_session.cpp
   fly/fly_command.cpp
   fly/keys.cpp
   fly/navigation_setup.cpp
@@ -69,8 +70,8 @@ if(GLFW_FOUND AND IMGUI_FOUND AND OpenGL_OpenGL_FOUND AND LEAPSCOPE_IMGUI_BACKEN
   target_link_libraries(leapscope_imgui_backends PUBLIC PkgConfig::IMGUI PkgConfig::GLFW OpenGL::OpenGL
                         ${CMAKE_DL_LIBS})
 
-  add_library(leapscope_fly STATIC fly/coverage_panel.cpp fly/fly_app.cpp fly/overlay.cpp
-            fly/slice_panel.cpp)
+  add_library(leapscope_fly STATIC fly/coverage_panel.cpp fly/findings_panel.cpp fly/fly_app.cpp
+            fly/overlay.cpp fly/slice_panel.cpp)
   target_link_libraries(leapscope_fly PUBLIC leapscope_fly_core leapscope_imgui_backends
                         PRIVATE PkgConfig::OIIO)
   target_link_libraries(leapscope PRIVATE leapscope_fly)

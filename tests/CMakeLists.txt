@@ -35,10 +35,12 @@ if(LEAPSCOPE_HAVE_FLY)
                    $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-slices-shot)
   add_test(NAME fly_coverage_headless
            COMMAND sh ${fly_test_script} coverage $<TARGET_FILE:leapscope> ${fly_test_dir})
+  add_test(NAME fly_findings_headless
+           COMMAND sh ${fly_test_script} findings $<TARGET_FILE:leapscope> ${fly_test_dir})
   add_test(NAME fly_without_display COMMAND sh ${fly_test_script} nodisplay $<TARGET_FILE:leapscope>)
   # The first of them generates the colon into the build's cache: minutes in a sanitizer build.
   set_tests_properties(fly_screenshot_headless fly_verify_headless fly_slices_click_headless
-                       fly_coverage_headless PROPERTIES
+                       fly_coverage_headless fly_findings_headless PROPERTIES
                        TIMEOUT 400 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()

@@ -6,6 +6,8 @@
 
 #include "app/command_line.h"
 #include "app/fly/coverage_panel.h"
+#include "app/fly/findings_panel.h"
+#include "app/fly/findings_session.h"
 #include "app/fly/gl_texture.h"
 #include "app/fly/keys.h"
 #include "app/fly/navigation_setup.h"
@@ -130,6 +132,12 @@ bool keyFromGlfw(int k, Key& out) {
             return true;
         case GLFW_KEY_T:
             out = Key::T;
+            return true;
+        case GLFW_KEY_F:
+            out = Key::F;
+            return true;
+        case GLFW_KEY_M:
+            out = Key::M;
             return true;
         case GLFW_KEY_ESCAPE:
             out = Key::Escape;
@@ -313,8 +321,17 @@ void say(FlyState& s, std::ostream& log, const std::string& m, bool error = fals
     log << "leapscope fly: " << m << "\n";
 }
 
+// The panels the keys act on besides the flight.
+struct FlyPanels {
+    SlicePanel& slices;
+    CoveragePanel& coverage;
+    FindingsSession& findings;
+};
+
 void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Camera& camera,
-                  SlicePanel& slices, CoveragePanel& coverage, std::ostream& log) {
+                  FlyPanels& panels, std::ostream& log) {
+    SlicePanel& slices = panels.slices;
+    CoveragePanel& coverage = panels.coverage;
     if (a == FlyAction::ToggleAutopilot && !nav.autopilotAvailable) {
         s.pilot.autopilot = false;
         say(s, log, "no centreline: the autopilot is not available", true);
@@ -335,7 +352,28 @@ void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Came
             s.showHelp = !s.showHelp;
             break;
         case FlyAction::Quit:
-            s.quit = true;
+            if (panels.findings.armed()) {
+                panels.findings.cancel();  // Esc while marking cancels the marking
+                say(s, log, "marking finished");
+            } else {
+                s.quit = true;
+            }
+            break;
+        case FlyAction::MarkFinding:
+            s.pilot.autopilot = false;  // the reader stops to mark
+            s.playing = false;
+            panels.findings.startMarking();
+            say(s, log, panels.findings.prompt());
+            break;
+        case FlyAction::MeasureFinding:
+            if (panels.findings.startMeasuring(panels.findings.selected())) {
+                s.pilot.autopilot = false;
+                s.playing = false;
+                say(s, log, panels.findings.prompt());
+            } else {
+                say(s, log, "no finding selected to measure: select one in the findings list",
+                    true);
+            }
             break;
         case FlyAction::ToggleSlices:
             slices.settings().show = !slices.settings().show;
@@ -442,7 +480,8 @@ FlyState startState(const FlyOptions& opt, const Scene& scene, const FlyNavigati
 class FlyLoop {
   public:
     FlyLoop(const FlyOptions& opt, const Scene& scene, FlyNavigation& nav, FlyState& state,
-            FlyWindow& window, Gui& gui, GlTexture& texture, std::ostream& out, std::ostream& err)
+            FindingsSession& findings, FlyWindow& window, Gui& gui, GlTexture& texture,
+            std::ostream& out, std::ostream& err)
         : opt_(opt),
           batch_(opt.frames > 0),
           nav_(nav),
@@ -452,9 +491,13 @@ class FlyLoop {
           texture_(texture),
           out_(out),
           err_(err),
+          volume_(scene.volume),
           worker_(scene.volume),
           slices_(scene.volume),
-          coverage_(nav.wall) {
+          coverage_(nav.wall),
+          findings_(findings),
+          findingsPanel_(findings, scene.truth ? &*scene.truth : nullptr),
+          panels_{slices_, coverage_, findings_} {
         glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
         slices_.settings().show = opt.slices;
     }
@@ -481,8 +524,10 @@ class FlyLoop {
             ImGui::NewFrame();
             const bool edited = drawSettings(s_.view, s_.pilot);
             slices_.drawSettings(layout);
+            if (applyFindingsWindow(camera)) camera = cameraNow();
             const bool scriptedClick = batch_ && opt_.click && frame == opt_.frames / 2;
-            if (applySliceMouse(layout, scriptedClick)) camera = cameraNow();
+            const bool markClicked = applyFindingsMouse(layout, scriptedMark(frame));
+            if (applySliceMouse(layout, scriptedClick, markClicked)) camera = cameraNow();
             slices_.setCamera(camera);
             // The 3-D view's size in framebuffer pixels (the window's may be scaled).
             const double scale = ww > 0 ? double(fbw) / ww : 1.0;
@@ -537,9 +582,7 @@ class FlyLoop {
         const bool dragging = !io.WantCaptureMouse && down && dragIn3d_;
         HeldKeys held;
         if (!io.WantCaptureKeyboard) {
-            for (Key k : keys) {
-                handleAction(s_, actionForKey(k), nav_, before, slices_, coverage_, err_);
-            }
+            for (Key k : keys) handleAction(s_, actionForKey(k), nav_, before, panels_, err_);
             held = window_.heldKeys();
         }
         return flightInputFromKeys(held, dragging ? dragX : 0.0, dragging ? dragY : 0.0, dt,
@@ -668,10 +711,83 @@ class FlyLoop {
         }
         coverage_.drawTint(layout, haveFrame_ ? &shown_ : nullptr);
         if (coverage_.drawWindow(coveragePass(s_.pilot, s_.reviewing))) {
-            handleAction(s_, FlyAction::NextMissedRegion, nav_, camera, slices_, coverage_, err_);
+            handleAction(s_, FlyAction::NextMissedRegion, nav_, camera, panels_, err_);
         }
         const ImVec2 mouse = ImGui::GetIO().MousePos;
         slices_.draw(layout, haveFrame_ ? &shown_ : nullptr, camera, {mouse.x, mouse.y});
+        findingsPanel_.drawOver3d(layout, haveFrame_ ? &shown_ : nullptr, {mouse.x, mouse.y});
+    }
+
+    // The findings window: marking and measuring as F and M do; a finding selected in the list
+    // takes the camera to look at it, the slices to it. Returns whether the camera moved.
+    bool applyFindingsWindow(const Camera& camera) {
+        const FindingsPanel::Asked asked = findingsPanel_.drawWindow();
+        if (asked.mark) handleAction(s_, FlyAction::MarkFinding, nav_, camera, panels_, out_);
+        if (asked.measure) handleAction(s_, FlyAction::MeasureFinding, nav_, camera, panels_, out_);
+        if (asked.edited) {
+            const std::string problem = saveIfUnsaved(findings_);
+            if (!problem.empty()) say(s_, err_, "findings not saved: " + problem, true);
+        }
+        const Finding* f = findings_.finding(asked.goTo);
+        if (!f) return false;
+        slices_.focusOn(f->positionMm);
+        const std::optional<Camera> view = viewOfFinding(*f, nav_.centerline, s_.view.fovDeg);
+        if (!view) return false;
+        nav_.flight->setPose(view->eye, orientationFromAxes(view->lookAt - view->eye, view->up));
+        s_.pilot.autopilot = false;
+        s_.playing = false;
+        say(s_, out_, "finding " + std::to_string(f->number) + " in view");
+        return true;
+    }
+
+    // Batch mode, --mark: F halfway through, then the points clicked one a frame.
+    std::optional<glm::dvec2> scriptedMark(int frame) {
+        if (!batch_ || opt_.mark.empty()) return std::nullopt;
+        const int k = frame - opt_.frames / 2 - 1;
+        if (k == -1) handleAction(s_, FlyAction::MarkFinding, nav_, cameraNow(), panels_, out_);
+        if (k < 0 || k >= int(opt_.mark.size())) return std::nullopt;
+        return glm::dvec2(opt_.mark[size_t(k)].first, opt_.mark[size_t(k)].second);
+    }
+
+    // With the marking tool armed, a click (not a drag) on the 3-D view's wall or in a slice is
+    // the tool's point. Returns whether the tool took this frame's click (the slices then do not
+    // see it).
+    bool applyFindingsMouse(const FlyLayout& layout, std::optional<glm::dvec2> scripted) {
+        if (!findings_.armed()) return false;
+        glm::dvec2 pos;
+        if (scripted) {
+            pos = *scripted;
+        } else {
+            const SliceMouse m = sliceMouseFromImGui();
+            if (!m.free) return false;
+            // The press and the hold are the tool's too, so a slice never takes them as its own.
+            if (!m.leftClickReleased) return ImGui::IsMouseDown(ImGuiMouseButton_Left);
+            pos = m.pressPos;
+        }
+        std::optional<glm::dvec3> p = slices_.pointUnder(layout, pos);
+        if (!p && layout.view3d.contains(pos.x, pos.y) && haveFrame_ && shown_.depth.width > 0) {
+            const std::optional<glm::ivec2> px =
+                pixelUnder(layout.view3d, shown_.depth.width, shown_.depth.height, pos);
+            if (px) p = surfacePointAt(shown_.camera, shown_.depth, *px);
+        }
+        if (!p) {
+            say(s_, out_, "no wall under the cursor: " + findings_.prompt(), true);
+            return true;
+        }
+        const int changed = findings_.click(*p, shown_.camera);
+        if (changed) keepFinding(changed);
+        if (findings_.armed()) say(s_, out_, findings_.prompt());
+        return true;
+    }
+
+    // A finding marked or measured: its key image from the frame on screen, then the file.
+    void keepFinding(int number) {
+        bool ok = false;
+        const Image view = fromRgba8(shown_.rgba, shown_.width, shown_.height);
+        const std::string said =
+            leapscope::keepFinding(findings_, number, view, shown_.camera, volume_, ok);
+        say(s_, ok ? out_ : err_, said, !ok);
+        if (!ok && batch_) exitCode_ = kExitBadInput;
     }
 
     // The camera as the flight has it, with the view's field of view.
@@ -681,10 +797,11 @@ class FlyLoop {
         return c;
     }
 
-    // The mouse for the slice views (or --click's scripted click, taken at once): returns
-    // whether the camera moved or turned.
-    bool applySliceMouse(const FlyLayout& layout, bool scriptedClick) {
+    // The mouse for the slice views (or --click's scripted click, taken at once), without the
+    // left click when the findings took it: returns whether the camera moved or turned.
+    bool applySliceMouse(const FlyLayout& layout, bool scriptedClick, bool clickTaken) {
         SliceMouse m = sliceMouseFromImGui();
+        if (clickTaken) m.leftPressed = m.leftDouble = m.leftClickReleased = false;
         double doubleClickTime = ImGui::GetIO().MouseDoubleClickTime;
         if (scriptedClick) {
             m = SliceMouse{};
@@ -781,6 +898,8 @@ class FlyLoop {
                           100.0 * seen.forward, 100.0 * seen.backward, 100.0 * seen.review);
             out_ << line;
         }
+        out_ << "findings: " << findings_.findings().findings.size() << " in "
+             << findings_.file().string() << (findings_.unsaved() ? " (not saved)" : "") << "\n";
     }
 
     const FlyOptions& opt_;
@@ -792,6 +911,7 @@ class FlyLoop {
     GlTexture& texture_;
     std::ostream &out_, &err_;
     int exitCode_ = kExitOk;
+    const Volume& volume_;
     // The worker and the frames: the one on screen, the next one, the last request.
     RenderWorker worker_;
     FrameResult shown_, incoming_;
@@ -806,6 +926,9 @@ class FlyLoop {
     bool leftWasDown_ = false, dragIn3d_ = false;
     SlicePanel slices_;
     CoveragePanel coverage_;
+    FindingsSession& findings_;
+    FindingsPanel findingsPanel_;
+    FlyPanels panels_;
 };
 
 }  // namespace
@@ -820,6 +943,10 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
     const Scene scene = opt.loadScene(err);
     FlyNavigation nav = setUpNavigation(scene, err);
     FlyState state = startState(opt, scene, nav);
+    FindingsSession findings(opt.findingsFile, scene.volumeDescription, nav.centerline);
+    if (const size_t n = findings.load()) {
+        out << "leapscope fly: " << n << " findings read from " << opt.findingsFile << "\n";
+    }
 
     const std::unique_ptr<FlyWindow> window = FlyWindow::open(opt.width, opt.height, !batch);
     if (!window) return noDisplay(err, "no OpenGL 3.3 core window: " + glfwErrorText());
@@ -827,9 +954,13 @@ int runFly(const FlyOptions& opt, std::ostream& out, std::ostream& err) {
     GlTexture texture;
     int exitCode = kExitOk;
     {
-        FlyLoop loop(opt, scene, nav, state, *window, gui, texture, out, err);
+        FlyLoop loop(opt, scene, nav, state, findings, *window, gui, texture, out, err);
         exitCode = loop.run();
     }  // the worker stops here, before the GL context goes
+    if (const std::string problem = saveIfUnsaved(findings); !problem.empty()) {
+        err << "leapscope fly: the findings could not be saved: " << problem << "\n";
+        exitCode = kExitBadInput;
+    }
     gui.saveLayout(err);
     return exitCode;
 }

@@ -1,6 +1,7 @@
 #include "app/fly/fly_command.h"
 
 #include "app/command_options.h"
+#include "app/findings.h"
 #include "app/fly/keys.h"
 #include "app/volume_info.h"
 
@@ -8,6 +9,8 @@
 #include <ostream>
 
 namespace leapscope {
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -78,6 +81,16 @@ CLI::App* FlyCommand::add(CLI::App& root) {
                     "slice the camera moves there")
         ->delimiter(',')
         ->expected(2);
+    app->add_option("--findings", findings,
+                    "The findings file (JSON), read at the start and saved on every change, key "
+                    "images beside it; default: beside the volume or scene file "
+                    "(NAME.findings.json), for the built-in colon leapscope-colon.findings.json "
+                    "in the current folder");
+    app->add_option("--mark", mark,
+                    "Batch mode: press F halfway through, then click at X,Y (the finding) and at "
+                    "X2,Y2 and X3,Y3 (its diameter's ends) on the frames after it")
+        ->delimiter(',')
+        ->expected(2, 6);
     app->footer(flyKeysFooter());
     return app;
 }
@@ -102,7 +115,17 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     if (!frames && !click.empty()) {
         throw CLI::ValidationError("--click", "needs --frames N (batch mode)");
     }
+    if (!mark.empty() && (!frames || mark.size() % 2 != 0)) {
+        throw CLI::ValidationError("--mark", "needs --frames N and X,Y pairs (1 to 3)");
+    }
     checkOutput(screenshot, true);
+    f.findingsFile = findingsFile().string();
+    if (fs::exists(f.findingsFile)) {
+        readFindings(f.findingsFile);  // a bad file stops here, before the window (exit 2)
+    } else if (!findings.empty()) {
+        checkOutput(f.findingsFile, false);  // the default's folder is checked when saving
+    }
+    for (size_t i = 0; i + 1 < mark.size(); i += 2) f.mark.emplace_back(mark[i], mark[i + 1]);
     f.builtInColon = scene.empty() && volume.empty();
     f.pathFile = path;
     f.frames = frames;
@@ -121,6 +144,11 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
         return loadFlyScene(scene, volume, series, step, shading, leap, e);
     };
     return runner(f, out, err);
+}
+
+std::filesystem::path FlyCommand::findingsFile() const {
+    if (!findings.empty()) return findings;
+    return defaultFindingsFile(!volume.empty() ? volume : scene);
 }
 
 Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,

@@ -5,6 +5,7 @@
 #include "app/command_line.h"
 #include "app/fly/fly_options.h"
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -15,15 +16,17 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, series, path, size, shading, leap, screenshot;
+    std::string scene, volume, series, path, size, shading, leap, screenshot, findings;
     int threadCount = 0, frames = 0;
     double step = 0.0;
     bool verify = false, noAdaptive = false, noSlices = false;
-    std::vector<double> click;
+    std::vector<double> click, mark;
 
     CLI::App* add(CLI::App& root) override;
     int run(std::ostream& out, std::ostream& err) override;
     int threads() const override { return threadCount; }
+    // --findings, else defaultFindingsFile() of the scene or volume.
+    std::filesystem::path findingsFile() const;
 };
 
 // The scene `fly` flies: a scene file, a bare volume (with the colon preset), or the built-in

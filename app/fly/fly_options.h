@@ -26,6 +26,11 @@ struct FlyOptions {
     // mouse click is (3-D view: the slices go to the surface point; a slice: the camera moves).
     bool click = false;
     double clickX = 0.0, clickY = 0.0;
+    // Where the findings are kept (read at the start, written on every change).
+    std::string findingsFile;
+    // Batch mode: F pressed halfway through, then a click at each point on the frames after it
+    // (the finding, then the two ends of its diameter).
+    std::vector<std::pair<double, double>> mark;
 };
 
 // Runs the window with the options; returns the exit code (command_line.h).

@@ -37,6 +37,10 @@ FlyAction actionForKey(Key key) {
             return FlyAction::NextMissedRegion;
         case Key::T:
             return FlyAction::ToggleTint;
+        case Key::F:
+            return FlyAction::MarkFinding;
+        case Key::M:
+            return FlyAction::MeasureFinding;
         case Key::Escape:
             return FlyAction::Quit;
         default:
@@ -135,8 +139,10 @@ const std::vector<KeyHelp>& keyHelp() {
         {"C", "slices follow the camera again"},
         {"N", "camera to the next missed region (largest first), looking at it"},
         {"T", "tint the wall not seen yet on / off"},
+        {"F", "mark a finding: click it on the wall, then the two ends of its diameter"},
+        {"M", "measure the selected finding again (two clicks)"},
         {"H or F1", "this help"},
-        {"Esc", "quit"},
+        {"Esc", "cancel marking; else quit"},
     };
     return help;
 }

@@ -39,6 +39,8 @@ enum class Key {
     C,
     N,
     T,
+    F,
+    M,
     Escape,
     Count
 };
@@ -60,6 +62,8 @@ enum class FlyAction {
     FocusOnCamera,       // C: the slices follow the camera again
     NextMissedRegion,    // N: the camera to the next missed region of the wall
     ToggleTint,          // T: the unseen wall tinted in the 3-D view
+    MarkFinding,         // F: the next click marks a finding, the two after it measure it
+    MeasureFinding,      // M: the next two clicks measure the selected finding again
     Quit,                // Esc
 };
 

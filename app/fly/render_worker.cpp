@@ -26,6 +26,16 @@ void toRgba8(const Image& image, std::vector<uint8_t>& out) {
     }
 }
 
+Image fromRgba8(const std::vector<uint8_t>& rgba, int width, int height) {
+    Image image;
+    image.resize(width, height);
+    for (size_t i = 0; i < image.pixels.size() && 4 * i + 3 < rgba.size(); ++i) {
+        image.pixels[i] = glm::vec4(rgba[4 * i] / 255.0f, rgba[4 * i + 1] / 255.0f,
+                                    rgba[4 * i + 2] / 255.0f, 1.0f);
+    }
+    return image;
+}
+
 RenderWorker::RenderWorker(const Volume& volume) : volume_(volume), thread_([this] { run(); }) {}
 
 RenderWorker::~RenderWorker() {

@@ -64,6 +64,18 @@ void SlicePanel::setCamera(const Camera& camera) {
     if (followCamera_) focus_ = camera.eye;
 }
 
+std::optional<glm::dvec3> SlicePanel::pointUnder(const FlyLayout& layout,
+                                                 const glm::dvec2& pos) const {
+    if (!settings_.show) return std::nullopt;
+    for (int i = 0; i < kSliceViews; ++i) {
+        const ViewRect& r = layout.slices[i];
+        const View& v = views_[i];
+        if (r.empty() || !v.sampled || !r.contains(pos.x, pos.y)) continue;
+        return slicePointMm(v.plane, v.width, v.height, viewToImage(r, v.width, v.height, pos));
+    }
+    return std::nullopt;
+}
+
 CameraMove SlicePanel::handleMouse(const FlyLayout& layout, const FrameResult* frame,
                                    const SliceMouse& m, double now, double doubleClickTime,
                                    std::string& message) {
@@ -157,8 +169,8 @@ void SlicePanel::draw(const FlyLayout& layout, const FrameResult* frame, const C
     }
 }
 
-void SlicePanel::drawSlices(const FlyLayout& layout, const FrameResult* frame,
-                            const Camera& camera, const glm::dvec2& mouse) {
+void SlicePanel::drawSlices(const FlyLayout& layout, const FrameResult* frame, const Camera& camera,
+                            const glm::dvec2& mouse) {
     if (frame && settings_.linesIn3d && frame->depth.width > 0) drawLinesOver3d(layout, *frame);
     // At most about 80 resamplings a second (12 ms apart: every frame at 60 Hz, every other one
     // at the loop's 120): the render worker needs the cores more than the slices need more.

@@ -21,6 +21,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,13 @@ class SlicePanel {
     const glm::dvec3& focus() const { return focus_; }
     bool focusOnCamera() const { return followCamera_; }
     void followCamera() { followCamera_ = true; }
+    // The slices to `p` (a finding), until the camera is followed again.
+    void focusOn(const glm::dvec3& p) {
+        focus_ = p;
+        followCamera_ = false;
+    }
+    // The world point under window position `pos` in a slice view shown, if any.
+    std::optional<glm::dvec3> pointUnder(const FlyLayout& layout, const glm::dvec2& pos) const;
     // Called every frame: the focus is the camera's position while it follows the camera.
     void setCamera(const Camera& camera);
 

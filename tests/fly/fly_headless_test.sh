@@ -9,6 +9,9 @@
 #   fly_headless_test.sh coverage LEAPSCOPE OUTDIR
 #       a short batch flight along the colon: the wall surface is found and the coverage line at
 #       the end reports part of the wall seen, all of it going forward.
+#   fly_headless_test.sh findings LEAPSCOPE OUTDIR
+#       F and three scripted clicks in the 3-D view mark a finding and measure it; it is saved
+#       with its key image, and a second start reads it back without rewriting the file.
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -87,6 +90,41 @@ coverage)
     fi
     echo "PASS"
     ;;
+findings)
+    outdir=$3
+    dir="$outdir/findings"
+    rm -rf "$dir"
+    mkdir -p "$dir"
+    file="$dir/colon.findings.json"
+    fly_under_xvfb "$outdir" --size 1280x800 --frames 12 --findings "$file" \
+        --mark 384,400,360,400,408,400
+    if ! printf '%s' "$out" | grep -q "finding 1: [0-9.]* mm (.*), saved in colon.findings.json"; then
+        echo "FAIL: the scripted clicks did not mark and measure a finding"
+        exit 1
+    fi
+    for f in "$file" "$dir/colon.findings-001.png"; do
+        if [ ! -s "$f" ]; then
+            echo "FAIL: $f was not written"
+            exit 1
+        fi
+    done
+    if ! grep -q '"size_mm"' "$file" || ! grep -q '"key_image": "colon.findings-001.png"' "$file"; then
+        echo "FAIL: the finding in $file has no size or no key image:"
+        cat "$file"
+        exit 1
+    fi
+    before=$(cksum < "$file")
+    fly_under_xvfb "$outdir" --size 640x400 --frames 3 --findings "$file"
+    if ! printf '%s' "$out" | grep -q "1 findings read from"; then
+        echo "FAIL: the second start did not read the finding back"
+        exit 1
+    fi
+    if [ "$(cksum < "$file")" != "$before" ]; then
+        echo "FAIL: the second start rewrote $file without a change"
+        exit 1
+    fi
+    echo "PASS"
+    ;;
 nodisplay)
     out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
     rc=$?
@@ -104,7 +142,7 @@ nodisplay)
     echo "PASS"
     ;;
 *)
-    echo "usage: $0 shot|click|coverage|nodisplay ..." >&2
+    echo "usage: $0 shot|click|coverage|findings|nodisplay ..." >&2
     exit 2
     ;;
 esac
