@@ -89,9 +89,9 @@ void FindingsPanel::drawList(Asked& asked) {
         ImGui::TextDisabled("none yet: F, then click the wall");
         return;
     }
-    if (!ImGui::BeginTable("list", 5, ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingFixedFit))
+    if (!ImGui::BeginTable("list", 6, ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingFixedFit))
         return;
-    for (const char* h : {"#", "from rectum", "size", "category", "note"})
+    for (const char* h : {"#", "position (mm)", "from rectum", "size", "category", "note"})
         ImGui::TableSetupColumn(h);
     ImGui::TableHeadersRow();
     for (const Finding& f : all.findings) {
@@ -104,6 +104,8 @@ void FindingsPanel::drawList(Asked& asked) {
             session_.select(f.number);
             asked.goTo = f.number;
         }
+        ImGui::TableNextColumn();
+        ImGui::Text("%.1f, %.1f, %.1f", f.positionMm.x, f.positionMm.y, f.positionMm.z);
         ImGui::TableNextColumn();
         if (f.centerlineMm)
             ImGui::Text("%.0f mm", *f.centerlineMm);
