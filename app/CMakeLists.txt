@@ -6,6 +6,7 @@ add_library(leapscope_app_core STATIC
   command_options.cpp
   commands.cpp
   coverage_command.cpp
+  findings.cpp
   plot.cpp
   scene.cpp
   tradeoff.cpp

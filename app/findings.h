@@ -93,7 +93,9 @@ std::optional<double> distanceFromRectumMm(const std::vector<glm::dvec3>& center
                                            const glm::dvec3& p);
 
 // A finding matches a polyp when it lies within the polyp's radius plus kMatchMarginMm of its
-// centre; a finding within reach of several matches the nearest.
+// centre; a finding within reach of several matches the nearest (the one whose surface, at its
+// radius from the centre, is nearest: a mark on a large polyp's wall may be nearer the centre of
+// a small polyp beside it than its own).
 constexpr double kMatchMarginMm = 2.0;
 struct FindingsCheck {
     struct PolypResult {

@@ -21,36 +21,9 @@ namespace {
 // A quaternion this close to unit length is taken as a rounded unit quaternion.
 constexpr double kUnitTolerance = 1e-3;
 
-// The validation shared by the reader, the writer and appendPose: an empty optional means the
-// pose is fine; otherwise the key and the problem.
-struct Problem {
-    std::string key, message;
-};
-
 // Bounds that keep interpolation's differences and products finite: 30 years, 1000 km.
 constexpr double kMaxPathSeconds = 1e9;
 constexpr double kMaxPathMm = 1e9;
-
-std::optional<Problem> checkPose(const PathPose& p, const PathPose* previous) {
-    if (!(std::abs(p.t) <= kMaxPathSeconds)) return Problem{"t", "must be a number within +-1e9 s"};
-    if (previous && !(p.t > previous->t)) return Problem{"t", "times must increase"};
-    for (int a = 0; a < 3; ++a) {
-        if (!(std::abs(p.position[a]) <= kMaxPathMm)) {
-            return Problem{"position", "must be numbers within +-1e9 mm"};
-        }
-    }
-    const glm::dquat& q = p.orientation;
-    if (!(std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) {
-        return Problem{"orientation", "must be finite"};
-    }
-    const double norm = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-    if (!(std::abs(norm - 1.0) <= kUnitTolerance)) {
-        return Problem{"orientation",
-                       "must be a unit quaternion (its norm is " + std::to_string(norm) + ")"};
-    }
-    if (!(p.fovDeg > 0.0 && p.fovDeg < 180.0)) return Problem{"fov_deg", "must be in (0, 180)"};
-    return std::nullopt;
-}
 
 std::string poseKey(size_t i, const std::string& key) {
     return "poses[" + std::to_string(i) + "]." + key;
@@ -71,19 +44,58 @@ void checkFormat(const JsonValue& root) {
     }
 }
 
-PathPose readPose(const JsonValue& j) {
-    j.expectKeys({"t", "position", "orientation", "fov_deg"});
+}  // namespace
+
+// The validation shared by the readers, the writers and appendPose.
+std::optional<PoseProblem> checkPose(const PathPose& p, const PathPose* previous) {
+    if (!(std::abs(p.t) <= kMaxPathSeconds)) {
+        return PoseProblem{"t", "must be a number within +-1e9 s"};
+    }
+    if (previous && !(p.t > previous->t)) return PoseProblem{"t", "times must increase"};
+    for (int a = 0; a < 3; ++a) {
+        if (!(std::abs(p.position[a]) <= kMaxPathMm)) {
+            return PoseProblem{"position", "must be numbers within +-1e9 mm"};
+        }
+    }
+    const glm::dquat& q = p.orientation;
+    if (!(std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) {
+        return PoseProblem{"orientation", "must be finite"};
+    }
+    const double norm = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    if (!(std::abs(norm - 1.0) <= kUnitTolerance)) {
+        return PoseProblem{"orientation",
+                           "must be a unit quaternion (its norm is " + std::to_string(norm) + ")"};
+    }
+    if (!(p.fovDeg > 0.0 && p.fovDeg < 180.0)) return PoseProblem{"fov_deg", "must be in (0, 180)"};
+    return std::nullopt;
+}
+
+PathPose readPoseJson(const JsonValue& j, bool withTime) {
+    if (withTime) {
+        j.expectKeys({"t", "position", "orientation", "fov_deg"});
+    } else {
+        j.expectKeys({"position", "orientation", "fov_deg"});
+    }
     PathPose p;
-    p.t = j["t"].number();
+    p.t = withTime ? j["t"].number() : 0.0;
     p.position = j["position"].vec3();
     double q[4];
     j["orientation"].numbers(q, 4);
     p.orientation = glm::dquat(q[0], q[1], q[2], q[3]);
     p.fovDeg = j["fov_deg"].number();
+    if (const auto problem = checkPose(p)) j[problem->key.c_str()].fail(problem->message);
+    p.orientation = glm::normalize(p.orientation);
     return p;
 }
 
-}  // namespace
+std::string poseJsonText(const PathPose& p, bool withTime) {
+    const glm::dquat& q = p.orientation;
+    return std::string("{") + (withTime ? "\"t\": " + jsonNumber(p.t) + ", " : "") +
+           "\"position\": [" + jsonNumber(p.position.x) + ", " + jsonNumber(p.position.y) + ", " +
+           jsonNumber(p.position.z) + "], \"orientation\": [" + jsonNumber(q.w) + ", " +
+           jsonNumber(q.x) + ", " + jsonNumber(q.y) + ", " + jsonNumber(q.z) +
+           "], \"fov_deg\": " + jsonNumber(p.fovDeg) + "}";
+}
 
 PathPose poseFromCamera(double t, const Camera& camera) {
     const glm::dvec3 view = camera.lookAt - camera.eye;
@@ -130,10 +142,10 @@ RecordedPath reversedPath(const RecordedPath& path, double lookAheadMm) {
         PathPose& p = r.poses[k];
         const glm::dvec3 view = pointAhead(r.poses, k, lookAheadMm) - p.position;
         const glm::dvec3 up = upOf(p.orientation);
-        const bool aimed = glm::length(view) > 1e-6 &&
-                           glm::length(glm::cross(glm::normalize(view), up)) > 1e-6;
-        p.orientation = aimed ? orientationFromAxes(view, up)
-                              : glm::normalize(p.orientation * halfTurn);
+        const bool aimed =
+            glm::length(view) > 1e-6 && glm::length(glm::cross(glm::normalize(view), up)) > 1e-6;
+        p.orientation =
+            aimed ? orientationFromAxes(view, up) : glm::normalize(p.orientation * halfTurn);
     }
     return r;
 }
@@ -149,7 +161,7 @@ Camera cameraFromPose(const PathPose& pose) {
 }
 
 void appendPose(RecordedPath& path, const PathPose& pose) {
-    const std::optional<Problem> problem =
+    const std::optional<PoseProblem> problem =
         checkPose(pose, path.poses.empty() ? nullptr : &path.poses.back());
     if (problem)
         throw std::invalid_argument("appendPose: " + problem->key + ": " + problem->message);
@@ -201,13 +213,7 @@ void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& fi
         if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
             throw FileError(file, poseKey(i, problem->key) + ": cannot write: " + problem->message);
         }
-        const glm::dquat& q = p.orientation;
-        text += "    {\"t\": " + jsonNumber(p.t) + ", \"position\": [" + jsonNumber(p.position.x) +
-                ", " + jsonNumber(p.position.y) + ", " + jsonNumber(p.position.z) +
-                "], \"orientation\": [" + jsonNumber(q.w) + ", " + jsonNumber(q.x) + ", " +
-                jsonNumber(q.y) + ", " + jsonNumber(q.z) +
-                "], \"fov_deg\": " + jsonNumber(p.fovDeg) +
-                (i + 1 < path.poses.size() ? "},\n" : "}\n");
+        text += "    " + poseJsonText(p, true) + (i + 1 < path.poses.size() ? ",\n" : "\n");
     }
     text += "  ]\n}\n";
     writeFileAtomic(file, text);
@@ -223,11 +229,8 @@ RecordedPath readRecordedPath(const std::filesystem::path& file) {
     RecordedPath path;
     path.poses.reserve(poses.size());
     for (size_t i = 0; i < poses.size(); ++i) {
-        PathPose p = readPose(poses[i]);
-        if (const auto problem = checkPose(p, i > 0 ? &path.poses[i - 1] : nullptr)) {
-            poses[i][problem->key.c_str()].fail(problem->message);
-        }
-        p.orientation = glm::normalize(p.orientation);
+        const PathPose p = readPoseJson(poses[i], true);
+        if (i > 0 && !(p.t > path.poses[i - 1].t)) poses[i]["t"].fail("times must increase");
         path.poses.push_back(p);
     }
     return path;

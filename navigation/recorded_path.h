@@ -17,11 +17,14 @@
 
 #include "renderer/camera.h"
 #include "renderer/util/file_error.h"
+#include "renderer/util/json_reader.h"
 
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 
 #include <filesystem>
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace leapscope {
@@ -65,6 +68,23 @@ PathPose samplePath(const RecordedPath& path, double t,
 // the old view would look at the outer wall), its up as near the old one as possible. At the
 // end of the path, and where the view would be along the old up, the old view turned half round.
 RecordedPath reversedPath(const RecordedPath& path, double lookAheadMm = 20.0);
+
+// One pose as the files hold it, for every file that keeps camera poses (recorded paths here,
+// the findings' views in app/findings.h), so that all of them spell and check a pose alike.
+// withTime: the object has "t" (a path's pose); without, its keys are position, orientation and
+// fov_deg, and t is 0.
+//
+// checkPose: what is wrong with a pose (its key, e.g. "orientation", and the problem), or
+// nothing; `previous`, when given, is the pose before it in a path (times must increase).
+// readPoseJson: the pose in `v`, every value checked (FileError with the key path), the
+// orientation normalised. poseJsonText: the object on one line, numbers by jsonNumber; it does
+// not check (writers call checkPose first).
+struct PoseProblem {
+    std::string key, message;
+};
+std::optional<PoseProblem> checkPose(const PathPose& pose, const PathPose* previous = nullptr);
+PathPose readPoseJson(const JsonValue& v, bool withTime);
+std::string poseJsonText(const PathPose& pose, bool withTime);
 
 // Writing validates like reading, so a written file always reads back; it is atomic
 // (temporary file, then rename). Reading (renderer/util/json_reader.h) checks every value: the
