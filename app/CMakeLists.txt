@@ -7,10 +7,13 @@ add_library(leapscope_app_core STATIC
   commands.cpp
   coverage_command.cpp
   findings.cpp
+  findings_command.cpp
+  key_image.cpp
   plot.cpp
   scene.cpp
   tradeoff.cpp
   slice_command.cpp
+  text.cpp
   volume_info.cpp
 )
 target_link_libraries(leapscope_app_core

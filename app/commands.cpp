@@ -5,6 +5,7 @@
 #include "app/bench.h"
 #include "app/command_options.h"
 #include "app/coverage_command.h"
+#include "app/findings_command.h"
 #include "app/scene.h"
 #include "app/slice_command.h"
 #include "app/tradeoff.h"
@@ -585,6 +586,7 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(std::make_unique<SeriesCommand>());
     commandLine.add(makeSliceCommand());
     commandLine.add(makeCoverageCommand());
+    commandLine.add(makeFindingsCommand());
 }
 
 }  // namespace leapscope

@@ -1,6 +1,6 @@
 // The headless commands of the leapscope executable: render, verify, make-colon, bench,
-// centerline, tradeoff, make-path, info, series, slice, coverage (app/fly/fly_command.h adds
-// `fly`).
+// centerline, tradeoff, make-path, info, series, slice, coverage, findings (app/fly/fly_command.h
+// adds `fly`).
 //
 // Every output is checked before the work (app/command_options.h), written to a temporary file
 // beside its target, and renamed over the target only once all of the command's outputs are

@@ -70,14 +70,21 @@ std::optional<Problem> checkFinding(const Finding& f) {
     return std::nullopt;
 }
 
-std::string vecText(const glm::dvec3& v) {
-    return "[" + jsonNumber(v.x) + ", " + jsonNumber(v.y) + ", " + jsonNumber(v.z) + "]";
+// A string as JSON: escaped, and invalid UTF-8 (a note pasted from anywhere) replaced by U+FFFD
+// rather than refused, so that a save never fails for it.
+std::string jsonString(const std::string& s) {
+    return nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-// One finding as an object of the file, a key a line. Numbers by jsonNumber, strings escaped
-// by nlohmann::json.
+std::string vecText(const glm::dvec3& v) {
+    // std::string first: GCC 12 warns (-Wrestrict, falsely) for "[" + a temporary.
+    return std::string("[") + jsonNumber(v.x) + ", " + jsonNumber(v.y) + ", " + jsonNumber(v.z) +
+           "]";
+}
+
+// One finding as an object of the file, a few keys a line. Numbers by jsonNumber, strings by
+// jsonString.
 std::string findingText(const Finding& f) {
-    const auto str = [](const std::string& s) { return nlohmann::json(s).dump(); };
     std::string t = "    {\"number\": " + std::to_string(f.number) +
                     ",\n     \"position_mm\": " + vecText(f.positionMm);
     if (f.measureMm) {
@@ -85,12 +92,12 @@ std::string findingText(const Finding& f) {
         const double size = std::round(*f.sizeMm() * 100.0) / 100.0;
         t += ",\n     \"measure_mm\": [" + vecText(f.measureMm->first) + ", " +
              vecText(f.measureMm->second) + "],\n     \"size_mm\": " + jsonNumber(size) +
-             ", \"category\": " + str(sizeCategoryName(f.category()));
+             ", \"category\": " + jsonString(sizeCategoryName(f.category()));
     }
     if (f.centerlineMm) t += ",\n     \"centerline_mm\": " + jsonNumber(*f.centerlineMm);
-    if (!f.note.empty()) t += ",\n     \"note\": " + str(f.note);
+    if (!f.note.empty()) t += ",\n     \"note\": " + jsonString(f.note);
     if (f.view) t += ",\n     \"view\": " + poseJsonText(*f.view, false);
-    if (!f.keyImage.empty()) t += ",\n     \"key_image\": " + str(f.keyImage);
+    if (!f.keyImage.empty()) t += ",\n     \"key_image\": " + jsonString(f.keyImage);
     return t + "}";
 }
 
@@ -159,7 +166,12 @@ Finding readFinding(const JsonValue& j) {
     if (j.has("centerline_mm")) f.centerlineMm = j["centerline_mm"].number(0.0, kMaxMm);
     if (j.has("note")) f.note = j["note"].string();
     if (j.has("view")) f.view = readPoseJson(j["view"], false);
-    if (j.has("key_image")) f.keyImage = j["key_image"].string();
+    if (j.has("key_image")) {
+        // Here too when empty: the writer leaves the key out for no image.
+        const JsonValue k = j["key_image"];
+        f.keyImage = k.string();
+        if (const auto m = keyImageProblem(f.keyImage)) k.fail(*m);
+    }
     if (const auto p = checkFinding(f)) at(j, p->key).fail(p->message);
     return f;
 }
@@ -230,8 +242,7 @@ void writeFindings(const Findings& findings, const fs::path& file) {
     std::map<int, size_t> seen;  // number -> index
     std::string text = "{\n  \"format\": \"leapscope-findings\",\n  \"version\": " +
                        std::to_string(kFindingsVersion) +
-                       ",\n  \"volume\": " + nlohmann::json(findings.volume).dump() +
-                       ",\n  \"findings\": [";
+                       ",\n  \"volume\": " + jsonString(findings.volume) + ",\n  \"findings\": [";
     for (size_t i = 0; i < findings.findings.size(); ++i) {
         const Finding& f = findings.findings[i];
         const std::string where = "findings[" + std::to_string(i) + "].";

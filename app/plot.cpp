@@ -1,5 +1,6 @@
 #include "app/plot.h"
 
+#include "app/text.h"
 #include "renderer/image.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -8,22 +9,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 
 namespace leapscope {
 
 namespace {
-
-std::string fontPath() {
-    if (const char* f = std::getenv("LEAPSCOPE_FONT")) return f;
-    const char* candidates[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-                                "/usr/share/fonts/TTF/DejaVuSans.ttf"};
-    for (const char* c : candidates) {
-        if (std::filesystem::exists(c)) return c;
-    }
-    return "";
-}
 
 // Decade range [10^a, 10^b] that holds every value.
 void decades(double lo, double hi, int& a, int& b) {

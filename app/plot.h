@@ -32,8 +32,8 @@ struct PlotAxes {
 // Writes a width x height line chart with a legend into `out`, an output staged with the
 // image's extension (renderer/util/atomic_file.h), which the caller publishes. A logarithmic
 // axis leaves out non-positive points; every axis leaves out non-finite ones. Text needs a
-// TrueType font: DejaVu Sans (Debian's fonts-dejavu-core) or $LEAPSCOPE_FONT; without one the
-// chart has no text. Throws FileError naming the target on failure.
+// TrueType font (app/text.h); without one the chart has no text. Throws FileError naming the
+// target on failure.
 void writePlot(StagedFile& out, const PlotLabels& labels, const std::vector<PlotSeries>& series,
                const PlotAxes& axes, int width = 900, int height = 600);
 

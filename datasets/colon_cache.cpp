@@ -28,13 +28,17 @@ struct CachePaths {
     fs::path nrrd, truth;
 };
 
+CachePaths cachePathsIn(const fs::path& dir, const ColonParams& params) {
+    const fs::path nrrd = dir / (colonCacheName(params) + ".nrrd");
+    return {nrrd, colonTruthPath(nrrd)};
+}
+
 CachePaths cachePaths(const ColonParams& params) {
     const fs::path dir = colonCacheDir();
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw VolumeFileError(dir, "cannot create the cache folder: " + ec.message());
-    const fs::path nrrd = dir / (colonCacheName(params) + ".nrrd");
-    return {nrrd, colonTruthPath(nrrd)};
+    return cachePathsIn(dir, params);
 }
 
 SyntheticColon generate(const ColonParams& params, const ProgressCallback& progress) {
@@ -130,6 +134,16 @@ SyntheticColon loadCachedColon(const ColonParams& params, const ProgressCallback
     }
     if (progress) progress(1.0);
     return colon;
+}
+
+std::optional<ColonTruth> cachedColonTruth(const ColonParams& params) {
+    try {
+        const CachePaths paths = cachePathsIn(colonCacheDir(), params);
+        if (!cached(paths)) return std::nullopt;
+        return readColonTruthJson(paths.truth);
+    } catch (const std::runtime_error&) {  // no cache folder, a damaged truth file (FileError)
+        return std::nullopt;
+    }
 }
 
 }  // namespace leapscope

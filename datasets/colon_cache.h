@@ -11,6 +11,7 @@
 #include "datasets/synthetic.h"
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 namespace leapscope {
@@ -34,5 +35,10 @@ std::filesystem::path cachedColon(const ColonParams& params,
 SyntheticColon loadCachedColon(const ColonParams& params,
                                const ProgressCallback& progress = ProgressCallback(),
                                std::string* cacheProblem = nullptr);
+
+// The ground truth of a cached colon without loading its volume (for tools that need only the
+// polyps and the centreline), or nothing when the colon is not cached, there is no cache folder
+// or its truth file does not read; the caller then loads the colon (loadCachedColon).
+std::optional<ColonTruth> cachedColonTruth(const ColonParams& params);
 
 }  // namespace leapscope

@@ -79,4 +79,19 @@ void CameraFrame::rayThrough(double px, double py, glm::dvec3& origin,
     }
 }
 
+std::optional<glm::dvec2> CameraFrame::imagePosition(const glm::dvec3& p) const {
+    const glm::dvec3 d = p - eye_;
+    double u = glm::dot(d, right_), v = glm::dot(d, up_);
+    if (projection_ == Projection::Perspective) {
+        const double z = glm::dot(d, forward_);
+        if (!(z > 0.0)) return std::nullopt;
+        u *= focalPixels_ / z;
+        v *= focalPixels_ / z;
+    } else {
+        u /= pixelMm_;
+        v /= pixelMm_;
+    }
+    return glm::dvec2(u + 0.5 * width_, 0.5 * height_ - v);
+}
+
 }  // namespace leapscope

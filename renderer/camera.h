@@ -9,7 +9,10 @@
 
 #include "renderer/grid_placement.h"
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+
+#include <optional>
 
 namespace leapscope {
 
@@ -59,6 +62,11 @@ class CameraFrame {
     void rayThrough(double px, double py, glm::dvec3& origin, glm::dvec3& direction) const;
     // The world point (mm) at parameter t on pixel (x, y)'s ray (ray() + t * direction).
     glm::dvec3 pointOnRay(int x, int y, double t) const;
+    // The inverse of rayThrough: the image position (pixel units) whose ray passes through world
+    // point p, e.g. to draw a measurement over the image. Nothing for a point behind the plane
+    // of a perspective eye or on it (no ray reaches it); an orthographic camera projects every
+    // point, also those behind its image plane.
+    std::optional<glm::dvec2> imagePosition(const glm::dvec3& p) const;
 
   private:
     Projection projection_;

@@ -92,5 +92,58 @@ TEST(Raycaster, RejectsBadSettingsWithAMessage) {
     EXPECT_EQ(parseLeapMode("oracle"), LeapMode::Oracle);
 }
 
+// imagePosition inverts rayThrough: a random image position's ray, followed a random distance,
+// projects back to that position. Tolerance: 1e-9 pixels, rounding of a few dot products of
+// values up to a few hundred (about 1e-13 relative).
+TEST(CameraFrame, ImagePositionInvertsRayThrough) {
+    test::Rng rng(19);
+    for (Projection projection : {Projection::Perspective, Projection::Orthographic}) {
+        for (int trial = 0; trial < 200; ++trial) {
+            Camera c;
+            c.projection = projection;
+            c.eye = {rng.uniform(-100, 100), rng.uniform(-100, 100), rng.uniform(-100, 100)};
+            c.lookAt = c.eye + glm::dvec3(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.5);
+            c.up = {rng.uniform(-1, 1), 1.0, rng.uniform(-1, 1)};
+            c.fovYDeg = rng.uniform(10.0, 150.0);
+            c.orthoHeightMm = rng.uniform(10.0, 300.0);
+            const int w = rng.integer(1, 640), h = rng.integer(1, 480);
+            const CameraFrame f(c, w, h);
+            const glm::dvec2 xy(rng.uniform(-0.5 * w, 1.5 * w), rng.uniform(-0.5 * h, 1.5 * h));
+            glm::dvec3 origin, direction;
+            f.rayThrough(xy.x, xy.y, origin, direction);
+            const glm::dvec3 p = origin + rng.uniform(0.01, 500.0) * direction;
+            const std::optional<glm::dvec2> back = f.imagePosition(p);
+            ASSERT_TRUE(back) << projectionName(projection) << " trial " << trial;
+            EXPECT_NEAR(back->x, xy.x, 1e-9) << projectionName(projection) << " trial " << trial;
+            EXPECT_NEAR(back->y, xy.y, 1e-9) << projectionName(projection) << " trial " << trial;
+        }
+    }
+}
+
+TEST(CameraFrame, ImagePositionOfAPixelsRayIsItsCentre) {
+    Camera c;
+    c.eye = {1, 2, 3};
+    c.lookAt = {4, -1, 7};
+    const CameraFrame f(c, 37, 23);
+    const std::optional<glm::dvec2> xy = f.imagePosition(f.pointOnRay(5, 17, 42.0));
+    ASSERT_TRUE(xy);
+    EXPECT_NEAR(xy->x, 5.5, 1e-9);
+    EXPECT_NEAR(xy->y, 17.5, 1e-9);
+}
+
+TEST(CameraFrame, PointsBehindAPerspectiveEyeHaveNoImagePosition) {
+    Camera c;  // at z = -100 looking to +z
+    const CameraFrame f(c, 64, 48);
+    EXPECT_FALSE(f.imagePosition({0.0, 0.0, -101.0}));
+    EXPECT_FALSE(f.imagePosition({5.0, 3.0, -100.0})) << "on the eye's plane";
+    EXPECT_TRUE(f.imagePosition({5.0, 3.0, -99.999}));
+    c.projection = Projection::Orthographic;
+    const CameraFrame ortho(c, 64, 48);
+    const std::optional<glm::dvec2> behind = ortho.imagePosition({0.0, 0.0, -150.0});
+    ASSERT_TRUE(behind) << "an orthographic camera projects every point";
+    EXPECT_NEAR(behind->x, 32.0, 1e-12);
+    EXPECT_NEAR(behind->y, 24.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace leapscope
