@@ -101,21 +101,6 @@ std::string findingText(const Finding& f) {
     return t + "}";
 }
 
-void checkFormat(const JsonValue& root) {
-    root.expectKeys({"format", "version", "volume", "findings"});
-    const JsonValue format = root["format"];
-    if (!format.isString() || format.string() != "leapscope-findings") {
-        format.fail("must be \"leapscope-findings\"");
-    }
-    const JsonValue version = root["version"];
-    const int64_t v = version.integer(INT64_MIN, INT64_MAX);
-    if (v != kFindingsVersion) {
-        version.fail("version " + std::to_string(v) +
-                     " is not supported (this build reads version " +
-                     std::to_string(kFindingsVersion) + ")");
-    }
-}
-
 // The value at a key path inside `j` ("view.orientation"), for a Problem's key.
 JsonValue at(JsonValue j, const std::string& path) {
     size_t begin = 0;
@@ -192,33 +177,19 @@ SizeCategory sizeCategory(std::optional<double> sizeMm) {
     return SizeCategory::Large;
 }
 
-const char* sizeCategoryName(SizeCategory c) {
-    switch (c) {
-        case SizeCategory::Diminutive:
-            return "diminutive";
-        case SizeCategory::Small:
-            return "small";
-        case SizeCategory::Large:
-            return "large";
-        case SizeCategory::Unmeasured:
-            break;
-    }
-    return "unmeasured";
-}
+namespace {
+// Each category's name in files and its text for people, in the enum's order.
+struct CategoryWords {
+    const char *name, *text;
+};
+constexpr CategoryWords kCategoryWords[] = {{"unmeasured", "not measured"},
+                                            {"diminutive", "under 6 mm"},
+                                            {"small", "6 to 9 mm"},
+                                            {"large", "10 mm or more"}};
+}  // namespace
 
-const char* sizeCategoryText(SizeCategory c) {
-    switch (c) {
-        case SizeCategory::Diminutive:
-            return "under 6 mm";
-        case SizeCategory::Small:
-            return "6 to 9 mm";
-        case SizeCategory::Large:
-            return "10 mm or more";
-        case SizeCategory::Unmeasured:
-            break;
-    }
-    return "not measured";
-}
+const char* sizeCategoryName(SizeCategory c) { return kCategoryWords[int(c)].name; }
+const char* sizeCategoryText(SizeCategory c) { return kCategoryWords[int(c)].text; }
 
 std::optional<double> Finding::sizeMm() const {
     if (!measureMm) return std::nullopt;
@@ -263,7 +234,8 @@ void writeFindings(const Findings& findings, const fs::path& file) {
 Findings readFindings(const fs::path& file) {
     const JsonFile json(file);
     const JsonValue root = json.root();
-    checkFormat(root);
+    root.expectKeys({"format", "version", "volume", "findings"});
+    expectFormat(root, "leapscope-findings", kFindingsVersion);
     Findings out;
     if (root.has("volume")) out.volume = root["volume"].string();
     const JsonValue list = root["findings"];

@@ -26,7 +26,7 @@ constexpr const char* kFindingsFooter =
 diameter) and category (C-RADS: under 6 mm, 6 to 9 mm, 10 mm or more), note and key image.
 --check matches the findings against the ground-truth polyps of the synthetic colon: a finding
 within a polyp's radius plus 2 mm of its centre found it (one within reach of several, the
-nearest); it prints the polyps found (with the findings and their sizes against the true
+one whose surface is nearest); it prints the polyps found (with the findings and their sizes against the true
 diameter), those missed, the false marks and a summary. The truth is the built-in colon's, or
 with --scene that of the scene's generated colon; a scene without one is refused (exit 2).
 Examples:

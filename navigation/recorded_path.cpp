@@ -29,21 +29,6 @@ std::string poseKey(size_t i, const std::string& key) {
     return "poses[" + std::to_string(i) + "]." + key;
 }
 
-void checkFormat(const JsonValue& root) {
-    root.expectKeys({"format", "version", "poses"});
-    const JsonValue format = root["format"];
-    if (!format.isString() || format.string() != "leapscope-path") {
-        format.fail("must be \"leapscope-path\"");
-    }
-    const JsonValue version = root["version"];
-    const int64_t v = version.integer(INT64_MIN, INT64_MAX);
-    if (v != kRecordedPathVersion) {
-        version.fail("version " + std::to_string(v) +
-                     " is not supported (this build reads version " +
-                     std::to_string(kRecordedPathVersion) + ")");
-    }
-}
-
 }  // namespace
 
 // The validation shared by the readers, the writers and appendPose.
@@ -222,7 +207,8 @@ void writeRecordedPath(const RecordedPath& path, const std::filesystem::path& fi
 RecordedPath readRecordedPath(const std::filesystem::path& file) {
     const JsonFile json(file);
     const JsonValue root = json.root();
-    checkFormat(root);
+    root.expectKeys({"format", "version", "poses"});
+    expectFormat(root, "leapscope-path", kRecordedPathVersion);
     const JsonValue poses = root["poses"];
     if (poses.size() == 0) poses.fail("a path needs at least one pose");
 

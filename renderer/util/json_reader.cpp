@@ -198,6 +198,17 @@ JsonFile::JsonFile(fs::path file, uintmax_t maxBytes) : file_(std::move(file)) {
 
 JsonFile::~JsonFile() = default;
 
+void expectFormat(const JsonValue& root, std::string_view format, int64_t version) {
+    const JsonValue f = root["format"];
+    if (!f.isString() || f.string() != format) f.fail("must be \"" + std::string(format) + "\"");
+    const JsonValue v = root["version"];
+    const int64_t given = v.integer(INT64_MIN, INT64_MAX);
+    if (given != version) {
+        v.fail("version " + std::to_string(given) + " is not supported (this build reads version " +
+               std::to_string(version) + ")");
+    }
+}
+
 std::string jsonNumber(double v) { return json(v).dump(); }
 
 JsonValue JsonFile::root() const { return JsonValue(*doc_, file_, ""); }

@@ -74,6 +74,10 @@ class JsonValue {
     std::string where_;
 };
 
+// A versioned file's "format" and "version" keys: fails (at the key) unless the format is
+// `format` and the version is `version`, the one this build reads.
+void expectFormat(const JsonValue& root, std::string_view format, int64_t version);
+
 // How the JSON files leapscope writes spell a number: the shortest text that reads back as the
 // same double ("0.35", "1.0", "1e-07").
 std::string jsonNumber(double v);
