@@ -7,6 +7,7 @@ packages=(
   libgdcm-dev libnifti2-dev
   libgtest-dev fonts-dejavu-core
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth
+  libavcodec-dev libavformat-dev libswscale-dev libavutil-dev
 )
 missing=()
 for p in "${packages[@]}"; do
