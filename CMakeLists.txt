@@ -43,6 +43,9 @@ find_package(TBB REQUIRED)
 # installed, which fails the generate step; its pkg-config file is correct, so use that.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# FFmpeg's libraries for movies (app/movie_writer.h): H.264 through libavcodec's libx264, the
+# MP4 muxer, the RGB to yuv420p conversion.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libswscale libavutil)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)

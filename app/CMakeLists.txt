@@ -6,6 +6,8 @@ add_library(leapscope_app_core STATIC
   command_options.cpp
   commands.cpp
   coverage_command.cpp
+  movie_command.cpp
+  movie_writer.cpp
   plot.cpp
   scene.cpp
   tradeoff.cpp
@@ -14,7 +16,7 @@ add_library(leapscope_app_core STATIC
 )
 target_link_libraries(leapscope_app_core
   PUBLIC leapscope_navigation leapscope_datasets leapscope_renderer CLI11::CLI11
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::OIIO)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::OIIO PkgConfig::LIBAV)
 
 # The fly-through's parts that need no window (the `fly` command, keys, numbered files, the
 # render worker, navigation set-up, the slice views' mappings, coverage): unit-tested in leapscope_tests.
@@ -22,6 +24,7 @@ add_library(leapscope_fly_core STATIC
   fly/coverage_view.cpp
   fly/fly_command.cpp
   fly/keys.cpp
+  fly/movie_recorder.cpp
   fly/navigation_setup.cpp
   fly/numbered_file.cpp
   fly/render_worker.cpp

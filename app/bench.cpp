@@ -1,5 +1,6 @@
 #include "app/bench.h"
 
+#include "app/command_options.h"
 #include "app/plot.h"
 #include "navigation/coverage.h"
 #include "navigation/default_path.h"
@@ -7,9 +8,6 @@
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
-#include <tbb/global_control.h>
-#include <tbb/info.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -109,10 +107,7 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                      const BenchOptions& options, std::ostream& progress) {
     BenchResult r;
     r.machine = machineDescription();
-    // The arena's size, cut to --threads (a tbb::global_control limit the arena does not show).
-    r.threads = int(std::min<size_t>(
-        size_t(tbb::this_task_arena::max_concurrency()),
-        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+    r.threads = threadsInUse();
     r.frames = static_cast<int>(cameras.size());
     r.width = scene.width;
     r.height = scene.height;

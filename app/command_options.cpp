@@ -1,10 +1,16 @@
 #include "app/command_options.h"
 
+#include "navigation/centerline.h"
+#include "navigation/default_path.h"
 #include "renderer/image.h"
 #include "renderer/util/atomic_file.h"
 
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <ostream>
 #include <sstream>
 
@@ -40,7 +46,22 @@ void checkOutput(const std::string& path, bool image) {
 }
 
 Progress::~Progress() {
-    if (shown_) err_ << "\r" << what_ << ": done        \n" << std::flush;
+    if (shown_) {
+        err_ << "\r" << what_ << ": done" << std::string(timeLeft_ ? 32 : 8, ' ') << "\n"
+             << std::flush;
+    }
+}
+
+std::string timeLeftText(double elapsedSeconds, double fraction) {
+    if (!(fraction > 0.0) || !(elapsedSeconds >= 0.0)) return "";
+    const long s = std::lround(elapsedSeconds * (1.0 - std::min(fraction, 1.0)) / fraction);
+    char text[64];
+    if (s < 60) {
+        std::snprintf(text, sizeof text, "about %ld s left", s);
+    } else {
+        std::snprintf(text, sizeof text, "about %ld min %02ld s left", s / 60, s % 60);
+    }
+    return text;
 }
 
 ProgressCallback Progress::callback() {
@@ -50,7 +71,14 @@ ProgressCallback Progress::callback() {
         if (pct == last_) return;
         last_ = pct;
         shown_ = true;
-        err_ << "\r" << what_ << ": " << pct << "%" << std::flush;
+        err_ << "\r" << what_ << ": " << pct << "%";
+        if (timeLeft_ && pct < 100) {
+            const double elapsed =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+            // Spaces: the line is rewritten in place and the estimate may get shorter.
+            err_ << ", " << timeLeftText(elapsed, f) << "    ";
+        }
+        err_ << std::flush;
     };
 }
 
@@ -94,12 +122,34 @@ void SceneOptions::add(CLI::App* app) {
         ->check(CLI::IsMember({"on", "off"}));
 }
 
+int threadsInUse() {
+    return int(std::min<size_t>(
+        size_t(tbb::this_task_arena::max_concurrency()),
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+}
+
+CLI::Option* addLeapOption(CLI::App* app, std::string& leap, const std::string& help) {
+    return app->add_option("--leap", leap, help)
+        ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+}
+
 Scene SceneOptions::load(std::ostream& err) const {
     Scene s = loadSceneOrColon(scene, series, err);
     if (!size.empty()) parseSize(size, "--size", s.width, s.height);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     return s;
+}
+
+RecordedPath defaultScenePath(const SceneOptions& options, const Scene& s, std::ostream& err) {
+    if (options.scene.empty()) return shippedColonPath(s.truthCenterline());
+    if (s.truth) return defaultColonFlightPath(s.truth->centerlineMm);
+    err << "extracting the centreline..." << std::flush;
+    const std::vector<glm::dvec3> line = extractCenterline(s.volume);
+    err << " " << line.size() << " points\n";
+    DefaultPathSettings d;
+    d.fovDeg = s.camera.fovYDeg;
+    return defaultFlightPath(line, d);
 }
 
 }  // namespace leapscope

@@ -3,10 +3,12 @@
 #pragma once
 
 #include "app/scene.h"
+#include "navigation/recorded_path.h"
 #include "renderer/util/progress.h"
 
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <iosfwd>
 #include <mutex>
 #include <string>
@@ -26,10 +28,16 @@ void parseSize(const std::string& text, const std::string& option, int& w, int& 
 // Commands check every output first, so none fails for a reason known before the work.
 void checkOutput(const std::string& path, bool image);
 
-// Progress of long work on stderr, one line rewritten in place, at most every whole percent.
+// "about 1 min 05 s left" for work `fraction` done in `elapsedSeconds`, assuming the rest goes
+// at the same pace; empty before any progress.
+std::string timeLeftText(double elapsedSeconds, double fraction);
+
+// Progress of long work on stderr, one line rewritten in place, at most every whole percent;
+// with `timeLeft`, followed by an estimate of the time left (timeLeftText).
 class Progress {
   public:
-    Progress(std::ostream& err, std::string what) : err_(err), what_(std::move(what)) {}
+    Progress(std::ostream& err, std::string what, bool timeLeft = false)
+        : err_(err), what_(std::move(what)), timeLeft_(timeLeft) {}
     ~Progress();
     Progress(const Progress&) = delete;
     Progress& operator=(const Progress&) = delete;
@@ -38,6 +46,8 @@ class Progress {
   private:
     std::ostream& err_;
     std::string what_;
+    bool timeLeft_;
+    std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
     std::mutex m_;
     int last_ = -1;
     bool shown_ = false;
@@ -52,6 +62,13 @@ Scene loadSceneOrColon(const std::string& file, const std::string& series, std::
 // each ("leapscope: note: <input>: <note>").
 void printLoadingNotes(const Scene& scene, std::ostream& err);
 
+// The worker threads rendering uses: the task arena's size, cut to --threads (a
+// tbb::global_control limit the arena does not show).
+int threadsInUse();
+
+// --leap on `app`: none, buffer or oracle, into `leap` (empty when not given).
+CLI::Option* addLeapOption(CLI::App* app, std::string& leap, const std::string& help);
+
 // Options every headless rendering command shares.
 struct SceneOptions {
     std::string scene;
@@ -65,5 +82,10 @@ struct SceneOptions {
     // The scene with the overrides applied.
     Scene load(std::ostream& err) const;
 };
+
+// The flight of commands given no --path: the built-in colon's shipped path (no --scene); a
+// generated colon's default flight; else a flight along the centreline extracted from the
+// volume (progress on `err`).
+RecordedPath defaultScenePath(const SceneOptions& options, const Scene& scene, std::ostream& err);
 
 }  // namespace leapscope

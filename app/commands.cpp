@@ -5,6 +5,7 @@
 #include "app/bench.h"
 #include "app/command_options.h"
 #include "app/coverage_command.h"
+#include "app/movie_command.h"
 #include "app/scene.h"
 #include "app/slice_command.h"
 #include "app/tradeoff.h"
@@ -94,8 +95,7 @@ struct RenderCommand : Command {
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand("render", "Render one image of a scene (headless)");
         scene.add(app);
-        app->add_option("--leap", leap, "Leap mode, overriding the scene: none, buffer or oracle")
-            ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+        addLeapOption(app, leap, "Leap mode, overriding the scene: none, buffer or oracle");
         app->add_option("--out", outPath, "Image to write (.png, .jpg, .tif, .exr, ...)")
             ->required();
         app->add_option("--stats", statsPath, "Write the render statistics as JSON here");
@@ -585,6 +585,7 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(std::make_unique<SeriesCommand>());
     commandLine.add(makeSliceCommand());
     commandLine.add(makeCoverageCommand());
+    commandLine.add(makeMovieCommand());
 }
 
 }  // namespace leapscope

@@ -1,5 +1,5 @@
 // The headless commands of the leapscope executable: render, verify, make-colon, bench,
-// centerline, tradeoff, make-path, info, series, slice, coverage (app/fly/fly_command.h adds
+// centerline, tradeoff, make-path, info, series, slice, coverage, movie (app/fly/fly_command.h adds
 // `fly`).
 //
 // Every output is checked before the work (app/command_options.h), written to a temporary file

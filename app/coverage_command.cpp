@@ -3,7 +3,6 @@
 #include "app/command_options.h"
 #include "app/scene.h"
 #include "navigation/centerline.h"
-#include "navigation/default_path.h"
 #include "navigation/lumen.h"
 #include "renderer/image.h"
 #include "renderer/util/atomic_file.h"
@@ -332,7 +331,7 @@ struct CoverageCommand : Command {
             o.pathNames.push_back(f);
         }
         if (o.paths.empty()) {
-            o.paths.push_back(defaultPath(s, err));
+            o.paths.push_back(defaultScenePath(scene, s, err));
             o.pathNames.push_back(scene.scene.empty() ? "the shipped path" : "the centreline");
         }
         if (fov > 0.0) {
@@ -355,19 +354,6 @@ struct CoverageCommand : Command {
         o.reviewFovDeg = fov > 0.0 ? fov : o.paths.front().poses.front().fovDeg;
         o.map = !mapPath.empty();
         return o;
-    }
-
-    // The built-in colon's shipped path; a generated colon's default flight; else a flight
-    // along the centreline extracted from the volume.
-    RecordedPath defaultPath(const Scene& s, std::ostream& err) const {
-        if (scene.scene.empty()) return shippedColonPath(s.truthCenterline());
-        if (s.truth) return defaultColonFlightPath(s.truth->centerlineMm);
-        err << "extracting the centreline..." << std::flush;
-        const std::vector<glm::dvec3> line = extractCenterline(s.volume);
-        err << " " << line.size() << " points\n";
-        DefaultPathSettings d;
-        d.fovDeg = s.camera.fovYDeg;
-        return defaultFlightPath(line, d);
     }
 };
 

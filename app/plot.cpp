@@ -13,9 +13,7 @@
 
 namespace leapscope {
 
-namespace {
-
-std::string fontPath() {
+std::string textFontPath() {
     if (const char* f = std::getenv("LEAPSCOPE_FONT")) return f;
     const char* candidates[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
                                 "/usr/share/fonts/TTF/DejaVuSans.ttf"};
@@ -24,6 +22,8 @@ std::string fontPath() {
     }
     return "";
 }
+
+namespace {
 
 // Decade range [10^a, 10^b] that holds every value.
 void decades(double lo, double hi, int& a, int& b) {
@@ -107,7 +107,7 @@ class Chart {
           legendY_(kTop + 10),
           xa_(std::move(x)),
           ya_(std::move(y)),
-          font_(fontPath()) {
+          font_(textFontPath()) {
         OIIO::ImageBufAlgo::fill(img_, {1.0f, 1.0f, 1.0f});
     }
 

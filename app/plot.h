@@ -29,6 +29,10 @@ struct PlotAxes {
     bool yFromZero = false;         // linear y only: the axis starts at 0 (times, counts)
 };
 
+// The TrueType font for text drawn into images (here and in movie overlays): $LEAPSCOPE_FONT, else
+// DejaVu Sans where Debian's fonts-dejavu-core puts it; empty when there is none.
+std::string textFontPath();
+
 // Writes a width x height line chart with a legend into `out`, an output staged with the
 // image's extension (renderer/util/atomic_file.h), which the caller publishes. A logarithmic
 // axis leaves out non-positive points; every axis leaves out non-finite ones. Text needs a

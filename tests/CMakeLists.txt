@@ -7,10 +7,10 @@ target_link_libraries(leapscope_shot_rule PUBLIC leapscope_options)
 
 # Every tests/<module>_<topic>_test.cpp is part of the one test binary.
 file(GLOB LEAPSCOPE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES} dicom_writer.cpp)
+add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES} dicom_writer.cpp movie_decoder.cpp)
 target_link_libraries(leapscope_tests PRIVATE leapscope_app_core leapscope_navigation leapscope_datasets
   leapscope_renderer leapscope_renderer_test_seams
-  nlohmann_json::nlohmann_json PkgConfig::OIIO leapscope_gdcm GTest::gtest_main)
+  nlohmann_json::nlohmann_json PkgConfig::OIIO PkgConfig::LIBAV leapscope_gdcm GTest::gtest_main)
 target_compile_definitions(leapscope_tests PRIVATE
   LEAPSCOPE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 include(GoogleTest)
@@ -21,6 +21,10 @@ gtest_discover_tests(leapscope_tests DISCOVERY_TIMEOUT 120)
 target_link_libraries(leapscope_tests PRIVATE leapscope_fly_core leapscope_shot_rule)
 add_executable(leapscope_shot_check fly/shot_check_main.cpp)
 target_link_libraries(leapscope_shot_check PRIVATE leapscope_shot_rule PkgConfig::OIIO)
+# Decodes a movie and counts its frames (the `fly --movie` test below).
+add_executable(leapscope_movie_check fly/movie_check_main.cpp movie_decoder.cpp)
+target_include_directories(leapscope_movie_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(leapscope_movie_check PRIVATE leapscope_options PkgConfig::LIBAV)
 if(LEAPSCOPE_HAVE_FLY)
   set(fly_test_script ${CMAKE_CURRENT_SOURCE_DIR}/fly/fly_headless_test.sh)
   set(fly_test_dir ${CMAKE_CURRENT_BINARY_DIR}/fly)
@@ -35,10 +39,13 @@ if(LEAPSCOPE_HAVE_FLY)
                    $<TARGET_FILE:leapscope_shot_check> ${fly_test_dir} fly-slices-shot)
   add_test(NAME fly_coverage_headless
            COMMAND sh ${fly_test_script} coverage $<TARGET_FILE:leapscope> ${fly_test_dir})
+  add_test(NAME fly_movie_headless
+           COMMAND sh ${fly_test_script} movie $<TARGET_FILE:leapscope>
+                   $<TARGET_FILE:leapscope_movie_check> ${fly_test_dir})
   add_test(NAME fly_without_display COMMAND sh ${fly_test_script} nodisplay $<TARGET_FILE:leapscope>)
   # The first of them generates the colon into the build's cache: minutes in a sanitizer build.
   set_tests_properties(fly_screenshot_headless fly_verify_headless fly_slices_click_headless
-                       fly_coverage_headless PROPERTIES
+                       fly_coverage_headless fly_movie_headless PROPERTIES
                        TIMEOUT 400 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()

@@ -8,6 +8,7 @@
 #include "app/fly/coverage_panel.h"
 #include "app/fly/gl_texture.h"
 #include "app/fly/keys.h"
+#include "app/fly/movie_recorder.h"
 #include "app/fly/navigation_setup.h"
 #include "app/fly/numbered_file.h"
 #include "app/fly/overlay.h"
@@ -106,6 +107,9 @@ bool keyFromGlfw(int k, Key& out) {
             return true;
         case GLFW_KEY_F6:
             out = Key::F6;
+            return true;
+        case GLFW_KEY_F7:
+            out = Key::F7;
             return true;
         case GLFW_KEY_F12:
             out = Key::F12;
@@ -300,6 +304,7 @@ struct FlyState {
     bool havePlayPath = false, playing = false;
     double playSeconds = 0.0;
     bool screenshotWanted = false;
+    bool movieToggleWanted = false;  // F7: FlyLoop starts or stops the movie
     // Since N took the camera to a missed region, until the autopilot is on again: frames count
     // for the review pass.
     bool reviewing = false;
@@ -330,6 +335,9 @@ void handleAction(FlyState& s, FlyAction a, const FlyNavigation& nav, const Came
             break;
         case FlyAction::Screenshot:
             s.screenshotWanted = true;
+            break;
+        case FlyAction::ToggleMovie:
+            s.movieToggleWanted = true;
             break;
         case FlyAction::ToggleHelp:
             s.showHelp = !s.showHelp;
@@ -486,10 +494,12 @@ class FlyLoop {
             slices_.setCamera(camera);
             // The 3-D view's size in framebuffer pixels (the window's may be scaled).
             const double scale = ww > 0 ? double(fbw) / ww : 1.0;
-            const uint64_t submitted =
-                submitWhenChanged(camera, before, int(layout.view3d.width * scale),
-                                  int(layout.view3d.height * scale), edited);
+            const int viewW = int(layout.view3d.width * scale);
+            const int viewH = int(layout.view3d.height * scale);
+            toggleMovieWhenAsked(batch_ && opt_.movie && frame == 0, viewW, viewH);
+            const uint64_t submitted = submitWhenChanged(camera, before, viewW, viewH, edited);
             takeFrame(submitted);
+            recordMovieFrame();
             drawOverlay(layout, camera);
             ImGui::Render();
             glViewport(0, 0, fbw, fbh);
@@ -506,16 +516,18 @@ class FlyLoop {
             gui_.saveLayoutWhenDue(elapsed_, err_);
             measureRates();
         }
+        if (movie_.recording()) stopMovie();  // a movie still recording at the end is kept
         if (batch_) reportBatch();
         return exitCode_;
     }
 
   private:
     // Seconds since the last frame. Batch frames advance a fixed 1/30 s, so the flight does not
-    // depend on the machine.
+    // depend on the machine; so do the frames of a movie, one movie frame each.
     double timeStep(Clock::time_point now) {
-        const double dt =
-            batch_ ? 1.0 / 30.0 : std::min(std::chrono::duration<double>(now - prev_).count(), 0.1);
+        const double dt = batch_ || movie_.recording()
+                              ? 1.0 / kMovieFps
+                              : std::min(std::chrono::duration<double>(now - prev_).count(), 0.1);
         prev_ = now;
         elapsed_ += dt;
         return dt;
@@ -617,16 +629,21 @@ class FlyLoop {
             fbw != last_.width || fbh != last_.height || edited ||
             // A key that changed a setting (L, V) counts as an edit too.
             s_.view.render.leap != last_.settings.leap || s_.view.verify != last_.verify ||
-            (depth && !s_.view.verify) != last_.depth;
+            (depth && !s_.view.verify) != last_.depth ||
+            (movie_.recording() && (last_.adaptive || last_.baseScale != 1));
         if (fbw <= 0 || fbh <= 0 || !changed) return 0;
         last_ = makeRequest(s_, camera, fbw, fbh, moving, depth);
+        if (movie_.recording()) {  // every movie frame at full resolution
+            last_.adaptive = false;
+            last_.baseScale = 1;
+        }
         submittedOnce_ = true;
         return worker_.submit(last_);
     }
 
     // The newest finished frame, uploaded; in batch mode, the one just requested.
     void takeFrame(uint64_t submitted) {
-        const bool got = batch_ && submitted
+        const bool got = (batch_ || movie_.recording()) && submitted
                              ? worker_.waitForFrame(submitted, incoming_, std::chrono::seconds(120))
                              : worker_.takeFrame(incoming_);
         if (!got) return;
@@ -658,6 +675,9 @@ class FlyLoop {
         st.speedMmPerS = nav_.flight->settings().speedMmPerS * s_.pilot.speedScale;
         st.message = s_.message;
         st.messageIsError = s_.messageIsError;
+        st.recordingMovie = movie_.recording();
+        st.movieFrames = movie_.frames();
+        st.movieFps = kMovieFps;
         drawStats(s_.view, s_.pilot, st);
         drawHelp(s_.showHelp);
         const ViewRect& r = layout.view3d;
@@ -741,6 +761,53 @@ class FlyLoop {
         }
     }
 
+    // F7, and `fly --movie` at the first batch frame: starts the movie at the 3-D view's size,
+    // or stops and saves it.
+    void toggleMovieWhenAsked(bool batchStart, int viewW, int viewH) {
+        if (!s_.movieToggleWanted && !batchStart) return;
+        s_.movieToggleWanted = false;
+        if (movie_.recording()) {
+            stopMovie();
+            return;
+        }
+        try {
+            movie_.start(viewW, viewH, ".", opt_.movieOut);
+            say(s_, out_, "recording a movie to " + movie_.file().string() + " (F7 stops)");
+        } catch (const std::exception& e) {
+            movieFailed(std::string("movie not started: ") + e.what());
+        }
+    }
+
+    // The frame just taken (full size, waited for), or the one still on screen when the view
+    // did not change: the movie's frame for this step.
+    void recordMovieFrame() {
+        if (!movie_.recording() || !haveFrame_ || shown_.rgba.empty() || shown_.scale != 1) return;
+        try {
+            if (!movie_.add(shown_.rgba.data(), shown_.width, shown_.height)) {
+                say(s_, out_, "the 3-D view shrank: the movie stops here");
+                stopMovie();
+            }
+        } catch (const std::exception& e) {
+            movie_.abandon();
+            movieFailed(std::string("movie not saved: ") + e.what());
+        }
+    }
+
+    void stopMovie() {
+        try {
+            const int frames = movie_.frames();
+            const fs::path p = movie_.stop();
+            say(s_, out_, "saved " + p.string() + " (" + std::to_string(frames) + " frames)");
+        } catch (const std::exception& e) {
+            movieFailed(std::string("movie not saved: ") + e.what());
+        }
+    }
+
+    void movieFailed(const std::string& why) {
+        say(s_, err_, why, true);
+        if (batch_) exitCode_ = kExitBadInput;
+    }
+
     // Without vsync (some drivers, Xvfb) the loop would spin and take CPU from the render
     // worker; 120 frames per second are plenty for the overlay.
     void pace(Clock::time_point frameStart) const {
@@ -806,6 +873,7 @@ class FlyLoop {
     bool leftWasDown_ = false, dragIn3d_ = false;
     SlicePanel slices_;
     CoveragePanel coverage_;
+    MovieRecorder movie_;  // F7
 };
 
 }  // namespace

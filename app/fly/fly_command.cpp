@@ -2,6 +2,7 @@
 
 #include "app/command_options.h"
 #include "app/fly/keys.h"
+#include "app/movie_writer.h"
 #include "app/volume_info.h"
 
 #include <algorithm>
@@ -59,8 +60,7 @@ CLI::App* FlyCommand::add(CLI::App& root) {
         ->check(numberIn(1e-4, 1e4));
     app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
         ->check(CLI::IsMember({"on", "off"}));
-    app->add_option("--leap", leap, "Leap mode to start with: none, buffer or oracle")
-        ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+    addLeapOption(app, leap, "Leap mode to start with: none, buffer or oracle");
     app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");
     app->add_flag("--no-adaptive", noAdaptive, "Always render at full resolution");
     app->add_flag("--no-slices", noSlices,
@@ -78,6 +78,12 @@ CLI::App* FlyCommand::add(CLI::App& root) {
                     "slice the camera moves there")
         ->delimiter(',')
         ->expected(2);
+    app->add_flag("--movie", movie,
+                  "Batch mode: record every frame of the 3-D view to an H.264 MP4 at 30 fps, "
+                  "leapscope-movie-NNN.mp4 in the current folder (as F7 does)");
+    app->add_option("--movie-out", movieOut,
+                    "Batch mode: the movie's file instead (implies --movie; an .mp4 or a frame "
+                    "pattern such as frames/%04d.png)");
     app->footer(flyKeysFooter());
     return app;
 }
@@ -102,7 +108,12 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     if (!frames && !click.empty()) {
         throw CLI::ValidationError("--click", "needs --frames N (batch mode)");
     }
+    if (!frames && (movie || !movieOut.empty())) {
+        throw CLI::ValidationError(movie ? "--movie" : "--movie-out",
+                                   "needs --frames N (batch mode); in the window F7 records");
+    }
     checkOutput(screenshot, true);
+    if (!movieOut.empty()) checkMovieOutput(movieOut, 2, 2);  // the view's size comes later
     f.builtInColon = scene.empty() && volume.empty();
     f.pathFile = path;
     f.frames = frames;
@@ -110,6 +121,8 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     f.verify = verify;
     f.adaptive = !noAdaptive;
     f.slices = !noSlices;
+    f.movie = movie || !movieOut.empty();
+    f.movieOut = movieOut;
     if (!click.empty()) {
         f.click = true;
         f.clickX = click[0];

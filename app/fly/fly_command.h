@@ -15,10 +15,10 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, series, path, size, shading, leap, screenshot;
+    std::string scene, volume, series, path, size, shading, leap, screenshot, movieOut;
     int threadCount = 0, frames = 0;
     double step = 0.0;
-    bool verify = false, noAdaptive = false, noSlices = false;
+    bool verify = false, noAdaptive = false, noSlices = false, movie = false;
     std::vector<double> click;
 
     CLI::App* add(CLI::App& root) override;

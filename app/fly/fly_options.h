@@ -26,6 +26,10 @@ struct FlyOptions {
     // mouse click is (3-D view: the slices go to the surface point; a slice: the camera moves).
     bool click = false;
     double clickX = 0.0, clickY = 0.0;
+    // Batch mode: record every frame to a movie (app/fly/movie_recorder.h), at movieOut or, when
+    // it is empty, at the next leapscope-movie-NNN.mp4 in the current folder.
+    bool movie = false;
+    std::string movieOut;
 };
 
 // Runs the window with the options; returns the exit code (command_line.h).

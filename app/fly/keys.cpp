@@ -39,6 +39,8 @@ FlyAction actionForKey(Key key) {
             return FlyAction::ToggleTint;
         case Key::Escape:
             return FlyAction::Quit;
+        case Key::F7:
+            return FlyAction::ToggleMovie;
         default:
             return FlyAction::None;  // movement keys act while held, not on press
     }
@@ -125,6 +127,7 @@ const std::vector<KeyHelp>& keyHelp() {
         {"V", "verification: leap buffer left, plain ray casting right"},
         {"F5", "record a path / stop and save it (leapscope-path-NNN.json)"},
         {"F6", "play the last recorded path (or --path, or the colon's default path) / stop"},
+        {"F7", "record a movie of the 3-D view / stop and save it (leapscope-movie-NNN.mp4)"},
         {"F12 or P", "screenshot of the window (leapscope-shot-NNN.png)"},
         {"Tab", "slice views beside the 3-D view on / off"},
         {"Click (3-D view)", "slices to the surface point under the cursor"},

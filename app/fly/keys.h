@@ -40,6 +40,7 @@ enum class Key {
     N,
     T,
     Escape,
+    F7,
     Count
 };
 
@@ -61,6 +62,7 @@ enum class FlyAction {
     NextMissedRegion,    // N: the camera to the next missed region of the wall
     ToggleTint,          // T: the unseen wall tinted in the 3-D view
     Quit,                // Esc
+    ToggleMovie,         // F7: record the 3-D view to leapscope-movie-NNN.mp4 / stop
 };
 
 FlyAction actionForKey(Key key);

@@ -55,6 +55,10 @@ void drawStats(const ViewSettings& view, const PilotState& pilot, const OverlayS
                 pilot.autopilot && pilot.reverse ? " (reverse)" : "", st.speedMmPerS);
     if (!st.navigationNote.empty()) ImGui::TextColored(kRed, "%s", st.navigationNote.c_str());
     if (st.recording) ImGui::TextColored(kRed, "REC %zu poses (F5 stops)", st.recordedPoses);
+    if (st.recordingMovie) {
+        ImGui::TextColored(kRed, "REC movie %d frames, %.1f s (F7 stops)", st.movieFrames,
+                           st.movieFrames / st.movieFps);
+    }
     if (st.playing)
         ImGui::Text("playing %.1f / %.1f s (F6 stops)", st.playSeconds, st.playDuration);
     if (!st.message.empty()) {

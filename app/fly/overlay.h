@@ -41,6 +41,9 @@ struct OverlayStatus {
     double speedMmPerS = 0.0;
     std::string message;  // the last action's result
     bool messageIsError = false;
+    bool recordingMovie = false;  // F7
+    int movieFrames = 0;
+    double movieFps = 30.0;
 };
 
 const std::vector<const char*>& overlayPresetNames();

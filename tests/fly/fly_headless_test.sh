@@ -9,6 +9,10 @@
 #   fly_headless_test.sh coverage LEAPSCOPE OUTDIR
 #       a short batch flight along the colon: the wall surface is found and the coverage line at
 #       the end reports part of the wall seen, all of it going forward.
+#   fly_headless_test.sh movie LEAPSCOPE CHECKER OUTDIR
+#       a batch flight of 12 frames with --movie, in OUTDIR/movie: it writes the next numbered
+#       leapscope-movie-NNN.mp4 there, which must decode (CHECKER) to 12 frames, and leave no
+#       temporary file; a second run takes the next number, the first movie untouched.
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -87,6 +91,30 @@ coverage)
     fi
     echo "PASS"
     ;;
+movie)
+    checker=$3 outdir=$4
+    dir="$outdir/movie"
+    rm -rf "$dir"
+    mkdir -p "$dir"
+    # --movie writes to the current folder; the cache stays in OUTDIR for the other modes.
+    for run in 1 2; do
+        (cd "$dir" && fly_under_xvfb "$outdir" --size 320x240 --frames 12 --no-slices --movie)
+        rc=$?
+        [ $rc -eq 0 ] || exit $rc  # 77: skipped
+    done
+    for n in 001 002; do
+        if ! "$checker" "$dir/leapscope-movie-$n.mp4" 12; then
+            echo "FAIL: leapscope-movie-$n.mp4 is not a movie of 12 frames"
+            exit 1
+        fi
+    done
+    left=$(ls -A "$dir" | grep -v '^leapscope-movie-00[12]\.mp4$')
+    if [ -n "$left" ]; then
+        echo "FAIL: files left beside the movies: $left"
+        exit 1
+    fi
+    echo "PASS"
+    ;;
 nodisplay)
     out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
     rc=$?
@@ -104,7 +132,7 @@ nodisplay)
     echo "PASS"
     ;;
 *)
-    echo "usage: $0 shot|click|coverage|nodisplay ..." >&2
+    echo "usage: $0 shot|click|coverage|movie|nodisplay ..." >&2
     exit 2
     ;;
 esac
