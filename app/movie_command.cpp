@@ -52,8 +52,8 @@ bool burnText(Image& image, const std::string& text) {
                        image.pixels.data());
     const int size = std::max(10, image.height / 24);
     const float white[4] = {1.0f, 1.0f, 1.0f, 1.0f};
-    return OIIO::ImageBufAlgo::render_text(buf, size / 2, image.height - size / 2, text, size,
-                                           font, white, OIIO::ImageBufAlgo::TextAlignX::Left,
+    return OIIO::ImageBufAlgo::render_text(buf, size / 2, image.height - size / 2, text, size, font,
+                                           white, OIIO::ImageBufAlgo::TextAlignX::Left,
                                            OIIO::ImageBufAlgo::TextAlignY::Baseline, 1);
 }
 
@@ -204,14 +204,12 @@ struct MovieCommand : Command {
     void printReport(const MovieReport& r, const Scene& s, std::ostream& out) const {
         char line[256];
         std::snprintf(line, sizeof line,
-                      "wrote %s: %d frames of %dx%d at %g fps (%.2f s), %.2f MB\n",
-                      outPath.c_str(), r.frames, s.width, s.height, fps, r.frames / fps,
-                      double(r.bytes) / 1e6);
+                      "wrote %s: %d frames of %dx%d at %g fps (%.2f s), %.2f MB\n", outPath.c_str(),
+                      r.frames, s.width, s.height, fps, r.frames / fps, double(r.bytes) / 1e6);
         out << line;
-        std::snprintf(line, sizeof line,
-                      "per frame: render %.1f ms (%s, %d threads), encode %.1f ms\n",
-                      r.renderMsPerFrame, leapModeName(s.settings.leap), threadsInUse(),
-                      r.encodeMsPerFrame);
+        std::snprintf(
+            line, sizeof line, "per frame: render %.1f ms (%s, %d threads), encode %.1f ms\n",
+            r.renderMsPerFrame, leapModeName(s.settings.leap), threadsInUse(), r.encodeMsPerFrame);
         out << line;
     }
 };

@@ -73,9 +73,9 @@ uint8_t channel8(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f)
 
 void checkSize(const fs::path& path, int frame, int w, int h, const MovieSettings& s) {
     if (w != s.width || h != s.height) {
-        throw FileError(path, "frame " + std::to_string(frame) + " is " + std::to_string(w) +
-                                  "x" + std::to_string(h) + ", the movie " +
-                                  std::to_string(s.width) + "x" + std::to_string(s.height));
+        throw FileError(path, "frame " + std::to_string(frame) + " is " + std::to_string(w) + "x" +
+                                  std::to_string(h) + ", the movie " + std::to_string(s.width) +
+                                  "x" + std::to_string(s.height));
     }
 }
 
@@ -112,9 +112,10 @@ void checkMovieOutput(const std::string& path, int width, int height) {
                         "write an image sequence instead, e.g. frames/%04d.png");
     }
     if (width <= 0 || height <= 0 || width % 2 || height % 2) {
-        throw FileError(path, "an H.264 MP4 (yuv420p, chroma at half the resolution) needs an "
-                              "even width and height, not " +
-                                  std::to_string(width) + "x" + std::to_string(height));
+        throw FileError(path,
+                        "an H.264 MP4 (yuv420p, chroma at half the resolution) needs an "
+                        "even width and height, not " +
+                            std::to_string(width) + "x" + std::to_string(height));
     }
 }
 
@@ -122,18 +123,18 @@ void checkMovieOutput(const std::string& path, int width, int height) {
 
 class MovieWriter::Encoder {
   public:
-    Encoder(const fs::path& target, const MovieSettings& s) : target_(target), file_(target, ".mp4") {
+    Encoder(const fs::path& target, const MovieSettings& s)
+        : target_(target), file_(target, ".mp4") {
         av_log_set_level(AV_LOG_ERROR);  // x264's statistics are not ours to print
         const AVCodec* codec = h264Encoder();
         // The format by name: the temporary's name does not end in .mp4.
-        check(avformat_alloc_output_context2(&format_, nullptr, "mp4",
-                                             file_.temporary().c_str()),
+        check(avformat_alloc_output_context2(&format_, nullptr, "mp4", file_.temporary().c_str()),
               target_, "cannot set up the MP4 muxer");
         openCodec(codec, s);
         openStream();
         sws_ = sws_getContext(s.width, s.height, AV_PIX_FMT_RGBA, s.width, s.height,
-                              AV_PIX_FMT_YUV420P, SWS_BILINEAR | SWS_ACCURATE_RND, nullptr,
-                              nullptr, nullptr);
+                              AV_PIX_FMT_YUV420P, SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr,
+                              nullptr);
         frame_ = av_frame_alloc();
         packet_ = av_packet_alloc();
         if (!sws_ || !frame_ || !packet_) throw FileError(target_, "cannot set up the encoder");

@@ -63,10 +63,10 @@ struct Decoder {
             const int rc = avcodec_receive_frame(codec, frame);
             if (rc == AVERROR(EAGAIN) || rc == AVERROR_EOF) return;
             check(rc, "cannot decode");
-            sws = sws_getCachedContext(sws, frame->width, frame->height,
-                                       AVPixelFormat(frame->format), frame->width, frame->height,
-                                       AV_PIX_FMT_RGB24, SWS_BILINEAR | SWS_ACCURATE_RND,
-                                       nullptr, nullptr, nullptr);
+            sws =
+                sws_getCachedContext(sws, frame->width, frame->height, AVPixelFormat(frame->format),
+                                     frame->width, frame->height, AV_PIX_FMT_RGB24,
+                                     SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
             std::vector<uint8_t> rgb(size_t(frame->width) * frame->height * 3);
             uint8_t* dst[1] = {rgb.data()};
             const int stride[1] = {3 * frame->width};

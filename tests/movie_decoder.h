@@ -11,8 +11,8 @@ namespace leapscope::test {
 
 struct DecodedMovie {
     int width = 0, height = 0;
-    double fps = 0.0;                         // the stream's average frame rate
-    std::string codec;                        // e.g. "h264"
+    double fps = 0.0;                          // the stream's average frame rate
+    std::string codec;                         // e.g. "h264"
     std::vector<std::vector<uint8_t>> frames;  // RGB, row-major, y down, in display order
 };
 
