@@ -103,6 +103,14 @@ void checkMovieOutput(const std::string& path, int width, int height) {
         return;
     }
     checkWritable(path);
+    // An image name without its %d (frame.png) would otherwise become an MP4 so named.
+    std::string ext = fs::path(path).extension().string();
+    for (char& c : ext) c = char(std::tolower(uint8_t(c)));
+    if (ext != ".mp4") {
+        throw FileError(path,
+                        "a movie is an .mp4, or an image sequence named with a frame "
+                        "pattern such as frames/%04d.png");
+    }
     if (!av_guess_format("mp4", nullptr, nullptr)) {
         throw FileError(path, "this libavformat has no MP4 muxer");
     }

@@ -257,6 +257,7 @@ TEST(AppMovie, BadOutputsAreRefusedBeforeAnyRendering) {
     refused({"--out", (dir / "%d_%d.png").string()}, "exactly one");
     refused({"--out", (dir / "%s.png").string()}, "not a frame pattern");
     refused({"--out", (dir / "%04d.xyz").string()}, "xyz");
+    refused({"--out", (dir / "frame.png").string()}, "frame pattern");
     refused({"--out", (dir / "a.mp4").string(), "--fps", "0"}, "--fps");
     refused({"--out", (dir / "a.mp4").string(), "--crf", "52"}, "--crf");
     refused({"--out", (dir / "a.mp4").string(), "--leap", "fast"}, "--leap");
