@@ -6,6 +6,7 @@
 #include "app/command_options.h"
 #include "app/coverage_command.h"
 #include "app/findings_command.h"
+#include "app/movie_command.h"
 #include "app/scene.h"
 #include "app/slice_command.h"
 #include "app/tradeoff.h"
@@ -95,8 +96,7 @@ struct RenderCommand : Command {
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand("render", "Render one image of a scene (headless)");
         scene.add(app);
-        app->add_option("--leap", leap, "Leap mode, overriding the scene: none, buffer or oracle")
-            ->check(CLI::IsMember({"none", "buffer", "oracle"}));
+        addLeapOption(app, leap, "Leap mode, overriding the scene: none, buffer or oracle");
         app->add_option("--out", outPath, "Image to write (.png, .jpg, .tif, .exr, ...)")
             ->required();
         app->add_option("--stats", statsPath, "Write the render statistics as JSON here");
@@ -587,6 +587,7 @@ void addHeadlessCommands(CommandLine& commandLine) {
     commandLine.add(makeSliceCommand());
     commandLine.add(makeCoverageCommand());
     commandLine.add(makeFindingsCommand());
+    commandLine.add(makeMovieCommand());
 }
 
 }  // namespace leapscope

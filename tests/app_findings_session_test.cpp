@@ -96,7 +96,8 @@ TEST(FindingsSession, KeepWritesKeyImageAndFileThenLoadReadsThem) {
         EXPECT_EQ(s.load(), 0u);  // no file yet, and none made by loading
         EXPECT_FALSE(fs::exists(file));
         s.startMarking();
-        const Camera cam = cameraAt({16, 16, -20}, {16, 16, 16});
+        Camera cam = cameraAt({16, 16, -20}, {16, 16, 16});
+        cam.up = {0.0, -1.0, 0.0};
         s.click({16, 16, 8}, cam);
         bool ok = false;
         const std::string said = keepFinding(s, 1, view, cam, volume, ok);

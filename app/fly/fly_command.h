@@ -16,10 +16,10 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, series, path, size, shading, leap, screenshot, findings;
+    std::string scene, volume, series, path, size, shading, leap, screenshot, findings, movieOut;
     int threadCount = 0, frames = 0;
     double step = 0.0;
-    bool verify = false, noAdaptive = false, noSlices = false;
+    bool verify = false, noAdaptive = false, noSlices = false, movie = false;
     std::vector<double> click, mark;
 
     CLI::App* add(CLI::App& root) override;

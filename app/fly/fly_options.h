@@ -31,6 +31,10 @@ struct FlyOptions {
     // Batch mode: F pressed halfway through, then a click at each point on the frames after it
     // (the finding, then the two ends of its diameter).
     std::vector<std::pair<double, double>> mark;
+    // Batch mode: record every frame to a movie (app/fly/movie_recorder.h), at movieOut or, when
+    // it is empty, at the next leapscope-movie-NNN.mp4 in the current folder.
+    bool movie = false;
+    std::string movieOut;
 };
 
 // Runs the window with the options; returns the exit code (command_line.h).

@@ -42,6 +42,7 @@ enum class Key {
     F,
     M,
     Escape,
+    F7,
     Count
 };
 
@@ -65,6 +66,7 @@ enum class FlyAction {
     MarkFinding,         // F: the next click marks a finding, the two after it measure it
     MeasureFinding,      // M: the next two clicks measure the selected finding again
     Quit,                // Esc
+    ToggleMovie,         // F7: record the 3-D view to leapscope-movie-NNN.mp4 / stop
 };
 
 FlyAction actionForKey(Key key);

@@ -12,6 +12,10 @@
 #   fly_headless_test.sh findings LEAPSCOPE OUTDIR
 #       F and three scripted clicks in the 3-D view mark a finding and measure it; it is saved
 #       with its key image, and a second start reads it back without rewriting the file.
+#   fly_headless_test.sh movie LEAPSCOPE CHECKER OUTDIR
+#       a batch flight of 12 frames with --movie, in OUTDIR/movie: it writes the next numbered
+#       leapscope-movie-NNN.mp4 there, which must decode (CHECKER) to 12 frames, and leave no
+#       temporary file; a second run takes the next number, the first movie untouched.
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -92,17 +96,17 @@ coverage)
     ;;
 findings)
     outdir=$3
-    dir="$outdir/findings"
-    rm -rf "$dir"
-    mkdir -p "$dir"
-    file="$dir/colon.findings.json"
+    fdir="$outdir/findings"
+    rm -rf "$fdir"
+    mkdir -p "$fdir"
+    file="$fdir/colon.findings.json"
     fly_under_xvfb "$outdir" --size 1280x800 --frames 12 --findings "$file" \
         --mark 384,400,360,400,408,400
     if ! printf '%s' "$out" | grep -q "finding 1: [0-9.]* mm (.*), saved in colon.findings.json"; then
         echo "FAIL: the scripted clicks did not mark and measure a finding"
         exit 1
     fi
-    for f in "$file" "$dir/colon.findings-001.png"; do
+    for f in "$file" "$fdir/colon.findings-001.png"; do
         if [ ! -s "$f" ]; then
             echo "FAIL: $f was not written"
             exit 1
@@ -125,6 +129,30 @@ findings)
     fi
     echo "PASS"
     ;;
+movie)
+    checker=$3 outdir=$4
+    dir="$outdir/movie"
+    rm -rf "$dir"
+    mkdir -p "$dir"
+    # --movie writes to the current folder; the cache stays in OUTDIR for the other modes.
+    for run in 1 2; do
+        (cd "$dir" && fly_under_xvfb "$outdir" --size 320x240 --frames 12 --no-slices --movie)
+        rc=$?
+        [ $rc -eq 0 ] || exit $rc  # 77: skipped
+    done
+    for n in 001 002; do
+        if ! "$checker" "$dir/leapscope-movie-$n.mp4" 12; then
+            echo "FAIL: leapscope-movie-$n.mp4 is not a movie of 12 frames"
+            exit 1
+        fi
+    done
+    left=$(ls -A "$dir" | grep -v '^leapscope-movie-00[12]\.mp4$')
+    if [ -n "$left" ]; then
+        echo "FAIL: files left beside the movies: $left"
+        exit 1
+    fi
+    echo "PASS"
+    ;;
 nodisplay)
     out=$(env -u DISPLAY -u WAYLAND_DISPLAY "$leapscope" fly 2>&1)
     rc=$?
@@ -142,7 +170,7 @@ nodisplay)
     echo "PASS"
     ;;
 *)
-    echo "usage: $0 shot|click|coverage|findings|nodisplay ..." >&2
+    echo "usage: $0 shot|click|coverage|findings|movie|nodisplay ..." >&2
     exit 2
     ;;
 esac
