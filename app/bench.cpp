@@ -187,7 +187,8 @@ void printBench(const BenchResult& r, std::ostream& out) {
     if (!r.coverageMs.empty()) {
         std::vector<double> ms = r.coverageMs;
         std::snprintf(line, sizeof line,
-                      "coverage: marking what each view shows of the %zu wall elements takes %.2f ms (median; max "
+                      "coverage: marking what each view shows of the %zu wall elements takes %.2f "
+                      "ms (median; max "
                       "%.2f ms)\n",
                       r.wallElements, percentile(ms, 0.5), *std::max_element(ms.begin(), ms.end()));
         out << line;

@@ -2,8 +2,8 @@
 
 #include "app/command_options.h"
 #include "app/movie_writer.h"
-#include "app/text.h"
 #include "app/scene.h"
+#include "app/text.h"
 #include "renderer/raycaster.h"
 
 #include <glm/geometric.hpp>

@@ -40,8 +40,8 @@ std::string framePath(const std::string& pattern, int index);
 
 // Throws FileError naming the output when a movie of this size could not be written: the folder
 // is missing or not writable; MP4: a name not ending in .mp4, no H.264 encoder in this
-// libavcodec, or an odd width or height; image sequence: not exactly one %d-style conversion, no image writer for its
-// extension, or its first frame exists.
+// libavcodec, or an odd width or height; image sequence: not exactly one %d-style conversion, no
+// image writer for its extension, or its first frame exists.
 void checkMovieOutput(const std::string& path, int width, int height);
 
 class MovieWriter {
