@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <utility>
 
 namespace leapscope {
 
@@ -202,11 +203,23 @@ int Findings::nextNumber() const {
     return highest + 1;
 }
 
-Finding* Findings::find(int number) {
-    for (Finding& f : findings) {
+const Finding* Findings::find(int number) const {
+    for (const Finding& f : findings) {
         if (f.number == number) return &f;
     }
     return nullptr;
+}
+
+Finding* Findings::find(int number) {
+    return const_cast<Finding*>(std::as_const(*this).find(number));
+}
+
+std::string sizeText(const Finding& f) {
+    const std::optional<double> size = f.sizeMm();
+    if (!size) return sizeCategoryText(SizeCategory::Unmeasured);
+    char s[64];
+    std::snprintf(s, sizeof s, "%.1f mm (%s)", *size, sizeCategoryText(f.category()));
+    return s;
 }
 
 void writeFindings(const Findings& findings, const fs::path& file) {

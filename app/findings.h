@@ -57,12 +57,16 @@ struct Finding {
     SizeCategory category() const { return sizeCategory(sizeMm()); }
 };
 
+// "7.4 mm (6 to 9 mm)", or "not measured": how a finding's size is shown everywhere.
+std::string sizeText(const Finding& finding);
+
 struct Findings {
     std::string volume;  // what was read, for the reader of the file
     std::vector<Finding> findings;
 
-    int nextNumber() const;  // one past the highest number
-    Finding* find(int number);
+    int nextNumber() const;     // one past the highest number
+    Finding* find(int number);  // null when there is none
+    const Finding* find(int number) const;
 };
 
 // Writing validates like reading (a written file always reads back) and is atomic

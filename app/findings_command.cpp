@@ -46,13 +46,6 @@ std::string point(const glm::dvec3& p) {
     return s;
 }
 
-std::string sizeText(const Finding& f) {
-    if (!f.sizeMm()) return sizeCategoryText(SizeCategory::Unmeasured);
-    char s[64];
-    std::snprintf(s, sizeof s, "%.1f mm (%s)", *f.sizeMm(), sizeCategoryText(f.category()));
-    return s;
-}
-
 void printListing(const fs::path& file, const Findings& all, std::ostream& out) {
     out << file.string() << ": " << all.findings.size() << " finding"
         << (all.findings.size() == 1 ? "" : "s") << (all.volume.empty() ? "" : " in " + all.volume)
@@ -92,10 +85,9 @@ ColonTruth loadTruth(const std::string& sceneFile, std::ostream& err) {
 }
 
 // A finding's number and size, for the check's report.
+// A number the check returned: always one of the findings.
 const Finding& byNumber(const Findings& all, int number) {
-    for (const Finding& f : all.findings) {
-        if (f.number == number) return f;
-    }
+    if (const Finding* f = all.find(number)) return *f;
     throw std::logic_error("findings check: no finding " + std::to_string(number));
 }
 
@@ -184,6 +176,15 @@ struct FindingsCommand : Command {
 
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(jsonPath, false);
+        for (const std::string& input : {file, scene}) {
+            std::error_code ec;
+            if (!jsonPath.empty() && !input.empty() &&
+                fs::weakly_canonical(jsonPath, ec) == fs::weakly_canonical(input, ec)) {
+                throw CLI::ValidationError("--json", jsonPath +
+                                                         " is an input of the check: it "
+                                                         "would be overwritten");
+            }
+        }
         const Findings all = readFindings(file);
         if (!check) {
             printListing(file, all, out);

@@ -39,7 +39,11 @@ struct Region {
     // line, a dot (a == b) or a ring (a == b, inner > 0).
     void draw(const glm::dvec2& a, const glm::dvec2& b, double inner, double outer,
               const glm::vec4& colour) {
-        const glm::dvec2 lo = glm::min(a, b) - outer, hi = glm::max(a, b) + outer;
+        // Clamped first: a point just in front of a perspective eye projects far outside, and
+        // such a double does not fit an int.
+        const glm::dvec2 lim(width + 1.0, height + 1.0);
+        const glm::dvec2 lo = glm::clamp(glm::min(a, b) - outer, glm::dvec2(-1.0), lim);
+        const glm::dvec2 hi = glm::clamp(glm::max(a, b) + outer, glm::dvec2(-1.0), lim);
         for (int y = std::max(0, int(std::floor(lo.y))); y <= std::min(height - 1, int(hi.y));
              ++y) {
             for (int x = std::max(0, int(std::floor(lo.x))); x <= std::min(width - 1, int(hi.x));
@@ -125,13 +129,8 @@ void drawSlice(Image& out, int x0, int size, const Finding& finding, const Volum
 
 std::string keyImageCaption(const Finding& f) {
     std::string caption = "Finding " + std::to_string(f.number) + ": ";
+    caption += sizeText(f);
     char part[96];
-    if (const std::optional<double> size = f.sizeMm()) {
-        std::snprintf(part, sizeof part, "%.1f mm, %s", *size, sizeCategoryText(f.category()));
-        caption += part;
-    } else {
-        caption += sizeCategoryText(SizeCategory::Unmeasured);
-    }
     if (f.centerlineMm) {
         std::snprintf(part, sizeof part, ", %.0f mm from the rectum", *f.centerlineMm);
         caption += part;

@@ -5,7 +5,7 @@
 //   |  3-D view (any size)     |  axial    |   measurement in yellow: its ends as dots, the line
 //   |  W x H                   |  H x H    |   between them; unmeasured: a ring at the position
 //   +--------------------------+-----------+
-//   | Finding 2: 7.4 mm, 6 to 9 mm, 412 mm from the rectum |  kKeyImageCaptionHeight pixels
+//   | Finding 2: 7.4 mm (6 to 9 mm), 412 mm from the rectum |  kKeyImageCaptionHeight pixels
 //
 // The slice shows kKeyImageSliceMm around the finding (enough for a polyp and the wall around
 // it) in the soft-tissue window, the patient's sides lettered (R, L, A, P: axial is seen from the
@@ -32,7 +32,7 @@ constexpr glm::vec4 kMeasureColour{1.0f, 1.0f, 0.0f, 1.0f};
 Image keyImage(const Image& view3d, const Camera& camera, const Finding& finding,
                const Volume& volume);
 
-// "Finding 2: 7.4 mm, 6 to 9 mm, 412 mm from the rectum" (the distance only when known; "not
+// "Finding 2: 7.4 mm (6 to 9 mm), 412 mm from the rectum" (the distance only when known; "not
 // measured" for no size).
 std::string keyImageCaption(const Finding& finding);
 

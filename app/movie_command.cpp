@@ -29,7 +29,13 @@ double msSince(Clock::time_point t0) {
 std::vector<double> movieFrameTimes(const RecordedPath& path, double fps) {
     if (path.poses.empty() || !(fps > 0.0)) return {};
     const double t0 = path.poses.front().t;
-    const int last = int(std::floor(path.durationSeconds() * fps + 1e-9));
+    const double lastFrame = std::floor(path.durationSeconds() * fps + 1e-9);
+    if (lastFrame >= kMaxMovieFrames) {
+        throw std::invalid_argument("a movie of " + std::to_string(lastFrame + 1.0) +
+                                    " frames: at most " + std::to_string(kMaxMovieFrames) +
+                                    " (a shorter path or a lower --fps)");
+    }
+    const int last = int(lastFrame);
     std::vector<double> times;
     for (int i = 0; i <= last; ++i) times.push_back(t0 + i / fps);
     return times;
@@ -94,12 +100,12 @@ MovieReport writeMovie(const Scene& scene, const MovieOptions& o, const std::str
     settings.height = scene.height;
     settings.fps = o.fps;
     settings.crf = o.crf;
+    const size_t frames = movieFrameTimes(o.path, o.fps).size();  // too many: before the file
     MovieWriter movie(out, settings);
     if (o.overlay && fontPath().empty()) {
         err << "leapscope: note: no TrueType font (install fonts-dejavu-core or set "
                "LEAPSCOPE_FONT): the overlay has no text\n";
     }
-    const size_t frames = movieFrameTimes(o.path, o.fps).size();
     double encodeMs = 0.0;
     double renderMs = 0.0;
     {

@@ -30,6 +30,8 @@ struct MovieOptions {
 // The path times of the frames: t0 + i / fps for i = 0 .. floor(duration * fps) (a product
 // within 1e-9 of a whole number counts as it, so 1 s at 30 fps gives 31 frames, the last at the
 // end of the path).
+// Throws std::invalid_argument beyond kMaxMovieFrames.
+constexpr int kMaxMovieFrames = 1000000;  // 9 hours at 30 fps
 std::vector<double> movieFrameTimes(const RecordedPath& path, double fps);
 
 struct MovieFrame {

@@ -38,10 +38,9 @@ void check(int rc, const fs::path& file, const std::string& what) {
     if (rc < 0) throw FileError(file, what + ": " + avError(rc));
 }
 
-const AVCodec* h264Encoder() {
-    if (const AVCodec* c = avcodec_find_encoder_by_name("libx264")) return c;
-    return avcodec_find_encoder(AV_CODEC_ID_H264);
-}
+// libx264 only: the settings (crf, preset, threads) and the determinism are x264's; another
+// H.264 encoder would ignore them.
+const AVCodec* h264Encoder() { return avcodec_find_encoder_by_name("libx264"); }
 
 // The pattern's one conversion, or a FileError saying what is wrong with it.
 void checkPattern(const std::string& pattern) {
@@ -68,9 +67,6 @@ void checkPattern(const std::string& pattern) {
     }
 }
 
-// 8-bit RGB of a premultiplied float pixel over black, rounded as writeImage rounds.
-uint8_t channel8(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); }
-
 void checkSize(const fs::path& path, int frame, int w, int h, const MovieSettings& s) {
     if (w != s.width || h != s.height) {
         throw FileError(path, "frame " + std::to_string(frame) + " is " + std::to_string(w) + "x" +
@@ -85,7 +81,9 @@ bool isFramePattern(const std::string& path) { return path.find('%') != std::str
 
 std::string framePath(const std::string& pattern, int index) {
     checkPattern(pattern);
-    std::vector<char> text(pattern.size() + 32);
+    // Measured first: a wide conversion (%99d) must not be cut off, extension and all.
+    const int n = std::snprintf(nullptr, 0, pattern.c_str(), index);
+    std::vector<char> text(size_t(std::max(n, 0)) + 1);
     std::snprintf(text.data(), text.size(), pattern.c_str(), index);
     return text.data();
 }
@@ -116,7 +114,7 @@ void checkMovieOutput(const std::string& path, int width, int height) {
     }
     if (!h264Encoder()) {
         throw FileError(path,
-                        "this libavcodec has no H.264 encoder (it is built without libx264); "
+                        "this libavcodec has no libx264 (H.264) encoder; "
                         "write an image sequence instead, e.g. frames/%04d.png");
     }
     if (width <= 0 || height <= 0 || width % 2 || height % 2) {
@@ -134,8 +132,40 @@ class MovieWriter::Encoder {
     Encoder(const fs::path& target, const MovieSettings& s)
         : target_(target), file_(target, ".mp4") {
         av_log_set_level(AV_LOG_ERROR);  // x264's statistics are not ours to print
+        try {
+            open(s);
+        } catch (...) {
+            release();  // the destructor does not run for a constructor that throws
+            throw;
+        }
+    }
+
+    ~Encoder() { release(); }  // then file_ removes the temporary unless it was published
+
+    Encoder(const Encoder&) = delete;
+    Encoder& operator=(const Encoder&) = delete;
+
+    void add(const uint8_t* rgba, int index) {
+        check(av_frame_make_writable(frame_), target_, "cannot write a frame");
+        // Four planes' worth: sws_scale reads four entries of each, whatever the format.
+        const uint8_t* rows[4] = {rgba, nullptr, nullptr, nullptr};
+        const int stride[4] = {4 * frame_->width, 0, 0, 0};
+        sws_scale(sws_, rows, stride, 0, frame_->height, frame_->data, frame_->linesize);
+        frame_->pts = index;
+        send(frame_);
+    }
+
+    void finish() {
+        send(nullptr);  // drains the frames the encoder holds back
+        check(av_write_trailer(format_), target_, "cannot complete the MP4");
+        check(avio_closep(&format_->pb), target_, "cannot write the MP4");
+        file_.publish();
+    }
+
+  private:
+    void open(const MovieSettings& s) {
         const AVCodec* codec = h264Encoder();
-        // The format by name: the temporary's name does not end in .mp4.
+        // The format by name, whatever the file is called.
         check(avformat_alloc_output_context2(&format_, nullptr, "mp4", file_.temporary().c_str()),
               target_, "cannot set up the MP4 muxer");
         openCodec(codec, s);
@@ -152,35 +182,18 @@ class MovieWriter::Encoder {
         check(av_frame_get_buffer(frame_, 0), target_, "cannot allocate a frame");
     }
 
-    ~Encoder() {
+    // Frees what was set up; each free takes null and nulls its pointer.
+    void release() {
         if (format_ && format_->pb) avio_closep(&format_->pb);
         avformat_free_context(format_);
+        format_ = nullptr;
         avcodec_free_context(&codec_);
         sws_freeContext(sws_);
+        sws_ = nullptr;
         av_frame_free(&frame_);
         av_packet_free(&packet_);
-    }  // then file_ removes the temporary unless it was published
-
-    Encoder(const Encoder&) = delete;
-    Encoder& operator=(const Encoder&) = delete;
-
-    void add(const uint8_t* rgba, int index) {
-        check(av_frame_make_writable(frame_), target_, "cannot write a frame");
-        const uint8_t* rows[1] = {rgba};
-        const int stride[1] = {4 * frame_->width};
-        sws_scale(sws_, rows, stride, 0, frame_->height, frame_->data, frame_->linesize);
-        frame_->pts = index;
-        send(frame_);
     }
 
-    void finish() {
-        send(nullptr);  // drains the frames the encoder holds back
-        check(av_write_trailer(format_), target_, "cannot complete the MP4");
-        check(avio_closep(&format_->pb), target_, "cannot write the MP4");
-        file_.publish();
-    }
-
-  private:
     void openCodec(const AVCodec* codec, const MovieSettings& s) {
         codec_ = avcodec_alloc_context3(codec);
         if (!codec_) throw FileError(target_, "cannot set up the H.264 encoder");
@@ -258,11 +271,25 @@ class MovieWriter::Sequence {
     void add(const Image& frame, int index) {
         const std::string path = framePath(pattern_, index);
         writeImage(frame, stageImage(outputs_, path));
+        ++frames_;
     }
-    void finish() { outputs_.publish(); }
+    // Frames never overwrite: one that appeared while the movie was made (frame 0 was checked
+    // at the start) stops the publication, and every staged frame goes.
+    void finish() {
+        for (int i = 0; i < frames_; ++i) {
+            const std::string path = framePath(pattern_, i);
+            if (std::filesystem::exists(path)) {
+                throw FileError(path,
+                                "appeared while the movie was made: frames are never "
+                                "overwritten (nothing of the sequence was written)");
+            }
+        }
+        outputs_.publish();
+    }
 
   private:
     std::string pattern_;
+    int frames_ = 0;
     OutputSet outputs_;
 };
 
@@ -288,11 +315,8 @@ void MovieWriter::add(const Image& frame) {
     if (sequence_) {
         sequence_->add(frame, frames_);
     } else {
-        std::vector<uint8_t> rgba(frame.pixels.size() * 4);
-        for (size_t i = 0; i < frame.pixels.size(); ++i) {
-            for (int c = 0; c < 3; ++c) rgba[4 * i + c] = channel8(frame.pixels[i][c]);
-            rgba[4 * i + 3] = 255;
-        }
+        std::vector<uint8_t> rgba;
+        toRgba8(frame, rgba);  // rounded as writeImage rounds
         encoder_->add(rgba.data(), frames_);
     }
     ++frames_;
@@ -302,13 +326,7 @@ void MovieWriter::add(const uint8_t* rgba, int width, int height) {
     checkSize(path_, frames_, width, height, settings_);
     if (sequence_) {
         // Back to float for writeImage, which rounds each value back to the same byte.
-        Image frame;
-        frame.resize(width, height);
-        for (size_t i = 0; i < frame.pixels.size(); ++i) {
-            const uint8_t* p = rgba + 4 * i;
-            frame.pixels[i] = glm::vec4(p[0] / 255.0f, p[1] / 255.0f, p[2] / 255.0f, 1.0f);
-        }
-        sequence_->add(frame, frames_);
+        sequence_->add(fromRgba8(rgba, width, height), frames_);
     } else {
         encoder_->add(rgba, frames_);
     }

@@ -72,6 +72,24 @@ void encode(StagedFile& file, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
 
 }  // namespace
 
+void toRgba8(const Image& image, std::vector<uint8_t>& out) {
+    out.resize(image.pixels.size() * 4);
+    for (size_t i = 0; i < image.pixels.size(); ++i) {
+        for (int c = 0; c < 3; ++c) out[4 * i + c] = toByte(image.pixels[i][c]);
+        out[4 * i + 3] = 255;
+    }
+}
+
+Image fromRgba8(const uint8_t* rgba, int width, int height) {
+    Image image;
+    image.resize(width, height);
+    for (size_t i = 0; i < image.pixels.size(); ++i) {
+        const uint8_t* p = rgba + 4 * i;
+        image.pixels[i] = glm::vec4(p[0] / 255.0f, p[1] / 255.0f, p[2] / 255.0f, 1.0f);
+    }
+    return image;
+}
+
 void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
     const std::filesystem::path& path = file.target();
     if (image.width <= 0 || image.height <= 0) throw FileError(path, "cannot write an empty image");
@@ -80,8 +98,7 @@ void writeImage(const Image& image, StagedFile& file, glm::vec3 background) {
         const glm::vec4 p = image.pixels[i];
         for (int c = 0; c < 3; ++c) {
             const float v = p[c] + (1.0f - p.a) * background[c];
-            rgb[3 * i + c] =
-                static_cast<unsigned char>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
+            rgb[3 * i + c] = toByte(v);
         }
     }
     encode(file, OIIO::ImageSpec(image.width, image.height, 3, OIIO::TypeDesc::UINT8),

@@ -4,6 +4,9 @@
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -25,6 +28,15 @@ struct Image {
     glm::vec4& at(int x, int y) { return pixels[static_cast<size_t>(y) * width + x]; }
     const glm::vec4& at(int x, int y) const { return pixels[static_cast<size_t>(y) * width + x]; }
 };
+
+// One channel as 8 bits: clamped to [0, 1] and rounded. Every 8-bit output rounds this way (image
+// files, the window's textures, movies), so each shows the same bytes.
+inline uint8_t toByte(float v) {
+    return static_cast<uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
+}
+// Premultiplied float RGBA over black to 8-bit RGBA (alpha 255), and back (opaque).
+void toRgba8(const Image& image, std::vector<uint8_t>& out);
+Image fromRgba8(const uint8_t* rgba, int width, int height);
 
 // Writes the image composited over `background` as 8-bit RGB, in the format the extension names
 // (PNG, JPEG, TIFF, EXR, ... whatever OpenImageIO supports), atomically (util/atomic_file.h).

@@ -114,10 +114,32 @@ TEST(FindingsSession, KeepWritesKeyImageAndFileThenLoadReadsThem) {
     EXPECT_EQ(again.load(), 1u);
     EXPECT_EQ(again.finding(1)->note, "sessile");
     EXPECT_EQ(again.findings().nextNumber(), 2);
-    // Deleting takes the key image too.
+    // Deleting takes the key image too, once the file no longer names it.
     EXPECT_TRUE(again.remove(1));
+    EXPECT_TRUE(fs::exists(dir / "ct.findings-001.png"));
+    again.save();
     EXPECT_FALSE(fs::exists(dir / "ct.findings-001.png"));
     EXPECT_FALSE(again.remove(1));
+}
+
+// A key_image edited by hand to name another file of the folder: deleting the finding leaves
+// that file alone.
+TEST(FindingsSession, DeletingNeverRemovesAFileOfAnotherName) {
+    const fs::path dir = test::testDir();
+    const fs::path file = dir / "ct.findings.json";
+    test::writeFile(dir / "ct.nrrd", "the user's volume");
+    Findings f;
+    Finding one;
+    one.number = 1;
+    one.keyImage = "ct.nrrd";
+    f.findings.push_back(one);
+    writeFindings(f, file);
+    FindingsSession s(file, "ct", {});
+    ASSERT_EQ(s.load(), 1u);
+    EXPECT_TRUE(s.remove(1));
+    s.save();
+    EXPECT_TRUE(fs::exists(dir / "ct.nrrd"));
+    EXPECT_TRUE(s.findings().findings.empty());
 }
 
 // A save that cannot happen says why and keeps the finding in memory, unsaved.

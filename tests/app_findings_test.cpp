@@ -477,7 +477,7 @@ TEST(AppFindingsKeyImage, HasTheViewTheSliceAndTheCaptionAndTheMeasurementInYell
         const glm::dvec2 p = sa + u * (sb - sa);
         EXPECT_TRUE(isMeasureColour(k.at(96 + int(p.x), int(p.y)))) << "slice, u " << u;
     }
-    EXPECT_EQ(keyImageCaption(f), "Finding 2: 10.0 mm, 10 mm or more, 412 mm from the rectum")
+    EXPECT_EQ(keyImageCaption(f), "Finding 2: 10.0 mm (10 mm or more), 412 mm from the rectum")
         << "|(8, 6, 0.5)| = 10.01";
 }
 
@@ -548,6 +548,20 @@ TEST(AppFindingsCommand, ABadFileIsRefusedByNameAndNothingIsWritten) {
     EXPECT_NE(missing.err.find("none.json: cannot read"), std::string::npos) << missing.err;
     const test::Result json = test::run({"findings", bad.string(), "--json", out.string()});
     EXPECT_EQ(json.code, 2) << "--json needs --check";
+    fs::remove_all(dir);
+}
+
+// --json naming the findings file itself (by another spelling of its path) would replace it.
+TEST(AppFindingsCommand, CheckNeverWritesOverItsInput) {
+    const fs::path dir = test::testDir();
+    const fs::path file = dir / "f.findings.json";
+    writeFindings(Findings{}, file);
+    const std::string before = readText(file);
+    const test::Result r = test::run(
+        {"findings", "--check", file.string(), "--json", (dir / "." / "f.findings.json").string()});
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find("would be overwritten"), std::string::npos) << r.err;
+    EXPECT_EQ(readText(file), before);
     fs::remove_all(dir);
 }
 

@@ -84,7 +84,7 @@ std::vector<uint8_t> renderedRgb(const Scene& s, const RecordedPath& path, doubl
     std::vector<uint8_t> rgb;
     for (const glm::vec4& p : img.pixels) {
         for (int c = 0; c < 3; ++c) {
-            rgb.push_back(uint8_t(std::lround(std::clamp(p[c], 0.0f, 1.0f) * 255.0f)));
+            rgb.push_back(toByte(p[c]));
         }
     }
     return rgb;
@@ -144,8 +144,9 @@ TEST(AppMovie, Mp4DecodesToTheRenderedFramesWithinPsnr) {
         EXPECT_GE(db, kMinPsnrDb) << "frame " << i;
         worst = std::min(worst, db);
     }
-    // The bound can fail: a neighbouring frame is well below it.
-    EXPECT_LT(test::psnr(m.frames[0], renderedRgb(s, o.path, times[3])), worst);
+    // The bound can fail: the frame three steps on is below it (29.6 dB when measured).
+    EXPECT_LT(test::psnr(m.frames[0], renderedRgb(s, o.path, times[3])), kMinPsnrDb);
+    EXPECT_GE(worst, kMinPsnrDb);
     EXPECT_EQ(files(dir), std::set<std::string>{"flight.mp4"}) << "no temporary left";
     fs::remove_all(dir);
 }
@@ -307,13 +308,26 @@ TEST(AppMovie, AFailedMovieLeavesTheOldFileAndNoTemporary) {
 
 TEST(AppMovie, RecorderNumbersMoviesAndCutsOddViewsToEven) {
     const fs::path dir = test::testDir();
+    // Smooth ramps that move from frame to frame, so that a wrong row stride or a wrong crop
+    // shows: the movie must hold the top left 64 x 48 of each 65 x 49 view.
+    const auto value = [](int x, int y, int c, int i) {
+        return uint8_t(std::min(255, 2 * x + 3 * y + 20 * c + 10 * i));
+    };
     std::vector<uint8_t> rgba(size_t(65) * 49 * 4);
+    std::vector<std::vector<uint8_t>> expected;
     MovieRecorder rec;
     rec.start(65, 49, dir);
     EXPECT_TRUE(rec.recording());
     EXPECT_EQ(rec.file(), dir / "leapscope-movie-001.mp4");
     for (int i = 0; i < 5; ++i) {
-        std::fill(rgba.begin(), rgba.end(), uint8_t(40 * i));
+        std::vector<uint8_t> rgb;
+        for (int y = 0; y < 49; ++y)
+            for (int x = 0; x < 65; ++x)
+                for (int c = 0; c < 4; ++c) {
+                    rgba[(size_t(y) * 65 + x) * 4 + c] = c == 3 ? 255 : value(x, y, c, i);
+                    if (c < 3 && x < 64 && y < 48) rgb.push_back(value(x, y, c, i));
+                }
+        expected.push_back(rgb);
         ASSERT_TRUE(rec.add(rgba.data(), 65, 49));
     }
     EXPECT_FALSE(rec.add(rgba.data(), 40, 40)) << "a smaller view stops the movie";
@@ -325,6 +339,9 @@ TEST(AppMovie, RecorderNumbersMoviesAndCutsOddViewsToEven) {
     EXPECT_EQ(m.width, 64);
     EXPECT_EQ(m.height, 48);
     EXPECT_NEAR(m.fps, kMovieFps, 1e-6);
+    for (size_t i = 0; i < m.frames.size(); ++i) {
+        EXPECT_GE(test::psnr(m.frames[i], expected[i]), kMinPsnrDb) << "frame " << i;
+    }
     // The next takes the next number; one abandoned, or stopped with no frame, leaves nothing.
     rec.start(64, 48, dir);
     EXPECT_EQ(rec.file(), dir / "leapscope-movie-002.mp4");

@@ -68,8 +68,9 @@ struct Decoder {
                                      frame->width, frame->height, AV_PIX_FMT_RGB24,
                                      SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
             std::vector<uint8_t> rgb(size_t(frame->width) * frame->height * 3);
-            uint8_t* dst[1] = {rgb.data()};
-            const int stride[1] = {3 * frame->width};
+            // Four planes' worth: sws_scale reads four entries of each, whatever the format.
+            uint8_t* dst[4] = {rgb.data(), nullptr, nullptr, nullptr};
+            const int stride[4] = {3 * frame->width, 0, 0, 0};
             sws_scale(sws, frame->data, frame->linesize, 0, frame->height, dst, stride);
             m.frames.push_back(std::move(rgb));
         }

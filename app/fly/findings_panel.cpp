@@ -3,6 +3,7 @@
 #include <glm/geometric.hpp>
 #include <imgui.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -20,7 +21,8 @@ const ImU32 kHiddenColour = IM_COL32(255, 230, 50, 90);  // behind the wall the 
 // plus this (the surface point of a click lies within a sample step of it).
 constexpr double kInSightMm = 2.0;
 
-std::string sizeText(const Finding& f) {
+// The size alone, for the list's size column and the measurement's label.
+std::string sizeOnly(const Finding& f) {
     const std::optional<double> size = f.sizeMm();
     if (!size) return "-";
     char text[32];
@@ -112,7 +114,7 @@ void FindingsPanel::drawList(Asked& asked) {
         else
             ImGui::TextDisabled("-");
         ImGui::TableNextColumn();
-        ImGui::TextUnformatted(sizeText(f).c_str());
+        ImGui::TextUnformatted(sizeOnly(f).c_str());
         ImGui::TableNextColumn();
         ImGui::TextUnformatted(sizeCategoryText(f.category()));
         ImGui::TableNextColumn();
@@ -127,7 +129,9 @@ void FindingsPanel::drawSelected(Asked& asked) {
     if (!f) return;
     if (editing_ != f->number) {
         editing_ = f->number;
-        std::snprintf(noteText_.data(), noteText_.size(), "%s", f->note.c_str());
+        // Room for the whole note and as much again: a note read from a file is never cut.
+        noteText_.assign(std::max<size_t>(1024, 2 * f->note.size() + 1), '\0');
+        std::copy(f->note.begin(), f->note.end(), noteText_.begin());
     }
     ImGui::SetNextItemWidth(260);
     ImGui::InputText("note", noteText_.data(), noteText_.size());
@@ -187,7 +191,7 @@ void FindingsPanel::drawOver3d(const FlyLayout& layout, const FrameResult* frame
                 dl->AddLine(*a, *b, colour, width);
                 dl->AddCircleFilled(*a, 3.0f, colour);
                 dl->AddCircleFilled(*b, 3.0f, colour);
-                const std::string text = sizeText(f);
+                const std::string text = sizeOnly(f);
                 dl->AddText(ImVec2(b->x + 6.0f, b->y - 6.0f), colour, text.c_str());
             }
         }

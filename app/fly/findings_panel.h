@@ -12,8 +12,8 @@
 
 #include <glm/vec2.hpp>
 
-#include <array>
 #include <optional>
+#include <vector>
 
 namespace leapscope {
 
@@ -44,8 +44,8 @@ class FindingsPanel {
     FindingsSession& session_;
     const ColonTruth* truth_;
     bool showAnswers_ = false;
-    int editing_ = 0;  // the finding whose note is in noteText_
-    std::array<char, 512> noteText_{};
+    int editing_ = 0;             // the finding whose note is in noteText_
+    std::vector<char> noteText_;  // ImGui edits a fixed buffer
 };
 
 }  // namespace leapscope

@@ -28,16 +28,9 @@ size_t FindingsSession::load() {
     return findings_.findings.size();
 }
 
-const Finding* FindingsSession::finding(int number) const {
-    for (const Finding& f : findings_.findings) {
-        if (f.number == number) return &f;
-    }
-    return nullptr;
-}
+const Finding* FindingsSession::finding(int number) const { return findings_.find(number); }
 
-Finding* FindingsSession::mutableFinding(int number) {
-    return const_cast<Finding*>(finding(number));
-}
+Finding* FindingsSession::mutableFinding(int number) { return findings_.find(number); }
 
 void FindingsSession::startMarking() {
     step_ = Step::Mark;
@@ -129,10 +122,9 @@ bool FindingsSession::remove(int number) {
     const auto it =
         std::find_if(all.begin(), all.end(), [&](const Finding& f) { return f.number == number; });
     if (it == all.end()) return false;
-    if (!it->keyImage.empty()) {
-        std::error_code ec;
-        fs::remove(file_.parent_path() / it->keyImage, ec);
-    }
+    // Only a key image of leapscope's own name goes, and only once the file no longer names it:
+    // a hand-edited key_image may name any file of the folder.
+    if (it->keyImage == keyImageName(file_, number)) staleImages_.push_back(it->keyImage);
     all.erase(it);
     if (selected_ == number) selected_ = 0;
     if (active_ == number) cancel();
@@ -143,6 +135,11 @@ bool FindingsSession::remove(int number) {
 void FindingsSession::save() {
     writeFindings(findings_, file_);
     unsaved_ = false;
+    for (const std::string& name : staleImages_) {
+        std::error_code ec;  // a key image already gone is no loss
+        fs::remove(file_.parent_path() / name, ec);
+    }
+    staleImages_.clear();
 }
 
 fs::path FindingsSession::keyImagePath(int number) const {
@@ -155,11 +152,7 @@ std::string keepFinding(FindingsSession& s, int number, const Image& view3d, con
     const Finding* f = s.finding(number);
     if (!f) return "no finding " + std::to_string(number);
     std::string said = "finding " + std::to_string(number);
-    if (const std::optional<double> size = f->sizeMm()) {
-        char text[96];
-        std::snprintf(text, sizeof text, ": %.1f mm (%s)", *size, sizeCategoryText(f->category()));
-        said += text;
-    }
+    if (f->sizeMm()) said += ": " + sizeText(*f);
     try {
         if (view3d.width > 0) {
             const fs::path image = s.keyImagePath(number);

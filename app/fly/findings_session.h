@@ -62,7 +62,8 @@ class FindingsSession {
     void select(int number) { selected_ = finding(number) ? number : 0; }
     bool setNote(int number, const std::string& note);
     bool setKeyImage(int number, const std::string& fileName);
-    bool remove(int number);  // the key image file goes too
+    // The key image goes too, with the next save (if it has leapscope's name for it).
+    bool remove(int number);
 
     // ---- Saving -------------------------------------------------------------------------------
     // Writes the file atomically (FileError on failure; the findings stay, still unsaved).
@@ -81,6 +82,7 @@ class FindingsSession {
     int active_ = 0, selected_ = 0;
     std::optional<glm::dvec3> pendingEnd_;
     bool unsaved_ = false;
+    std::vector<std::string> staleImages_;  // key images of deleted findings, for the next save
 };
 
 // Keeps finding `number` after a mark or a measurement: its key image (app/key_image.h) from

@@ -803,7 +803,7 @@ class FlyLoop {
     // A finding marked or measured: its key image from the frame on screen, then the file.
     void keepFinding(int number) {
         bool ok = false;
-        const Image view = fromRgba8(shown_.rgba, shown_.width, shown_.height);
+        const Image view = fromRgba8(shown_.rgba.data(), shown_.width, shown_.height);
         const std::string said =
             leapscope::keepFinding(findings_, number, view, shown_.camera, volume_, ok);
         say(s_, ok ? out_ : err_, said, !ok);

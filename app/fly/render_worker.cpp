@@ -14,28 +14,6 @@ int chooseScale(double fullSizeMsEstimate, double targetMs) {
     return 4;
 }
 
-void toRgba8(const Image& image, std::vector<uint8_t>& out) {
-    out.resize(image.pixels.size() * 4);
-    for (size_t i = 0; i < image.pixels.size(); ++i) {
-        const glm::vec4& p = image.pixels[i];
-        for (int c = 0; c < 3; ++c) {
-            out[4 * i + c] =
-                static_cast<uint8_t>(std::lround(std::clamp(p[c], 0.0f, 1.0f) * 255.0f));
-        }
-        out[4 * i + 3] = 255;
-    }
-}
-
-Image fromRgba8(const std::vector<uint8_t>& rgba, int width, int height) {
-    Image image;
-    image.resize(width, height);
-    for (size_t i = 0; i < image.pixels.size() && 4 * i + 3 < rgba.size(); ++i) {
-        image.pixels[i] = glm::vec4(rgba[4 * i] / 255.0f, rgba[4 * i + 1] / 255.0f,
-                                    rgba[4 * i + 2] / 255.0f, 1.0f);
-    }
-    return image;
-}
-
 RenderWorker::RenderWorker(const Volume& volume) : volume_(volume), thread_([this] { run(); }) {}
 
 RenderWorker::~RenderWorker() {

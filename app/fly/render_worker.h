@@ -68,11 +68,6 @@ struct FrameResult {
 // 1, 2 or 4: the smallest downscale whose estimated time (a quarter per halving) meets the target.
 int chooseScale(double fullSizeMsEstimate, double targetMs);
 
-// Premultiplied float RGBA over black to 8-bit RGBA, as writeImage rounds (alpha set to 255).
-void toRgba8(const Image& image, std::vector<uint8_t>& out);
-// The inverse, for what is saved of a frame on screen (key images): opaque.
-Image fromRgba8(const std::vector<uint8_t>& rgba, int width, int height);
-
 class RenderWorker {
   public:
     // `volume` must outlive the worker.

@@ -135,11 +135,17 @@ movie)
     rm -rf "$dir"
     mkdir -p "$dir"
     # --movie writes to the current folder; the cache stays in OUTDIR for the other modes.
+    first=""
     for run in 1 2; do
         (cd "$dir" && fly_under_xvfb "$outdir" --size 320x240 --frames 12 --no-slices --movie)
         rc=$?
         [ $rc -eq 0 ] || exit $rc  # 77: skipped
+        [ -n "$first" ] || first=$(cksum < "$dir/leapscope-movie-001.mp4")
     done
+    if [ "$(cksum < "$dir/leapscope-movie-001.mp4")" != "$first" ]; then
+        echo "FAIL: the second run changed leapscope-movie-001.mp4"
+        exit 1
+    fi
     for n in 001 002; do
         if ! "$checker" "$dir/leapscope-movie-$n.mp4" 12; then
             echo "FAIL: leapscope-movie-$n.mp4 is not a movie of 12 frames"
