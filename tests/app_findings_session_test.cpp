@@ -77,6 +77,13 @@ TEST(FindingsSession, EscLeavesTheMarkUnmeasuredAndMeasureNeedsAFinding) {
     EXPECT_FALSE(s.finding(1)->centerlineMm);  // no centreline
     EXPECT_TRUE(s.startMeasuring(1));
     EXPECT_EQ(s.step(), FindingsSession::Step::FirstEnd);
+    s.cancel();
+    // A degenerate camera (up along the view) marks the finding without a view to go back to.
+    s.startMarking();
+    EXPECT_EQ(s.click({5, 5, 5}, cameraAt({5, 5, 0}, {5, 5, 10})), 2);
+    EXPECT_FALSE(s.finding(2)->view);
+    s.cancel();
+    EXPECT_TRUE(s.startMeasuring(1));
     s.click({0, 0, 0}, cameraAt({5, 5, 5}, {0, 0, 0}));
     s.click({0, 0, 10}, cameraAt({5, 5, 5}, {0, 0, 0}));
     EXPECT_NEAR(*s.finding(1)->sizeMm(), 10.0, 1e-12);

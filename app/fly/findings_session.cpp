@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 namespace leapscope {
 
@@ -75,7 +76,13 @@ int FindingsSession::click(const glm::dvec3& p, const Camera& camera) {
             f.number = findings_.nextNumber();
             f.positionMm = p;
             f.centerlineMm = distanceFromRectumMm(centerline_, p);
-            if (camera.projection == Projection::Perspective) f.view = poseFromCamera(0.0, camera);
+            if (camera.projection == Projection::Perspective) {
+                try {
+                    f.view = poseFromCamera(0.0, camera);
+                } catch (const std::invalid_argument&) {
+                    // A degenerate camera has no view to go back to; the finding stands.
+                }
+            }
             findings_.findings.push_back(f);
             active_ = selected_ = f.number;
             step_ = Step::FirstEnd;

@@ -794,7 +794,8 @@ class FlyLoop {
             say(s_, out_, "no wall under the cursor: " + findings_.prompt(), true);
             return true;
         }
-        const int changed = findings_.click(*p, shown_.camera);
+        // The view the point was picked in: the frame on screen (none yet: the camera).
+        const int changed = findings_.click(*p, haveFrame_ ? shown_.camera : cameraNow());
         if (changed) keepFinding(changed);
         if (findings_.armed()) say(s_, out_, findings_.prompt());
         return true;

@@ -44,6 +44,18 @@ fly_under_xvfb() {
     fi
 }
 
+# A small generated colon (128 x 128 x 96 at 2.8 mm) as a scene file in OUTDIR: it loads in a
+# second even under the sanitizers, where the built-in colon takes most of a minute.
+#   small_colon_scene OUTDIR   (prints the scene's path)
+small_colon_scene() {
+    mkdir -p "$1"
+    printf '%s\n' '{"volume": {"generator": "colon", "seed": 1, "dims": [128, 128, 96],' \
+        '"spacing": [2.8, 2.8, 2.8]}, "transfer_function": {"preset": "colon"},' \
+        '"camera": {"eye": [180, 180, 130], "look_at": [181, 180, 130], "up": [0, 0, 1]},' \
+        '"render": {"step_mm": 1.0, "shading": true}}' > "$1/small-colon.json"
+    echo "$1/small-colon.json"
+}
+
 case "$mode" in
 shot)
     checker=$3 outdir=$4 name=$5
@@ -100,7 +112,8 @@ findings)
     rm -rf "$fdir"
     mkdir -p "$fdir"
     file="$fdir/colon.findings.json"
-    fly_under_xvfb "$outdir" --size 1280x800 --frames 12 --findings "$file" \
+    scene=$(small_colon_scene "$fdir")
+    fly_under_xvfb "$outdir" --scene "$scene" --size 1280x800 --frames 12 --findings "$file" \
         --mark 384,400,360,400,408,400
     if ! printf '%s' "$out" | grep -q "finding 1: [0-9.]* mm (.*), saved in colon.findings.json"; then
         echo "FAIL: the scripted clicks did not mark and measure a finding"
@@ -118,7 +131,7 @@ findings)
         exit 1
     fi
     before=$(cksum < "$file")
-    fly_under_xvfb "$outdir" --size 640x400 --frames 3 --findings "$file"
+    fly_under_xvfb "$outdir" --scene "$scene" --size 640x400 --frames 3 --findings "$file"
     if ! printf '%s' "$out" | grep -q "1 findings read from"; then
         echo "FAIL: the second start did not read the finding back"
         exit 1
@@ -135,9 +148,11 @@ movie)
     rm -rf "$dir"
     mkdir -p "$dir"
     # --movie writes to the current folder; the cache stays in OUTDIR for the other modes.
+    scene=$(small_colon_scene "$outdir/movie-scene")
     first=""
     for run in 1 2; do
-        (cd "$dir" && fly_under_xvfb "$outdir" --size 320x240 --frames 12 --no-slices --movie)
+        (cd "$dir" && fly_under_xvfb "$outdir" --scene "$scene" --size 320x240 --frames 12 \
+            --no-slices --movie)
         rc=$?
         [ $rc -eq 0 ] || exit $rc  # 77: skipped
         [ -n "$first" ] || first=$(cksum < "$dir/leapscope-movie-001.mp4")
