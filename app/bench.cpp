@@ -41,9 +41,9 @@ double BenchModeResult::mean() const {
 double BenchModeResult::median() const { return percentile(frameMs, 0.5); }
 double BenchModeResult::p95() const { return percentile(frameMs, 0.95); }
 
-const BenchModeResult* BenchResult::find(LeapMode m) const {
+const BenchModeResult* BenchResult::find(LeapMode m, GradientFilter g) const {
     for (const BenchModeResult& r : modes) {
-        if (r.mode == m) return &r;
+        if (r.mode == m && r.gradient == g) return &r;
     }
     return nullptr;
 }
@@ -114,36 +114,46 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     r.path = scene.truth
                  ? "cameras spread along the synthetic colon's centreline, looking 20 mm ahead"
                  : "the scene's camera, repeated";
-    // Plain ray casting always runs: every other mode is checked against it, frame by frame.
-    std::vector<LeapMode> modes{LeapMode::None};
-    for (LeapMode m : options.modes) {
-        if (m != LeapMode::None) modes.push_back(m);
+    // Plain ray casting always runs, with every gradient filter timed: every other mode is
+    // checked against it, frame by frame.
+    r.gradient = scene.settings.gradient;
+    std::vector<GradientFilter> gradients{r.gradient};
+    if (options.versusGradient && *options.versusGradient != r.gradient) {
+        gradients.push_back(*options.versusGradient);
+        r.versus = true;
     }
-    for (LeapMode m : modes) r.modes.push_back(BenchModeResult{m, {}, {}, 0.0, 0, 0});
+    for (GradientFilter g : gradients) {
+        r.modes.push_back(BenchModeResult{LeapMode::None, g, {}, {}, 0.0, 0, 0});
+        for (LeapMode m : options.modes) {
+            if (m != LeapMode::None) r.modes.push_back(BenchModeResult{m, g, {}, {}, 0.0, 0, 0});
+        }
+    }
     Image plain, img;
     const int repeat = std::max(1, options.repeat);
     r.repeat = repeat;
+    const size_t n = r.modes.size();
     for (size_t f = 0; f < cameras.size(); ++f) {
-        std::vector<std::vector<double>> total(modes.size()), leap(modes.size());
+        std::vector<std::vector<double>> total(n), leap(n);
         for (int rep = 0; rep < repeat; ++rep) {
-            for (size_t m = 0; m < modes.size(); ++m) {
+            for (size_t m = 0; m < n; ++m) {  // each filter's plain frame comes first
+                BenchModeResult& out = r.modes[m];
                 RenderSettings s = scene.settings;
-                s.leap = modes[m];
-                Image& target = modes[m] == LeapMode::None ? plain : img;
+                s.leap = out.mode;
+                s.gradient = out.gradient;
+                Image& target = out.mode == LeapMode::None ? plain : img;
                 const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width,
                                               scene.height, s, target);
-                BenchModeResult& out = r.modes[m];
                 total[m].push_back(st.totalMs);
                 leap[m].push_back(st.detectMs + st.fillMs);
                 if (rep == 0) {  // the counts are the same in every repeat
                     out.samplesPerRay += st.samplesPerRay() / cameras.size();
                     out.raysLimited += st.raysLimited;
                 }
-                if (modes[m] != LeapMode::None)
+                if (out.mode != LeapMode::None)
                     out.diffPixelsTotal += compareImages(img, plain).differingPixels;
             }
         }
-        for (size_t m = 0; m < modes.size(); ++m) {
+        for (size_t m = 0; m < n; ++m) {
             r.modes[m].frameMs.push_back(percentile(total[m], 0.5));
             r.modes[m].leapMs.push_back(percentile(leap[m], 0.5));
         }
@@ -154,8 +164,16 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     return r;
 }
 
+namespace {
+// "buffer", or "buffer/bspline" when the run compares gradient filters.
+std::string modeLabel(const BenchResult& r, const BenchModeResult& m) {
+    std::string label = leapModeName(m.mode);
+    if (r.versus) label += std::string("/") + gradientFilterName(m.gradient);
+    return label;
+}
+}  // namespace
+
 void printBench(const BenchResult& r, std::ostream& out) {
-    const BenchModeResult* none = r.find(LeapMode::None);
     out << r.frames << " frames at " << r.width << "x" << r.height << ", " << r.threads
         << " threads, " << r.machine << "\n"
         << "views: " << r.path << "\n";
@@ -165,23 +183,43 @@ void printBench(const BenchResult& r, std::ostream& out) {
     }
     out << "\n";
     char line[256];
-    std::snprintf(line, sizeof line, "%-7s %9s %9s %9s %7s %8s %12s %10s\n", "mode", "mean ms",
+    std::snprintf(line, sizeof line, r.versus ? "%-15s %9s %9s %9s %7s %8s %12s %10s\n"
+                                              : "%-7s %9s %9s %9s %7s %8s %12s %10s\n",
+                  "mode", "mean ms",
                   "median", "p95", "fps", "speedup", "samples/ray", "diff px");
     out << line;
     for (const BenchModeResult& m : r.modes) {
-        std::snprintf(line, sizeof line, "%-7s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n",
-                      leapModeName(m.mode), m.mean(), m.median(), m.p95(), 1000.0 / m.mean(),
-                      none->mean() / m.mean(), m.samplesPerRay, (long long)m.diffPixelsTotal);
+        std::snprintf(line, sizeof line,
+                      r.versus ? "%-15s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n"
+                               : "%-7s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n",
+                      modeLabel(r, m).c_str(), m.mean(), m.median(), m.p95(), 1000.0 / m.mean(),
+                      r.find(LeapMode::None, m.gradient)->mean() / m.mean(), m.samplesPerRay,
+                      (long long)m.diffPixelsTotal);
         out << line;
+    }
+    if (r.versus) {
+        out << "\n";
+        for (const BenchModeResult& m : r.modes) {
+            if (m.gradient == r.gradient) continue;
+            std::snprintf(line, sizeof line, "%s: %.2fx the time of %s\n",
+                          modeLabel(r, m).c_str(), m.mean() / r.find(m.mode)->mean(),
+                          modeLabel(r, *r.find(m.mode)).c_str());
+            out << line;
+        }
     }
     if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
         const double leap =
             std::accumulate(b->leapMs.begin(), b->leapMs.end(), 0.0) / b->leapMs.size();
+        out << "\nleap buffer: ";
+        if (std::isfinite(r.oracleSavingShare())) {
+            std::snprintf(line, sizeof line, "%.0f%% of the oracle's saving; ",
+                          100.0 * r.oracleSavingShare());
+            out << line;
+        }
         std::snprintf(line, sizeof line,
-                      "\nleap buffer: %.0f%% of the oracle's saving; block and detector rays plus "
-                      "filling take %.0f%% of its frame; %lld leap rays depth-limited\n",
-                      100.0 * r.oracleSavingShare(), 100.0 * leap / b->mean(),
-                      (long long)b->raysLimited);
+                      "block and detector rays plus filling take %.0f%% of its frame; %lld leap "
+                      "rays depth-limited\n",
+                      100.0 * leap / b->mean(), (long long)b->raysLimited);
         out << line;
     }
     if (!r.coverageMs.empty()) {
@@ -208,8 +246,9 @@ std::string benchJson(const BenchResult& r) {
     j["width"] = r.width;
     j["height"] = r.height;
     j["path"] = r.path;
-    const BenchModeResult* none = r.find(LeapMode::None);
+    j["gradient"] = gradientFilterName(r.gradient);
     for (const BenchModeResult& m : r.modes) {
+        const BenchModeResult* none = r.find(LeapMode::None, m.gradient);
         nlohmann::json e;
         e["mean_ms"] = m.mean();
         e["median_ms"] = m.median();
@@ -219,14 +258,19 @@ std::string benchJson(const BenchResult& r) {
         e["samples_per_ray"] = m.samplesPerRay;
         e["diff_pixels_total"] = m.diffPixelsTotal;
         e["frame_ms"] = m.frameMs;  // per view, in path order (median over the repeats)
-        if (m.mode == LeapMode::Buffer) {
+        if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
             const double share = r.oracleSavingShare();
             if (std::isfinite(share)) e["oracle_saving_share"] = share;
             e["leap_overhead_share"] =
                 std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size() / m.mean();
             e["leap_ms"] = m.leapMs;
         }
-        j["modes"][leapModeName(m.mode)] = e;
+        if (m.gradient == r.gradient) {
+            j["modes"][leapModeName(m.mode)] = e;
+        } else {
+            e["time_vs_scene_gradient"] = m.mean() / r.find(m.mode)->mean();
+            j["versus_gradient"][gradientFilterName(m.gradient)][leapModeName(m.mode)] = e;
+        }
     }
     if (!r.coverageMs.empty()) {
         j["coverage"] = {{"wall_elements", r.wallElements}, {"marking_ms", r.coverageMs}};
@@ -244,14 +288,14 @@ void writeBenchPlot(const BenchResult& r, StagedFile& file) {
     char label[96];
     for (const BenchModeResult& m : r.modes) {
         PlotSeries s;
-        std::snprintf(label, sizeof label, "%s (mean %.1f)", leapModeName(m.mode), m.mean());
+        std::snprintf(label, sizeof label, "%s (mean %.1f)", modeLabel(r, m).c_str(), m.mean());
         s.label = label;
-        s.colour = colour(m.mode);
+        s.colour = colour(m.mode) * (m.gradient == r.gradient ? 1.0f : 0.55f);
         for (size_t f = 0; f < m.frameMs.size(); ++f) {
             s.points.push_back({double(f + 1), m.frameMs[f]});
         }
         series.push_back(s);
-        if (m.mode == LeapMode::Buffer) {
+        if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
             PlotSeries search;
             const double mean =
                 std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();

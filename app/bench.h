@@ -9,6 +9,7 @@
 #include "navigation/recorded_path.h"
 
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,10 +25,15 @@ struct BenchOptions {
     // wall are set up once, untimed; each view is rendered once more with its first-hit depth,
     // and marking it is the timed phase.
     bool coverage = false;
+    // Also time every mode with this gradient filter (when it differs from the scene's),
+    // interleaved with the others and checked against plain ray casting with the same filter:
+    // what a reconstruction option costs, as a ratio in one run.
+    std::optional<GradientFilter> versusGradient;
 };
 
 struct BenchModeResult {
     LeapMode mode = LeapMode::None;
+    GradientFilter gradient = GradientFilter::Central;
     std::vector<double> frameMs;  // timed part of each frame (median over the repeats)
     std::vector<double> leapMs;   // Buffer: block + detector rays and filling, per frame (median)
     double samplesPerRay = 0.0;   // mean over frames
@@ -46,7 +52,11 @@ struct BenchResult {
     std::vector<BenchModeResult> modes;
     std::vector<double> coverageMs;  // BenchOptions::coverage: marking each view
     size_t wallElements = 0;
-    const BenchModeResult* find(LeapMode m) const;
+    GradientFilter gradient = GradientFilter::Central;  // the scene's
+    bool versus = false;                                // BenchOptions::versusGradient ran
+    // The mode with the scene's gradient filter, or with `g`; null if it did not run.
+    const BenchModeResult* find(LeapMode m) const { return find(m, gradient); }
+    const BenchModeResult* find(LeapMode m, GradientFilter g) const;
     // (t_none - t_buffer) / (t_none - t_oracle) from the mean frame times; NaN if unavailable.
     double oracleSavingShare() const;
 };

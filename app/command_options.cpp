@@ -120,6 +120,10 @@ void SceneOptions::add(CLI::App* app) {
         ->check(numberIn(1e-4, 1e4));  // the scene file's bounds
     app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
         ->check(CLI::IsMember({"on", "off"}));
+    app->add_option("--gradient", gradient,
+                    "Shading's gradient filter, overriding the scene: central (central "
+                    "differences) or bspline (cubic B-spline, smooth walls)")
+        ->check(CLI::IsMember({"central", "bspline"}));
 }
 
 int threadsInUse() {
@@ -138,6 +142,7 @@ Scene SceneOptions::load(std::ostream& err) const {
     if (!size.empty()) parseSize(size, "--size", s.width, s.height);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
+    if (!gradient.empty()) s.settings.gradient = parseGradientFilter(gradient);
     return s;
 }
 

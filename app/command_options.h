@@ -76,7 +76,8 @@ struct SceneOptions {
     int threads = 0;
     std::string size;  // "WxH" override
     double step = 0.0;
-    std::string shading;  // "", "on", "off"
+    std::string shading;   // "", "on", "off"
+    std::string gradient;  // "", "central", "bspline"
 
     void add(CLI::App* app);
     // The scene with the overrides applied.

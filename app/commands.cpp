@@ -50,7 +50,7 @@ json statsJson(const RenderStats& s, const Scene& scene) {
     j["rays_in_volume"] = s.raysInVolume;
     j["samples_interpolated"] = s.samplesInterpolated;
     j["samples_per_ray"] = s.samplesPerRay();
-    j["gradient_samples"] = s.gradientSamples;
+    j["shaded_samples"] = s.shadedSamples;
     j["empty_cell_tests"] = s.emptyCellTests;
     j["samples_leaped"] = s.samplesLeaped;
     j["samples_skipped_by_detectors"] = s.samplesSkippedByDetectors;
@@ -244,7 +244,7 @@ struct BenchCommand : Command {
     SceneOptions scene;
     int frames = 24, repeat = 3;
     bool coverage = false;
-    std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile;
+    std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile, versusGradient;
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand(
@@ -266,6 +266,10 @@ struct BenchCommand : Command {
         app->add_flag("--coverage", coverage,
                       "Also time the coverage accounting of each view (marking what it shows of "
                       "the wall)");
+        app->add_option("--versus-gradient", versusGradient,
+                        "Also time every mode with this gradient filter (central or bspline), "
+                        "interleaved, and print the time ratio to the scene's")
+            ->check(CLI::IsMember({"central", "bspline"}));
         return app;
     }
     int threads() const override { return scene.threads; }
@@ -290,6 +294,7 @@ struct BenchCommand : Command {
         opt.frames = frames;
         opt.repeat = repeat;
         opt.coverage = coverage;
+        if (!versusGradient.empty()) opt.versusGradient = parseGradientFilter(versusGradient);
         opt.modes.clear();
         std::istringstream list(modes);
         for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));

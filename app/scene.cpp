@@ -217,11 +217,19 @@ Camera readCamera(const JsonValue& r) {
 }
 
 void readRender(const JsonValue& r, RenderSettings& s) {
-    r.expectKeys({"step_mm", "reference_step_mm", "shading", "leap", "early_termination",
-                  "max_dilation_voxels"});
+    r.expectKeys({"step_mm", "reference_step_mm", "shading", "gradient", "leap",
+                  "early_termination", "max_dilation_voxels"});
     s.stepMm = numberOr(r, "step_mm", 1e-4, 1e4, s.stepMm);
     s.referenceStepMm = numberOr(r, "reference_step_mm", 1e-4, 1e4, s.referenceStepMm);
     s.shading = r.has("shading") && r["shading"].boolean();  // not asked for: no gradient work
+    if (r.has("gradient")) {
+        const JsonValue gradient = r["gradient"];
+        try {
+            s.gradient = parseGradientFilter(gradient.string());
+        } catch (const std::invalid_argument& e) {
+            gradient.fail(e.what());
+        }
+    }
     if (r.has("leap")) {
         const JsonValue leap = r["leap"];
         try {

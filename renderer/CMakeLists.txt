@@ -13,6 +13,7 @@ add_library(leapscope_renderer STATIC
   camera.cpp
   classified_table.cpp
   compositing.cpp
+  gradient.cpp
   image.cpp
   leap_buffer.cpp
   leap_search.cpp

@@ -10,13 +10,14 @@ namespace {
 // light at the eye the half vector is the view vector). Each lane's arithmetic is scalar float
 // arithmetic in a fixed order (simd.h), so a sample's colour is a function of its position,
 // direction and classified colour alone.
-template <typename T>
+template <typename T, ShadeKernel S>
 simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p,
                      const simd::V3& dir, const simd::V3& col) {
     using namespace simd;
-    // Central differences of the interpolated field, one voxel either side, in index units
-    // scaled per axis to world units (up to a common factor, which the normalisation removes).
-    const V3 cd = vol.centralDifferencePacket(p);
+    // The gradient in index units, scaled per axis to world units (up to a common factor,
+    // which the normalisation removes).
+    const V3 cd = S == ShadeKernel::BSpline ? vol.bsplineGradientPacket(p)
+                                            : vol.centralDifferencePacket(p);
     const V3 g{cd.x * f.gradScale.x, cd.y * f.gradScale.y, cd.z * f.gradScale.z};
     const Vf len2 = (g.x * g.x + g.y * g.y) + g.z * g.z;  // glm::dot's order
     const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
@@ -59,12 +60,13 @@ bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame&
 
 }  // namespace
 
-template <typename T, bool Shade, bool Depth>
+template <typename T, ShadeKernel S, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
            const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],
            float depth[simd::kLanes], Counters& k) {
     using namespace simd;
+    constexpr bool Shade = S != ShadeKernel::Off;
     V3 o, d, dir;
     Vi j, jEnd;
     for (int l = 0; l < kLanes; ++l) {
@@ -151,7 +153,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                 const V3 ps{select(pend, pp.x, splat(pp.x[lead])),
                             select(pend, pp.y, splat(pp.y[lead])),
                             select(pend, pp.z, splat(pp.z[lead]))};
-                composite(pend, pa, shadePacket(vol, f, ps, dir, pcol));
+                composite(pend, pa, shadePacket<T, S>(vol, f, ps, dir, pcol));
                 shaded += count(pend);
                 j -= pend;
                 active &= j < jEnd;
@@ -168,20 +170,22 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         }
     }
     k.samples += n;
-    k.gradient += 6 * shaded;
+    k.shaded += shaded;
 }
 
-// march() for every voxel type, with and without shading and depth (raycaster.cpp dispatches
-// to them).
-#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                           \
-    template void march<T, SHADE, DEPTH>(const VolumeView<T>&, const ClassifiedTable&,             \
-                                         const Frame&, const Ray[], const int32_t[], const bool[], \
-                                         int, glm::vec4[], float[], Counters&);
-#define LEAPSCOPE_MARCH_ALL(T)       \
-    LEAPSCOPE_MARCH(T, false, false) \
-    LEAPSCOPE_MARCH(T, false, true)  \
-    LEAPSCOPE_MARCH(T, true, false)  \
-    LEAPSCOPE_MARCH(T, true, true)
+// march() for every voxel type, shade kernel and with and without depth (raycaster.cpp
+// dispatches to them).
+#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                         \
+    template void march<T, ShadeKernel::SHADE, DEPTH>(                                           \
+        const VolumeView<T>&, const ClassifiedTable&, const Frame&, const Ray[], const int32_t[], \
+        const bool[], int, glm::vec4[], float[], Counters&);
+#define LEAPSCOPE_MARCH_ALL(T)         \
+    LEAPSCOPE_MARCH(T, Off, false)     \
+    LEAPSCOPE_MARCH(T, Off, true)      \
+    LEAPSCOPE_MARCH(T, Central, false) \
+    LEAPSCOPE_MARCH(T, Central, true)  \
+    LEAPSCOPE_MARCH(T, BSpline, false) \
+    LEAPSCOPE_MARCH(T, BSpline, true)
 LEAPSCOPE_MARCH_ALL(uint8_t)
 LEAPSCOPE_MARCH_ALL(uint16_t)
 LEAPSCOPE_MARCH_ALL(int16_t)

@@ -145,9 +145,9 @@ struct KeepLeapBuffer {
     void operator()(LeapBuffer&) const {}
 };
 
-// One frame, specialised once per frame on the voxel type, the projection, shading and whether
-// the first-hit depth is asked for (into `depth`, sized as the image, when Depth).
-template <typename T, Projection P, bool Shade, bool Depth>
+// One frame, specialised once per frame on the voxel type, the projection, the shade kernel and
+// whether the first-hit depth is asked for (into `depth`, sized as the image, when Depth).
+template <typename T, Projection P, ShadeKernel S, bool Depth>
 class FrameRenderer {
   public:
     FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
@@ -292,7 +292,7 @@ class FrameRenderer {
         for (int l = 0; l < simd::kLanes; l += kRayW) f_.makeRays(px + l, py + l, rays + l);
         bool check[simd::kLanes] = {};
         for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
-        march<T, Shade, Depth>(vol_, tf_, f_, rays, j0, check, n, out, t, k);
+        march<T, S, Depth>(vol_, tf_, f_, rays, j0, check, n, out, t, k);
         for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
         if constexpr (Depth) {
             for (int l = 0; l < n; ++l) depth_->t[size_t(py[l]) * img_.width + px[l]] = t[l];
@@ -314,6 +314,19 @@ void withConstant(bool b, F&& f) {
         f(std::true_type{});
     } else {
         f(std::false_type{});
+    }
+}
+
+// Calls f with the shade kernel the settings ask for, as a std::integral_constant.
+template <typename F>
+void withShadeKernel(const RenderSettings& s, F&& f) {
+    using K = ShadeKernel;
+    if (!s.shading) {
+        f(std::integral_constant<K, K::Off>{});
+    } else if (s.gradient == GradientFilter::BSpline) {
+        f(std::integral_constant<K, K::BSpline>{});
+    } else {
+        f(std::integral_constant<K, K::Central>{});
     }
 }
 
@@ -374,10 +387,10 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
                     break;
             }
         };
-        // Specialise the kernels once per frame on projection, shading and depth.
+        // Specialise the kernels once per frame on projection, shade kernel and depth.
         const bool persp = f.cam.projection() == Projection::Perspective;
         withConstant(persp, [&](auto perspective) {
-            withConstant(settings.shading, [&](auto shade) {
+            withShadeKernel(settings, [&](auto shade) {
                 withConstant(depth != nullptr, [&](auto wantDepth) {
                     constexpr Projection P = decltype(perspective)::value
                                                  ? Projection::Perspective

@@ -34,6 +34,19 @@ const char* leapModeName(LeapMode mode);
 // Parses "none", "buffer" or "oracle"; throws std::invalid_argument naming the valid choices.
 LeapMode parseLeapMode(const std::string& name);
 
+// How shading estimates the gradient (the surface normal) at a visible sample. Either way the
+// opacity of every sample is the trilinear sample's, so leaping is exact for both.
+//   Central  central differences of the trilinear field, one voxel either side (6 trilinear
+//            samples from 32 voxels). Identical to trilinear interpolation of the grid's central
+//            differences; it kinks at every voxel plane, which shows on walls as a ripple.
+//   BSpline  the gradient of the cubic B-spline through the voxels (4 x 4 x 4 voxels): smooth,
+//            and smoothing (docs: README, "Reconstruction").
+enum class GradientFilter { Central, BSpline };
+
+const char* gradientFilterName(GradientFilter filter);
+// Parses "central" or "bspline"; throws std::invalid_argument naming the valid choices.
+GradientFilter parseGradientFilter(const std::string& name);
+
 struct Shading {
     float ambient = 0.25f;
     float diffuse = 0.75f;
@@ -46,6 +59,7 @@ struct RenderSettings {
     double referenceStepMm = 1.0;  // the step the transfer function's opacities are given for
     LeapMode leap = LeapMode::Buffer;
     bool shading = true;  // gradient shading; off costs nothing per sample
+    GradientFilter gradient = GradientFilter::Central;
     Shading shade;
     float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)
     // Largest dilation (in voxels of the finest axis) of a detector's empty-space test. With
@@ -66,7 +80,7 @@ struct RenderStats {
                                       // 32x32 pixels (the levels that are on)
     int64_t raysInVolume = 0;         // rays that have at least one sample in the volume
     int64_t samplesInterpolated = 0;  // trilinear samples classified (not counting gradients)
-    int64_t gradientSamples = 0;      // trilinear samples taken for shading (6 per shaded sample)
+    int64_t shadedSamples = 0;        // samples shaded (one gradient estimate each)
     int64_t emptyCellTests = 0;       // empty-cell / empty-box tests
     int64_t samplesLeaped = 0;        // samples leap (or oracle) rays started past
     int64_t samplesSkippedByDetectors = 0;  // samples detector rays proved empty by tests
@@ -106,5 +120,10 @@ struct DepthImage {
 RenderStats render(const Volume& volume, const TransferFunction& tf, const Camera& camera,
                    int width, int height, const RenderSettings& settings, Image& image,
                    DepthImage* depth = nullptr);
+
+// The gradient shading estimates at index-space position p of `volume` with `filter`, in value
+// per mm along the grid axes (volume.h): the shading normal is its direction. The renderer's
+// own arithmetic, in float; for measurements and tests.
+glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p);
 
 }  // namespace leapscope

@@ -276,6 +276,9 @@ Scene randomScene(uint64_t seed, bool realistic = false) {
     s.settings.earlyTermination = rng.chance(0.3) ? 1.0f : 0.99f;
     s.settings.tileSize = rng.integer(1, 9);
     s.settings.maxDilationVoxels = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 4.0);
+    // Shading reads voxels beyond a sample's cell (4 x 4 x 4 for the B-spline), but only at
+    // visible samples, which every mode composites alike: leaping is exact for every filter.
+    s.settings.gradient = rng.chance(0.5) ? GradientFilter::BSpline : GradientFilter::Central;
     s.what =
         vwhat + ", " + twhat + " tf, " + test::describe(s.camera, s.width, s.height, s.settings);
     return s;
@@ -480,7 +483,7 @@ void renderDepth(const Scene& s, const RenderSettings& set, const std::string& w
     st = render(s.volume, s.tf, s.camera, s.width, s.height, set, with, &depth);
     ASSERT_TRUE(compareImages(with, without).pass()) << what;
     ASSERT_EQ(st.samplesInterpolated, a.samplesInterpolated) << what;
-    ASSERT_EQ(st.gradientSamples, a.gradientSamples) << what;
+    ASSERT_EQ(st.shadedSamples, a.shadedSamples) << what;
     ASSERT_EQ(depth.width, s.width);
     ASSERT_EQ(depth.height, s.height);
     ASSERT_EQ(depth.t.size(), with.pixels.size());

@@ -125,6 +125,7 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
         }
         const simd::Vf v = s.samplePacket(p);
         const simd::V3 g = s.centralDifferencePacket(p);
+        const simd::V3 gb = s.bsplineGradientPacket(p);
         simd::Vf lo, hi;
         const simd::Vf vr = s.samplePacket(p, lo, hi);  // the backtracking check's sample
         for (int l = 0; l < simd::kLanes; ++l) {
@@ -143,6 +144,11 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
             ASSERT_EQ(bits(g.z[l]), bits(g1.z));
+            const glm::vec3 b1 = s.bsplineGradient(q);
+            ASSERT_EQ(bits(gb.x[l]), bits(b1.x))
+                << "B-spline gradient at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(gb.y[l]), bits(b1.y));
+            ASSERT_EQ(bits(gb.z[l]), bits(b1.z));
             float lo1, hi1;  // equal as values: a min of +0 and -0 may keep either sign
             s.cellRange(s.cellAt(q), lo1, hi1);
             ASSERT_EQ(lo[l], lo1) << "cell range at " << q.x << " " << q.y << " " << q.z;

@@ -111,7 +111,8 @@ inline std::string describe(const Camera& c, int w, int h, const RenderSettings&
       << ") look_at (" << c.lookAt.x << ", " << c.lookAt.y << ", " << c.lookAt.z << ") up ("
       << c.up.x << ", " << c.up.y << ", " << c.up.z << ") fov " << c.fovYDeg << " ortho "
       << c.orthoHeightMm << " image " << w << "x" << h << " step " << s.stepMm
-      << (s.shading ? " shaded" : " unshaded");
+      << (s.shading ? std::string(" shaded (") + gradientFilterName(s.gradient) + ")"
+                    : std::string(" unshaded"));
     return o.str();
 }
 

@@ -24,6 +24,10 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
     return tf.rangeIsEmpty(lo, hi);
 }
 
+// What march() does at a visible sample: composite its classified colour (Off) or shade it
+// first with the gradient filter named (RenderSettings::gradient).
+enum class ShadeKernel { Off, Central, BSpline };
+
 // The packet kernel: kLanes rays side by side (simd.h). Lane l composites samples [start[l],
 // rays[l].jEnd) of its ray; lanes from `lanes` on idle. Transparent samples (opacity 0) are
 // skipped, so starting past them changes nothing; a ray stops once its opacity reaches the
@@ -37,9 +41,9 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
 //
 // Depth: depth[l] receives the t of lane l's first visible sample (Ray::position()'s, so the
 // same float in every leap mode), +infinity when it has none; without Depth, depth is not
-// touched and the kernel does nothing but composite. Instantiated for every voxel type, with and
-// without shading and depth (compositing.cpp).
-template <typename T, bool Shade, bool Depth>
+// touched and the kernel does nothing but composite. Instantiated for every voxel type, shade
+// kernel and with and without depth (compositing.cpp).
+template <typename T, ShadeKernel S, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
            const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],

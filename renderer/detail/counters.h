@@ -11,7 +11,7 @@
 namespace leapscope::detail {
 
 struct Counters {
-    int64_t raysInVolume = 0, samples = 0, gradient = 0, tests = 0, leaped = 0, skipped = 0,
+    int64_t raysInVolume = 0, samples = 0, shaded = 0, tests = 0, leaped = 0, skipped = 0,
             limited = 0, backtrack = 0, detectors = 0;
 };
 
@@ -22,7 +22,7 @@ inline void addCounters(RenderStats& st, const ThreadCounters& local) {
     for (const Counters& k : local) {
         st.raysInVolume += k.raysInVolume;
         st.samplesInterpolated += k.samples;
-        st.gradientSamples += k.gradient;
+        st.shadedSamples += k.shaded;
         st.emptyCellTests += k.tests;
         st.samplesLeaped += k.leaped;
         st.samplesSkippedByDetectors += k.skipped;

@@ -12,6 +12,7 @@
 
 #include <glm/vec3.hpp>
 
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -89,6 +90,7 @@ class VolumeView {
         for (int a = 0; a < 3; ++a) {
             maxPos_[a] = static_cast<float>(n[a] - 1);
             maxCell_[a] = n[a] > 1 ? static_cast<int>(n[a] - 2) : 0;
+            maxIndex_[a] = static_cast<int>(n[a] - 1);
             next_[a] = n[a] > 1 ? stride_[a] : 0;
         }
     }
@@ -275,6 +277,56 @@ class VolumeView {
         return {gx, gy, gz};
     }
 
+    // The gradient of the uniform cubic B-spline through the voxels (the derivative of the
+    // B-spline kernel, a smoothing estimator), in index units: it reads the 4 x 4 x 4 voxels
+    // c-1 .. c+2 around p's cell c, clamped to the volume. The spline is C2, so its gradient
+    // is continuous with its derivative, where the trilinear field's central differences kink
+    // at every voxel plane (the voxel-grid ripple of shaded walls).
+    glm::vec3 bsplineGradient(const glm::vec3& p) const {
+        float f[3];
+        int64_t off[3][4];
+        for (int a = 0; a < 3; ++a) {
+            const int c = cellOf(a, p[a], f[a]);
+            for (int i = 0; i < 4; ++i) off[a][i] = stride_[a] * clampIndex(a, c - 1 + i);
+        }
+        const auto g = bsplineGradientOf(f[0], f[1], f[2], [&](int j, int k, float v[4]) {
+            const T* row = data_ + (off[1][j] + off[2][k]);
+            for (int i = 0; i < 4; ++i) v[i] = static_cast<float>(row[off[0][i]]);
+        });
+        return {g[0], g[1], g[2]};
+    }
+
+    // bsplineGradient() for kLanes positions: lane l equals the scalar result bit for bit.
+    // Away from the border (the interior of centralDifference(), where c-1 .. c+2 are inside
+    // on every axis) each row of four voxels comes as two pairs (xPair); near it, lane by lane.
+    simd::V3 bsplineGradientPacket(const simd::V3& p) const {
+        using namespace simd;
+        const Vi interior = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) &
+                            (p.x < maxPos_.x - 1.0f) & (p.y < maxPos_.y - 1.0f) &
+                            (p.z < maxPos_.z - 1.0f);
+        if (count(interior) != kLanes) {
+            V3 g;
+            for (int l = 0; l < kLanes; ++l) {
+                const glm::vec3 gl = bsplineGradient(glm::vec3(p.x[l], p.y[l], p.z[l]));
+                g.x[l] = gl.x;
+                g.y[l] = gl.y;
+                g.z[l] = gl.z;
+            }
+            return g;
+        }
+        Vf fx, fy, fz;
+        const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy),
+                 cz = cellOfPacket(2, p.z, fz);
+        const Cells c = cellsOf(cx - 1, cy - 1, cz - 1);  // voxel (c-1, c-1, c-1) of each lane
+        const int64_t sy = stride_[1], sz = stride_[2];
+        const auto g = bsplineGradientOf(fx, fy, fz, [&](int j, int k, Vf v[4]) {
+            const int64_t row = j * sy + k * sz;
+            xPair(c, row, v[0], v[1]);
+            xPair(c, row + 2, v[2], v[3]);
+        });
+        return {g[0], g[1], g[2]};
+    }
+
     // The cell a sample at p interpolates from.
     glm::ivec3 cellAt(const glm::vec3& p) const {
         return {cellOf(0, p.x), cellOf(1, p.y), cellOf(2, p.z)};
@@ -376,6 +428,52 @@ class VolumeView {
     }
 
   private:
+    int clampIndex(int a, int i) const { return i < 0 ? 0 : (i > maxIndex_[a] ? maxIndex_[a] : i); }
+
+    // Uniform cubic B-spline weights w of the voxels c-1 .. c+2 at fraction x of cell c, and
+    // their derivatives dw. F is float or simd::Vf: the same operations in the same order.
+    template <typename F>
+    static void cubicBSpline(F x, F w[4], F dw[4]) {
+        const F y = 1.0f - x, x2 = x * x, y2 = y * y;
+        w[0] = y2 * y * (1.0f / 6.0f);
+        w[1] = (x2 * x * 3.0f - x2 * 6.0f + 4.0f) * (1.0f / 6.0f);
+        w[2] = (y2 * y * 3.0f - y2 * 6.0f + 4.0f) * (1.0f / 6.0f);  // w[1] mirrored
+        w[3] = x2 * x * (1.0f / 6.0f);
+        dw[0] = y2 * -0.5f;
+        dw[1] = x2 * 1.5f - x * 2.0f;
+        dw[2] = y * 2.0f - y2 * 1.5f;  // -dw[1] mirrored
+        dw[3] = x2 * 0.5f;
+    }
+
+    // The B-spline gradient from fractions fx, fy, fz and row(j, k, v), which gives the four
+    // voxels v[0..3] along x of row j (along y) in slab k (along z). Separable: per row the
+    // smoothed value and its x-derivative, then y, then z; F as cubicBSpline's.
+    template <typename F, typename Row>
+    __attribute__((always_inline)) static std::array<F, 3> bsplineGradientOf(F fx, F fy, F fz,
+                                                                             Row&& row) {
+        F wx[4], dx[4], wy[4], dy[4], wz[4], dz[4];
+        cubicBSpline(fx, wx, dx);
+        cubicBSpline(fy, wy, dy);
+        cubicBSpline(fz, wz, dz);
+        F gx = F(), gy = F(), gz = F();
+        for (int k = 0; k < 4; ++k) {
+            F s = F(), sy = F(), sx = F();  // sum over j of wy*value, dy*value, wy*x-derivative
+            for (int j = 0; j < 4; ++j) {
+                F v[4];
+                row(j, k, v);
+                const F value = ((wx[0] * v[0] + wx[1] * v[1]) + wx[2] * v[2]) + wx[3] * v[3];
+                const F slope = ((dx[0] * v[0] + dx[1] * v[1]) + dx[2] * v[2]) + dx[3] * v[3];
+                s = s + wy[j] * value;
+                sy = sy + dy[j] * value;
+                sx = sx + wy[j] * slope;
+            }
+            gx = gx + wz[k] * sx;
+            gy = gy + wz[k] * sy;
+            gz = gz + dz[k] * s;
+        }
+        return {gx, gy, gz};
+    }
+
     __attribute__((always_inline)) static simd::Vf trilinearPacket(const simd::Vf v[8],
                                                                    const simd::V3& frac) {
         const simd::Vf fx = frac.x, fy = frac.y, fz = frac.z;
@@ -633,6 +731,7 @@ class VolumeView {
     glm::i64vec3 next_;
     glm::vec3 maxPos_;
     glm::ivec3 maxCell_;
+    glm::ivec3 maxIndex_;  // n - 1 per axis
 };
 
 }  // namespace leapscope::detail
