@@ -21,6 +21,7 @@ add_library(leapscope_renderer STATIC
   raycaster.cpp
   reslice.cpp
   transfer_function.cpp
+  truth.cpp
   verify.cpp
   volume.cpp
 )

@@ -10,6 +10,8 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 namespace leapscope::detail {
 
@@ -41,6 +43,23 @@ void latticeRange(bool hit, double t0, double t1, double dt, int32_t& j0, int32_
     const double a = std::ceil(t0 / dt), b = std::floor(t1 / dt) + 1.0;
     j0 = static_cast<int32_t>(std::clamp(a, 0.0, double(kMaxSampleIndex)));
     j1 = static_cast<int32_t>(std::clamp(b, double(j0), double(kMaxSampleIndex)));
+}
+
+void checkRenderSettings(const RenderSettings& s, int width, int height) {
+    auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
+    if (!(s.stepMm > 0.0 && std::isfinite(s.stepMm))) bad("step_mm must be a positive number");
+    if (!(s.referenceStepMm > 0.0 && std::isfinite(s.referenceStepMm))) {
+        bad("reference step must be a positive number");
+    }
+    if (!(s.earlyTermination > 0.0f && s.earlyTermination <= 1.0f)) {
+        bad("early termination opacity must be in (0, 1]");
+    }
+    if (!(s.maxDilationVoxels > 0.0 && std::isfinite(s.maxDilationVoxels))) {
+        bad("maximum dilation must be a positive number");
+    }
+    if (s.tileSize < 1) bad("tile size must be at least 1");
+    if (width <= 0 || height <= 0) bad("image size must be positive");
+    if (int64_t(width) * height > (int64_t(1) << 28)) bad("image has more than 2^28 pixels");
 }
 
 Frame::Frame(const Camera& camera, int width, int height, const Volume& volume,

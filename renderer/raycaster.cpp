@@ -330,29 +330,12 @@ void withShadeKernel(const RenderSettings& s, F&& f) {
     }
 }
 
-void checkSettings(const RenderSettings& s, int width, int height) {
-    auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
-    if (!(s.stepMm > 0.0 && std::isfinite(s.stepMm))) bad("step_mm must be a positive number");
-    if (!(s.referenceStepMm > 0.0 && std::isfinite(s.referenceStepMm))) {
-        bad("reference step must be a positive number");
-    }
-    if (!(s.earlyTermination > 0.0f && s.earlyTermination <= 1.0f)) {
-        bad("early termination opacity must be in (0, 1]");
-    }
-    if (!(s.maxDilationVoxels > 0.0 && std::isfinite(s.maxDilationVoxels))) {
-        bad("maximum dilation must be a positive number");
-    }
-    if (s.tileSize < 1) bad("tile size must be at least 1");
-    if (width <= 0 || height <= 0) bad("image size must be positive");
-    if (int64_t(width) * height > (int64_t(1) << 28)) bad("image has more than 2^28 pixels");
-}
-
 // render(), with `edit` applied to the leap buffer between the fill and the cast.
 template <typename Edit>
 RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const Camera& camera,
                         int width, int height, const RenderSettings& settings, Image& image,
                         DepthImage* depth, Edit&& edit) {
-    checkSettings(settings, width, height);
+    checkRenderSettings(settings, width, height);
     if (volume.voxelCount() <= 0) throw std::invalid_argument("volume is empty");
     const Frame f(camera, width, height, volume, settings);
     const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm);

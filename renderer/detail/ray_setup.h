@@ -50,6 +50,9 @@ bool clipToBox(const glm::dvec3& o, const glm::dvec3& invD, const glm::dvec3& lo
 // The lattice indices [j0, j1) with t_j in [t0, t1] ([0, 0) when the ray missed).
 void latticeRange(bool hit, double t0, double t1, double dt, int32_t& j0, int32_t& j1);
 
+// Throws std::invalid_argument naming the first setting out of range for a width x height frame.
+void checkRenderSettings(const RenderSettings& s, int width, int height);
+
 // Everything about a frame's rays that is fixed for the frame.
 struct Frame {
     // The camera for a width x height image of `volume`, sampled as `settings` say (the settings

@@ -1,0 +1,196 @@
+// The truth renderer (renderer/truth.h) against closed forms, and against render() where the
+// reconstruction is exact.
+#include "datasets/synthetic.h"
+#include "renderer/truth.h"
+#include "tests/test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace leapscope {
+namespace {
+
+// 1 in the slab |z - z0| < h, 0 outside: homogeneous, with no bound on its gradient.
+class Slab : public ScalarField {
+  public:
+    Slab(double z0, double h) : z0_(z0), h_(h) {}
+    double value(const glm::dvec3& p) const override { return std::abs(p.z - z0_) < h_ ? 1 : 0; }
+    glm::dvec3 gradient(const glm::dvec3&) const override { return glm::dvec3(0.0); }
+
+  private:
+    double z0_, h_;
+};
+
+// makeSphere's function: smoothstep(0.5 - (|p - c| - r)), 1 inside, 0 outside.
+class Ball : public ScalarField {
+  public:
+    Ball(glm::dvec3 c, double r, bool bounded) : c_(c), r_(r), bounded_(bounded) {}
+    double value(const glm::dvec3& p) const override {
+        const double t = std::clamp(0.5 - (glm::length(p - c_) - r_), 0.0, 1.0);
+        return t * t * (3.0 - 2.0 * t);
+    }
+    glm::dvec3 gradient(const glm::dvec3& p) const override {
+        const double d = glm::length(p - c_), t = std::clamp(0.5 - (d - r_), 0.0, 1.0);
+        return d > 0.0 ? -6.0 * t * (1.0 - t) * (p - c_) / d : glm::dvec3(0.0);
+    }
+    double lipschitz() const override {
+        return bounded_ ? 1.5 : std::numeric_limits<double>::infinity();  // smoothstep's slope
+    }
+
+  private:
+    glm::dvec3 c_;
+    double r_;
+    bool bounded_;
+};
+
+class Ramp : public ScalarField {
+  public:
+    explicit Ramp(glm::dvec3 g) : g_(g) {}
+    double value(const glm::dvec3& p) const override { return glm::dot(g_, p); }
+    glm::dvec3 gradient(const glm::dvec3&) const override { return g_; }
+    double lipschitz() const override { return glm::length(g_); }
+
+  private:
+    glm::dvec3 g_;
+};
+
+Camera orthoCamera(glm::dvec3 eye, glm::dvec3 lookAt, double heightMm) {
+    Camera c;
+    c.projection = Projection::Orthographic;
+    c.eye = eye;
+    c.lookAt = lookAt;
+    c.up = {0, 1, 0};
+    c.orthoHeightMm = heightMm;
+    return c;
+}
+
+TEST(Truth, HomogeneousSlabComposesToTheBeerLambertOpacityOfItsSamples) {
+    // Opacity alpha per reference step: n lattice samples in the slab composite to exactly
+    // 1 - (1 - alpha)^(n dt / ref), and n dt is the thickness to within one step.
+    const Volume geometry(VoxelType::F32, {40, 40, 40});
+    const TransferFunction tf({{0, {0, 0, 0, 0}}, {1, {0.2f, 0.6f, 1.0f, 0.3f}}});
+    RenderSettings s;
+    s.shading = false;
+    s.stepMm = 0.01;
+    s.referenceStepMm = 1.0;
+    s.earlyTermination = 1.0f;
+    const double z0 = 20.3, h = 2.5;
+    Image img;
+    renderTruth(Slab(z0, h), geometry, tf, orthoCamera({20, 20, -10}, {20, 20, 20}, 10), 8, 8, s,
+                img);
+    // The lattice t_j = j dt from the eye at z = -10: samples with |z - z0| < h.
+    int n = 0;
+    for (int j = 0; j * s.stepMm < 60.0; ++j) n += std::abs(-10.0 + j * s.stepMm - z0) < h;
+    const double want = 1.0 - std::pow(1.0 - 0.3, n * s.stepMm / s.referenceStepMm);
+    for (const glm::vec4& p : img.pixels) {
+        EXPECT_NEAR(p.a, want, 1e-4);  // the per-step opacity is a float table entry
+        EXPECT_NEAR(p.b, want, 1e-4);  // colour 1 in blue, premultiplied
+        EXPECT_NEAR(p.r, 0.2 * want, 1e-4);
+    }
+    EXPECT_NEAR(want, 1.0 - std::pow(0.7, 2 * h), 0.005);  // and that is the slab's opacity
+}
+
+TEST(Truth, SphereSilhouetteAndDepthAreTheClosedForm) {
+    // Opacity rises above 0 where the smoothstep does: within r + 0.5 of the centre. A pixel's
+    // ray at distance d from the centre hits iff d < r + 0.5, first at t_c - sqrt(R^2 - d^2).
+    const glm::dvec3 c(20.0, 21.0, 19.5);
+    const double r = 8.0, R = r + 0.5;
+    const Volume geometry(VoxelType::F32, {40, 40, 40});
+    const TransferFunction tf({{0, {1, 1, 1, 0}}, {1, {1, 1, 1, 1}}});
+    RenderSettings s;
+    s.stepMm = 0.02;
+    const Camera cam = orthoCamera({20, 20, -5}, {20, 20, 30}, 24);
+    const int n = 48;
+    Image img;
+    DepthImage depth;
+    for (bool bounded : {false, true}) {
+        // (Every value above 0 is visible here, so the bound skips nothing: both runs take
+        // every sample.)
+        renderTruth(Ball(c, r, bounded), geometry, tf, cam, n, n, s, img, &depth);
+        const CameraFrame frame(cam, n, n);
+        int hits = 0;
+        for (int y = 0; y < n; ++y) {
+            for (int x = 0; x < n; ++x) {
+                glm::dvec3 o, d;
+                frame.ray(x, y, o, d);
+                const double tc = glm::dot(c - o, d);
+                const double dist = glm::length(o + tc * d - c);
+                const float t = depth.at(x, y);
+                if (std::abs(dist - R) < 0.01) continue;  // chords shorter than a step
+                ASSERT_EQ(std::isfinite(t), dist < R) << x << " " << y << " at " << dist;
+                if (dist >= R) continue;
+                ++hits;
+                // Bisection to a millionth of the step, a float depth near 20 mm (ulp 2e-6), and
+                // the table's threshold: opacity starts a few 1e-12 above 0 in value (float
+                // rounding of the table position), 2e-6 mm inside R, which grazing rays see
+                // magnified by dist / sqrt(R^2 - dist^2).
+                const double chord = std::sqrt(R * R - dist * dist);
+                EXPECT_NEAR(t, tc - chord, 1e-5 + 3e-6 * dist / chord) << x << " " << y;
+            }
+        }
+        EXPECT_GT(hits, 400);
+    }
+}
+
+TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
+    const glm::dvec3 c(20.0, 18.0, 21.0);
+    const Volume geometry(VoxelType::F32, {40, 40, 40});
+    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.3, {0.9f, 0.5f, 0.4f, 0}},
+                               {0.6, {0.9f, 0.5f, 0.4f, 0.8f}}, {1, {1, 1, 1, 1}}});
+    RenderSettings s;
+    s.stepMm = 0.05;
+    Camera cam;
+    cam.eye = {4, 6, 3};
+    cam.lookAt = c;
+    cam.fovYDeg = 50;
+    Image skipping, plain;
+    DepthImage dSkip, dPlain;
+    const TruthStats a = renderTruth(Ball(c, 9.0, true), geometry, tf, cam, 40, 30, s, skipping,
+                                     &dSkip);
+    const TruthStats b = renderTruth(Ball(c, 9.0, false), geometry, tf, cam, 40, 30, s, plain,
+                                     &dPlain);
+    // The ball's value is 0 outside, 0.3 below the first visible value, and its slope up to
+    // 1.5: each value taken outside skips about 0.2 mm, four samples.
+    EXPECT_GT(a.skipped, 2 * a.samples);
+    EXPECT_EQ(b.skipped, 0);
+    ASSERT_EQ(skipping.pixels.size(), plain.pixels.size());
+    for (size_t i = 0; i < plain.pixels.size(); ++i) {
+        ASSERT_EQ(skipping.pixels[i], plain.pixels[i]) << "pixel " << i;
+        ASSERT_EQ(dSkip.t[i], dPlain.t[i]) << "pixel " << i;
+    }
+}
+
+TEST(Truth, EqualsTheRendererWhereTrilinearReconstructionIsExact) {
+    // A linear ramp is reproduced exactly by trilinear interpolation and by both gradient
+    // filters, so render() and the truth differ by float against double arithmetic only.
+    const glm::dvec3 g(0.02, 0.01, 0.03);
+    const Volume ramp = makeLinearRamp({32, 32, 32}, g);
+    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.8, {0.8f, 0.6f, 0.5f, 0}},
+                               {1.2, {0.8f, 0.6f, 0.5f, 0.6f}}, {3, {1, 1, 1, 1}}});
+    RenderSettings s;
+    s.stepMm = 0.25;
+    s.leap = LeapMode::None;
+    Camera cam;
+    cam.eye = {2, 3, 1};
+    cam.lookAt = {25, 24, 28};
+    cam.fovYDeg = 40;
+    for (GradientFilter filter : {GradientFilter::Central, GradientFilter::BSpline}) {
+        s.gradient = filter;
+        Image truth, img;
+        renderTruth(Ramp(g), ramp, tf, cam, 32, 32, s, truth);
+        render(ramp, tf, cam, 32, 32, s, img);
+        float worst = 0.0f;
+        for (size_t i = 0; i < img.pixels.size(); ++i) {
+            for (int ch = 0; ch < 4; ++ch) {
+                worst = std::max(worst, std::abs(img.pixels[i][ch] - truth.pixels[i][ch]));
+            }
+        }
+        // Float positions (1e-7 relative of ~50 voxels) move a sample's value by ~1e-7 and its
+        // table position by ~1e-5 of an entry: differences stay far below 1e-3.
+        EXPECT_LT(worst, 1e-3f) << gradientFilterName(filter);
+    }
+}
+
+}  // namespace
+}  // namespace leapscope
