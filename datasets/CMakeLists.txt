@@ -10,6 +10,7 @@ add_library(leapscope_datasets STATIC
   metaimage.cpp
   synthetic.cpp
   colon.cpp
+  fields.cpp
   colon_cache.cpp
 )
 target_link_libraries(leapscope_datasets PUBLIC leapscope_renderer PRIVATE TBB::tbb ZLIB::ZLIB nlohmann_json::nlohmann_json leapscope_gdcm leapscope_nifti)

@@ -7,6 +7,10 @@
 // three taeniae. Each voxel then needs its nearest point on the axis: a grid of 4 mm cells lists,
 // per cell, the only axis segments that can be nearest to a point of the cell, so a voxel tests a
 // handful of segments instead of the whole course, and cells far from the colon are plain fat.
+//
+// All of that is the model (detail/colon_model.h), built once: generateColon samples its value
+// at the voxels and adds noise; ColonField (fields.h) exposes the same value everywhere.
+#include "datasets/detail/colon_model.h"
 #include "datasets/synthetic.h"
 #include "renderer/util/catmull_rom.h"
 
@@ -19,9 +23,12 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numbers>
+#include <span>
 #include <stdexcept>
+#include <string>
 
 namespace leapscope {
 
@@ -382,13 +389,50 @@ CandidateGrid buildCandidates(const glm::dvec3& extent, const std::vector<glm::d
     return grid;
 }
 
+// The axis segments that can be nearest to a point, and the polyps that can touch it.
+struct Candidates {
+    std::span<const int32_t> segments;
+    uint32_t polypMask;
+};
+
+// The nearest point on the axis among some segments.
+struct AxisFoot {
+    double distance = std::numeric_limits<double>::infinity();
+    size_t segment = 0;
+    double t = 0.0;  // along the segment, in [0, 1]
+};
+
+// The volume's extent, (dims - 1) x spacing. Throws std::invalid_argument unless every axis has
+// kMinColonExtentMm to kMaxColonExtentMm of it at a positive spacing.
+glm::dvec3 checkedExtent(const ColonParams& params) {
+    const glm::dvec3 extent = (glm::dvec3(params.dims) - 1.0) * params.spacing;
+    for (int a = 0; a < 3; ++a) {
+        if (!(params.spacing[a] > 0.0 && extent[a] >= kMinColonExtentMm &&
+              extent[a] <= kMaxColonExtentMm)) {
+            throw std::invalid_argument(
+                "the synthetic colon needs " + std::to_string(int(kMinColonExtentMm)) + " to " +
+                std::to_string(int(kMaxColonExtentMm)) +
+                " mm of extent on every axis, (dims - 1) x spacing, at a positive "
+                "spacing");
+        }
+    }
+    return extent;
+}
+
+}  // namespace
+
+namespace detail {
+
 // Everything the voxel pass reads, and the noise-free value at a point.
 struct ColonModel {
-    const Course& course;
-    const Folds& folds;
-    const std::vector<ColonTruth::Polyp>& polyps;
-    std::vector<glm::dvec3> axis;  // every kSegmentSamples-th centreline sample
-    std::vector<double> axisArc;   // their arc lengths
+    Course course;
+    Folds folds;
+    ColonTruth truth;
+    uint64_t noiseSeed = 0;
+    std::vector<glm::dvec3> axis;      // every kSegmentSamples-th centreline sample
+    std::vector<double> axisArc;       // their arc lengths
+    std::vector<int32_t> allSegments;  // the candidates of a point outside the grid
+    uint32_t allPolyps = 0;
     CandidateGrid grid;
     double blend = 1.0;  // partial-volume width, mm
     double reach = 0.0;  // beyond this distance from the axis everything is fat
@@ -396,30 +440,37 @@ struct ColonModel {
     // Signed distance d (negative inside) to coverage in [0, 1], blended over one voxel.
     double inside(double d) const { return smoothstep01(0.5 - d / blend); }
 
-    double hu(const glm::dvec3& p) const {
-        // Nearest point on the axis among the cell's candidate segments.
-        const glm::i64vec3 cell = glm::min(glm::i64vec3(p / kCellMm), grid.dims - int64_t(1));
+    // The cell's lists inside the grid (which covers the volume); every segment and polyp
+    // outside it, so that the field is the same function everywhere.
+    Candidates candidatesAt(const glm::dvec3& p) const {
+        const glm::dvec3 f = glm::floor(p / kCellMm);
+        for (int a = 0; a < 3; ++a) {
+            if (!(f[a] >= 0.0 && f[a] < double(grid.dims[a]))) return {allSegments, allPolyps};
+        }
+        const glm::i64vec3 cell(f);
         const size_t c = size_t(cell.x + grid.dims.x * (cell.y + grid.dims.y * cell.z));
-        double best = std::numeric_limits<double>::infinity(), bestT = 0.0;
-        size_t seg = 0;
-        for (int32_t candidate : grid.segments[c]) {
+        return {grid.segments[c], grid.polypMask[c]};
+    }
+
+    AxisFoot nearestOnAxis(const glm::dvec3& p, std::span<const int32_t> segments) const {
+        AxisFoot foot;
+        for (int32_t candidate : segments) {
             double t;
             const size_t sc = size_t(candidate);
             const double d = distanceToSegment(p, axis[sc], axis[sc + 1], t);
-            if (d < best) {
-                best = d;
-                bestT = t;
-                seg = sc;
-            }
+            if (d < foot.distance) foot = {d, sc, t};
         }
-        if (!(best <= reach)) return kFatHu;
+        return foot;
+    }
 
-        // Local radius, fold weight and angle around the axis from the 1 mm samples.
-        const double s = axisArc[seg] + bestT * (axisArc[seg + 1] - axisArc[seg]);
-        const double r0 = sampleAt(course.radius, course.step, s);
+    // Signed distance (negative inside) to the lumen's surface with its folds, from the foot at
+    // arc length s where the plain radius is r0.
+    double lumenDistance(const glm::dvec3& p, const AxisFoot& foot, double s, double r0) const {
+        // Fold weight and angle around the axis from the 1 mm samples.
         const double w = sampleAt(course.haustra, course.step, s);
         const size_t at = std::min(size_t(std::lround(s / course.step)), course.point.size() - 1);
-        const glm::dvec3 v = p - (axis[seg] + bestT * (axis[seg + 1] - axis[seg]));
+        const size_t seg = foot.segment;
+        const glm::dvec3 v = p - (axis[seg] + foot.t * (axis[seg + 1] - axis[seg]));
         double theta = std::atan2(dot(v, course.binormal[at]), dot(v, course.normal[at]));
         if (theta < 0.0) theta += 2.0 * kPi;
 
@@ -431,61 +482,239 @@ struct ColonModel {
         const double r = r0 * (1.0 - kFoldDepth * w * a * g);
         // Dividing by the slope of the fold keeps the blend about one voxel wide on its flanks.
         const double drds = r0 * kFoldDepth * w * a * dg;
-        const double dLumen = (best - r) / std::sqrt(1.0 + drds * drds);
+        return (foot.distance - r) / std::sqrt(1.0 + drds * drds);
+    }
 
-        // Polyps displace air only; the wall's outer surface ignores folds and polyps.
-        double dPolyp = std::numeric_limits<double>::infinity();
-        for (uint32_t m = grid.polypMask[c]; m != 0; m &= m - 1) {
-            const auto& q = polyps[size_t(std::countr_zero(m))];
-            dPolyp = std::min(dPolyp, length(p - q.centerMm) - q.radiusMm);
+    double polypDistance(const glm::dvec3& p, uint32_t mask) const {
+        double d = std::numeric_limits<double>::infinity();
+        for (uint32_t m = mask; m != 0; m &= m - 1) {
+            const auto& q = truth.polyps[size_t(std::countr_zero(m))];
+            d = std::min(d, length(p - q.centerMm) - q.radiusMm);
         }
-        const double air = inside(dLumen) * (1.0 - inside(dPolyp));
-        const double tissue = inside(best - (r0 + kColonWallMm));
+        return d;
+    }
+
+    double hu(const glm::dvec3& p) const {
+        const Candidates near = candidatesAt(p);
+        const AxisFoot foot = nearestOnAxis(p, near.segments);
+        if (!(foot.distance <= reach)) return kFatHu;
+        const size_t seg = foot.segment;
+        const double s = axisArc[seg] + foot.t * (axisArc[seg + 1] - axisArc[seg]);
+        const double r0 = sampleAt(course.radius, course.step, s);
+        // Polyps displace air only; the wall's outer surface ignores folds and polyps.
+        const double air = inside(lumenDistance(p, foot, s, r0)) *
+                           (1.0 - inside(polypDistance(p, near.polypMask)));
+        const double tissue = inside(foot.distance - (r0 + kColonWallMm));
         return air * kAirHu + (1.0 - air) * (tissue * kWallHu + (1.0 - tissue) * kFatHu);
     }
 };
 
-}  // namespace
+namespace {
 
-SyntheticColon generateColon(const ColonParams& params, const ProgressCallback& progress) {
-    SyntheticColon out;
-    const glm::dvec3 extent = (glm::dvec3(params.dims) - 1.0) * params.spacing;
-    if (std::min({extent.x, extent.y, extent.z}) < kMinColonExtentMm ||
-        std::max({extent.x, extent.y, extent.z}) > kMaxColonExtentMm) {
-        throw std::invalid_argument("the synthetic colon needs " +
-                                    std::to_string(int(kMinColonExtentMm)) + " to " +
-                                    std::to_string(int(kMaxColonExtentMm)) +
-                                    " mm of extent on every axis, (dims - 1) x spacing");
-    }
-    out.volume = Volume(VoxelType::I16, params.dims, params.spacing);  // validates dims, spacing
-
-    SplitMix64 rng(SplitMix64::mix(params.seed ^ 0x636f6c6f6eull));
-    const Course course = buildCourse(params, rng);
-    const Folds folds = placeFolds(course, rng);
-    out.truth.centerlineMm = course.point;
-    out.truth.polyps = placePolyps(course, folds, rng);
-    const uint64_t noiseSeed = rng.next();
-
-    // The distance search runs on every kSegmentSamples-th sample; between them the polyline
-    // strays from the 1 mm one by well under 0.1 mm at the course's tightest bends.
-    std::vector<glm::dvec3> axis;
-    std::vector<double> axisArc;
+// The axis the distance search runs on: every kSegmentSamples-th sample; between them the
+// polyline strays from the 1 mm one by well under 0.1 mm at the course's tightest bends.
+void addAxis(ColonModel& m) {
+    const Course& course = m.course;
     for (size_t i = 0;; i = std::min(i + kSegmentSamples, course.point.size() - 1)) {
-        axis.push_back(course.point[i]);
-        axisArc.push_back(double(i) * course.step);
+        m.axis.push_back(course.point[i]);
+        m.axisArc.push_back(double(i) * course.step);
         if (i + 1 == course.point.size()) break;
     }
+    for (int32_t s = 0; s + 1 < int32_t(m.axis.size()); ++s) m.allSegments.push_back(s);
+}
+
+}  // namespace
+
+std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
+    const glm::dvec3 extent = checkedExtent(params);
+    auto m = std::make_shared<ColonModel>();
+    SplitMix64 rng(SplitMix64::mix(params.seed ^ 0x636f6c6f6eull));
+    m->course = buildCourse(params, rng);
+    m->folds = placeFolds(m->course, rng);
+    m->truth.centerlineMm = m->course.point;
+    m->truth.polyps = placePolyps(m->course, m->folds, rng);
+    m->allPolyps = uint32_t((uint64_t(1) << m->truth.polyps.size()) - 1);
+    m->noiseSeed = rng.next();
+    addAxis(*m);
     // CT blurs an edge over about 1.5 mm. A blend of one voxel is not band-limited, and
     // trilinear iso-surfaces of it show the voxel grid as ripples; so 1.5 mm, kept between one
     // and two voxels (coarse test volumes keep their 3 mm wall).
     const double voxel = std::max({params.spacing.x, params.spacing.y, params.spacing.z});
-    const double blend = std::clamp(1.5, voxel, 2.0 * voxel);
-    const double rMax = *std::max_element(course.radius.begin(), course.radius.end());
-    const double reach = rMax + kColonWallMm + blend;
-    CandidateGrid grid = buildCandidates(extent, axis, out.truth.polyps, reach, blend);
-    const ColonModel model{
-        course, folds, out.truth.polyps, std::move(axis), std::move(axisArc), std::move(grid),
-        blend,  reach};
+    m->blend = std::clamp(1.5, voxel, 2.0 * voxel);
+    const double rMax = *std::max_element(m->course.radius.begin(), m->course.radius.end());
+    m->reach = rMax + kColonWallMm + m->blend;
+    m->grid = buildCandidates(extent, m->axis, m->truth.polyps, m->reach, m->blend);
+    return m;
+}
+
+// ---- The Lipschitz bound -----------------------------------------------------------------
+//
+// hu = F + tissue (W - F) + air (A - F - tissue (W - F)) with air and tissue in [0, 1], so
+//   |grad hu| <= (W - A) |grad air| + (W - F) |grad tissue|,
+// both smoothsteps of distances over the blend b, whose slope is at most 1.5 / b.
+// Let v = p - foot (|v| = best, the distance to the axis), s the foot's arc length and u its
+// segment's direction. For a foot inside a segment, grad best = v / |v|, grad s = S_seg u
+// (S_seg the segment's arc over its chord; S the largest, at least 1) and grad theta are
+// mutually perpendicular (v is perpendicular to u, and theta turns v about the segment); for a
+// foot on a vertex, grad s = 0. Per 1 mm sample interval, with r0 in [lo, hi], haustra w <= wh,
+// R = |r0'|, Wd = |w'|, the fold g(s) in [0, 1] with |g'| <= G1 = pi / (2 H) and |g''| <= G2 =
+// pi^2 / (2 H^2), a(theta) in [0, 1] with |a'| <= 1.5, and k = kFoldDepth:
+// - tissue = smooth(best - r0 - wall): |grad(best - r0)| <= sqrt(1 + (R S)^2).
+// - air = smooth(dLumen) (1 - smooth(dPolyp)), the polyp distance being 1-Lipschitz:
+//   |grad air| <= 1.5 / b (|grad dLumen| + 1).
+// - dLumen = (best - r) / q, r = r0 (1 - k w a g), q = sqrt(1 + d^2), d = drds = k r0 w a g',
+//   matters only where |dLumen| < b / 2, so where best >= lo (1 - k wh) - q b / 2, and there
+//     grad dLumen = grad(best - r) / q - (best - r) d grad(d) / q^3,
+//   whose second term is at most b |grad d| / 4 (|best - r| < q b / 2, |d| / q^2 <= 1 / 2).
+//   dr/ds = -d + r0' (1 - k w a g) - r0 k w' a g, so |dr/ds| <= |d| + e with e = R + hi k Wd;
+//   |dr/dtheta| <= hi k wh 1.5; |grad theta| = 1 / rho with rho the part of v across the
+//   frame's tangent, rho >= best sqrt(1 - sigma^2) (axisTilt). With the perpendicularity and
+//   (1 + (|d| + e)^2) / (1 + d^2) <= 1 + e + e^2,
+//     |grad(best - r)| / q <= sqrt(S^2 (1 + e + e^2) + (hi k wh 1.5 / rho)^2),
+//     |grad d| <= k (R wh G1 + hi Wd G1 + hi wh G2) S + k hi wh 1.5 G1 / rho.
+// The bound is +infinity where this fails: where the air's blend reaches the axis (rho's
+// bound is not positive: voxels as large as the lumen), where the folds do not vanish at the
+// blind ends (beyond them the foot is the end sample for a half-space of any theta; the rectum
+// has no haustra and the first fold is at least 5 mm from the caecum's end), and where the
+// formula is not fat at the reach beyond which the search returns fat (saturatedAtReach).
+//
+// Where the field steps, so that no bound holds. On the inner side of every axis vertex (every
+// 4 mm) two segments are equally near and the foot's arc length jumps, by about 2 d tan(phi / 2)
+// at distance d for a turn phi: up to a millimetre or so, which shifts the fold profile under
+// the point and, across a fold's flank, can step all the way from air to wall (1040 HU). Random
+// lines near the default colon's lumen cross about 1.5 steps of over 50 HU a metre, a tenth of
+// them near 1000 HU. And theta's frame switches every 1 mm of arc length: steps of at most about
+// 15 HU, mostly below 1 HU. The voxels sample the steps too; the gradient bound holds off them,
+// so a ray marcher that skips by it can miss at most one skip's length beyond a step.
+
+namespace {
+
+constexpr double kFoldSlope = 0.5 * kPi / kFoldHalfWidthMm;                             // G1
+constexpr double kFoldCurve = 0.5 * kPi * kPi / (kFoldHalfWidthMm * kFoldHalfWidthMm);  // G2
+constexpr double kSectorSlope = 1.5;  // |da/dtheta|
+
+// sigma: the largest |t . v / |v|| over feet away from the blind ends, t being the tangent of
+// the frame theta is measured in (one of the foot's segment's samples). A foot inside segment k
+// has v perpendicular to u_k, so |t . v| / |v| <= |t x u_k|. A foot on the vertex between
+// segments k - 1 and k has v . u_{k-1} >= 0 >= v . u_k (else a point of a segment would be
+// nearer), so |m . v| / |v| <= tan(phi / 2) for m the bisector of the two and phi their angle,
+// and |t . v| / |v| <= tan(phi / 2) + |t - m|. NaN (a segment turning back on itself) is kept.
+double axisTilt(const ColonModel& m) {
+    const auto sampleOf = [&](size_t k) {
+        return size_t(std::lround(m.axisArc[k] / m.course.step));
+    };
+    const auto tangent = [&](size_t i) { return cross(m.course.normal[i], m.course.binormal[i]); };
+    const size_t segments = m.axis.size() - 1;
+    std::vector<glm::dvec3> u(segments);
+    for (size_t k = 0; k < segments; ++k) u[k] = normalize(m.axis[k + 1] - m.axis[k]);
+    double sigma = 0.0;
+    const auto atLeast = [&](double x) {
+        if (!(x <= sigma)) sigma = x;
+    };
+    for (size_t k = 0; k < segments; ++k) {
+        for (size_t i = sampleOf(k); i <= sampleOf(k + 1); ++i)
+            atLeast(length(cross(tangent(i), u[k])));
+    }
+    for (size_t k = 1; k < segments; ++k) {
+        const glm::dvec3 sum = u[k - 1] + u[k];
+        const double halfTan = length(u[k - 1] - u[k]) / length(sum);  // unit vectors
+        atLeast(halfTan + length(tangent(sampleOf(k)) - sum / length(sum)));
+    }
+    return sigma;
+}
+
+// S: the largest arc length per chord length of an axis segment, at least 1.
+double arcPerChord(const ColonModel& m) {
+    double s = 1.0;
+    for (size_t k = 0; k + 1 < m.axis.size(); ++k) {
+        s = std::max(s, (m.axisArc[k + 1] - m.axisArc[k]) / length(m.axis[k + 1] - m.axis[k]));
+    }
+    return s;
+}
+
+bool endsAreFoldFree(const ColonModel& m) {
+    const double total = m.axisArc.back();
+    for (double s : {0.0, total}) {
+        const double w = sampleAt(m.course.haustra, m.course.step, s);
+        for (const auto& sector : m.folds.at) {
+            double g, dg;
+            foldProfile(sector, s, g, dg);
+            if (w * g != 0.0 || w * dg != 0.0) return false;
+        }
+    }
+    return true;
+}
+
+// Whether the formula is fat at distance reach from the axis where the foot's interval has
+// radius at most hi and haustra at most wh. Tissue is (reach - r0 - wall >= b); air needs
+// (reach - r) / q >= b / 2. With c = reach - hi, K = k r0 w a and g the fold, r = r0 - K g and
+// d^2 = (K pi / H)^2 g (1 - g), so that is P = (c + K g)^2 - (b/2)^2 (1 + (K pi / H)^2 g (1 - g))
+// >= 0. P rises with c. In K it is a quadratic with a non-negative linear term, so its minimum
+// over [0, k hi wh] is at an end, and P(K = 0) = c^2 - (b/2)^2 > 0; at K = k hi wh it is a
+// quadratic in g, whose minimum over [0, 1] is checked.
+bool saturatedAtReach(const ColonModel& m, double hi, double wh) {
+    const double c = m.reach - hi, K = kFoldDepth * hi * wh, h = 0.5 * m.blend;
+    const double hm2 = h * h * (K * kPi / kFoldHalfWidthMm) * (K * kPi / kFoldHalfWidthMm);
+    const double a2 = K * K + hm2, a1 = 2.0 * c * K - hm2, a0 = c * c - h * h;
+    const double g = a2 > 0.0 ? std::clamp(-a1 / (2.0 * a2), 0.0, 1.0) : 0.0;
+    return a0 >= 0.0 && (a2 * g + a1) * g + a0 >= 0.0;
+}
+
+// The bound for feet in sample interval [i, i + 1], or +infinity.
+double intervalBound(const ColonModel& m, size_t i, double S, double sigma) {
+    const Course& c = m.course;
+    const double b = m.blend, k = kFoldDepth;
+    const double lo = std::min(c.radius[i], c.radius[i + 1]);
+    const double hi = std::max(c.radius[i], c.radius[i + 1]);
+    const double wh = std::max(c.haustra[i], c.haustra[i + 1]);
+    const double R = std::abs(c.radius[i + 1] - c.radius[i]) / c.step;
+    const double Wd = std::abs(c.haustra[i + 1] - c.haustra[i]) / c.step;
+    const double qMax = std::sqrt(1.0 + (k * hi * wh * kFoldSlope) * (k * hi * wh * kFoldSlope));
+    const double rho = (lo * (1.0 - k * wh) - 0.5 * b * qMax) * std::sqrt(1.0 - sigma * sigma);
+    if (!(rho > 0.0) || !saturatedAtReach(m, hi, wh)) {
+        return std::numeric_limits<double>::infinity();
+    }
+    const double e = R + hi * k * Wd;
+    const double around = hi * k * wh * kSectorSlope / rho;  // |dr/dtheta| |grad theta|
+    const double surface = std::sqrt(S * S * (1.0 + e + e * e) + around * around);
+    const double drdsSlope =
+        k * (R * wh * kFoldSlope + hi * Wd * kFoldSlope + hi * wh * kFoldCurve) * S +
+        around * kFoldSlope;
+    const double lumenSlope = surface + 0.25 * b * drdsSlope;
+    const double air = 1.5 / b * (lumenSlope + 1.0);
+    const double tissue = 1.5 / b * std::sqrt(1.0 + R * S * R * S);
+    return (kWallHu - kAirHu) * air + (kWallHu - kFatHu) * tissue;
+}
+
+}  // namespace
+
+double colonLipschitz(const ColonModel& m) {
+    const double sigma = axisTilt(m);
+    if (!(sigma < 1.0) || !endsAreFoldFree(m)) return std::numeric_limits<double>::infinity();
+    const double S = arcPerChord(m);
+    double bound = 0.0;
+    for (size_t i = 0; i + 1 < m.course.radius.size(); ++i) {
+        bound = std::max(bound, intervalBound(m, i, S, sigma));
+    }
+    // The derivation bounds every term, and comes to about three times the steepest slope
+    // sampled (the tests); the margin is for a term it might have overlooked, and shortens the
+    // truth renderer's skips by a fifth.
+    constexpr double kSafety = 1.25;
+    return kSafety * bound;
+}
+
+double colonHu(const ColonModel& model, const glm::dvec3& p) { return model.hu(p); }
+const ColonTruth& colonTruth(const ColonModel& model) { return model.truth; }
+uint64_t colonNoiseSeed(const ColonModel& model) { return model.noiseSeed; }
+
+}  // namespace detail
+
+SyntheticColon generateColon(const ColonParams& params, const ProgressCallback& progress) {
+    const std::shared_ptr<const detail::ColonModel> model = detail::buildColonModel(params);
+    SyntheticColon out;
+    out.volume = Volume(VoxelType::I16, params.dims, params.spacing);  // validates dims, spacing
+    out.truth = detail::colonTruth(*model);
+    const uint64_t noiseSeed = detail::colonNoiseSeed(*model);
 
     const glm::i64vec3 n = params.dims;
     int16_t* voxels = out.volume.data<int16_t>();
@@ -494,7 +723,7 @@ SyntheticColon generateColon(const ColonParams& params, const ProgressCallback& 
             for (int64_t i = 0; i < n.x; ++i) {
                 const int64_t index = out.volume.index(i, j, k);
                 const double hu =
-                    model.hu(glm::dvec3(double(i), double(j), double(k)) * params.spacing);
+                    model->hu(glm::dvec3(double(i), double(j), double(k)) * params.spacing);
                 // Deterministic noise from the voxel index: the sum of two uniforms.
                 const uint64_t h = SplitMix64::mix(noiseSeed ^ uint64_t(index));
                 const double noise = kNoiseHu * (double(h >> 40) * 0x1.0p-24 +

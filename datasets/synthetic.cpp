@@ -1,12 +1,12 @@
 // Small analytic scenes and the colon truth JSON. The colon generator is in colon.cpp.
 #include "datasets/synthetic.h"
 
+#include "datasets/fields.h"
 #include "renderer/util/file_error.h"
 #include "renderer/util/json_reader.h"
 
 #include <nlohmann/json.hpp>
 
-#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -36,6 +36,16 @@ void forEachVoxel(const glm::i64vec3& n, F&& f) {
     }
 }
 
+// The field at every voxel, world coordinates being the voxel's index.
+Volume sampleField(const ScalarField& field, const glm::i64vec3& dims, VoxelType type) {
+    Volume v(type, dims);
+    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
+        v.setValue(i, j, k, field.value(glm::dvec3(double(i), double(j), double(k))));
+    });
+    v.sanitize();
+    return v;
+}
+
 }  // namespace
 
 Volume makeSingleVoxel(glm::i64vec3 dims, glm::i64vec3 index, double value, VoxelType type) {
@@ -63,27 +73,11 @@ Volume makeThinSheet(glm::i64vec3 dims, int axis, int64_t index, double value, V
 
 Volume makeSphere(glm::i64vec3 dims, glm::dvec3 centerVoxels, double radiusVoxels, double value,
                   VoxelType type) {
-    Volume v(type, dims);
-    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
-        const glm::dvec3 d = glm::dvec3(double(i), double(j), double(k)) - centerVoxels;
-        const double signedDistance = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z) - radiusVoxels;
-        // Smoothstep over one voxel centred on the surface: 1 inside, 0 outside.
-        const double t = std::clamp(0.5 - signedDistance, 0.0, 1.0);
-        v.setValue(i, j, k, value * t * t * (3.0 - 2.0 * t));
-    });
-    v.sanitize();
-    return v;
+    return sampleField(SphereField(centerVoxels, radiusVoxels, value), dims, type);
 }
 
 Volume makeLinearRamp(glm::i64vec3 dims, glm::dvec3 gradient, double offset, VoxelType type) {
-    Volume v(type, dims);
-    forEachVoxel(dims, [&](int64_t i, int64_t j, int64_t k) {
-        v.setValue(
-            i, j, k,
-            offset + gradient.x * double(i) + gradient.y * double(j) + gradient.z * double(k));
-    });
-    v.sanitize();
-    return v;
+    return sampleField(LinearRampField(gradient, offset), dims, type);
 }
 
 double marschnerLobb(glm::dvec3 p, double fM, double alpha) {
@@ -106,9 +100,10 @@ Volume makeMarschnerLobb(const MarschnerLobbParams& params) {
     const auto coord = [](int64_t i, int64_t count) {
         return -1.0 + 2.0 * double(i) / double(count - 1);
     };
+    const MarschnerLobbField field(params);
     forEachVoxel(n, [&](int64_t i, int64_t j, int64_t k) {
         const glm::dvec3 p(coord(i, n.x), coord(j, n.y), coord(k, n.z));
-        out[v.index(i, j, k)] = float(marschnerLobb(p, params.fM, params.alpha));
+        out[v.index(i, j, k)] = float(field.value(p));
     });
     v.sanitize();
     return v;
