@@ -17,6 +17,7 @@
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/image.h"
+#include "renderer/truth.h"
 #include "renderer/util/atomic_file.h"
 #include "renderer/verify.h"
 
@@ -89,6 +90,12 @@ std::vector<Camera> defaultViews(const SceneOptions& options, const Scene& s, in
                                  : benchCameras(s, frames);
 }
 
+// The truth renderer's default step: a thirty-second of the finest voxel.
+double truthStepMm(const Volume& v) {
+    const glm::dvec3 sp = v.spacing();
+    return std::min({sp.x, sp.y, sp.z}) / 32.0;
+}
+
 struct RenderCommand : Command {
     SceneOptions scene;
     std::string leap, outPath, statsPath, depthPath;
@@ -103,6 +110,10 @@ struct RenderCommand : Command {
         app->add_option("--depth", depthPath,
                         "Write each pixel's first-hit depth (mm along its ray, inf where nothing "
                         "was hit) as a float image (.exr, .tif)");
+        app->add_flag("--truth", truth,
+                      "Render the continuous field the generated volume samples instead of its "
+                      "voxels (the truth renderer; --step defaults to 1/32 voxel)")
+            ->excludes("--stats");
         return app;
     }
     int threads() const override { return scene.threads; }
@@ -113,6 +124,7 @@ struct RenderCommand : Command {
         checkOutput(depthPath, true);
         Scene s = scene.load(err);
         if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
+        if (truth) return renderTruthImage(s, out, err);
         Image img;
         DepthImage depth;
         const RenderStats st = render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, img,
@@ -128,6 +140,42 @@ struct RenderCommand : Command {
             << outPath << "\n";
         if (!depthPath.empty()) printDepth(out, depth, depthPath);
         printStats(out, st);
+        return kExitOk;
+    }
+
+  private:
+    bool truth = false;
+
+    int renderTruthImage(Scene& s, std::ostream& out, std::ostream& err) const {
+        if (!s.makeField) {
+            throw CLI::ValidationError("--truth", s.volumeDescription +
+                                                      " is read from a file: only generated "
+                                                      "volumes have a continuous field to render");
+        }
+        if (scene.step <= 0.0) s.settings.stepMm = truthStepMm(s.volume);
+        err << "rendering the truth of " << s.volumeDescription << " at step "
+            << s.settings.stepMm << " mm..." << std::flush;
+        const std::unique_ptr<ScalarField> field = s.makeField();
+        Image img;
+        DepthImage depth;
+        const TruthStats st = renderTruth(*field, s.volume, s.tf, s.camera, s.width, s.height,
+                                          s.settings, img, depthPath.empty() ? nullptr : &depth);
+        err << "\n";
+        OutputSet outputs;
+        writeImage(img, stageImage(outputs, outPath));
+        if (!depthPath.empty()) {
+            writeFloatImage(depth.t, depth.width, depth.height, stageImage(outputs, depthPath));
+        }
+        outputs.publish();
+        out << "rendered the truth of " << s.volumeDescription << " at " << s.width << "x"
+            << s.height << " to " << outPath << "\n";
+        if (!depthPath.empty()) printDepth(out, depth, depthPath);
+        char line[160];
+        std::snprintf(line, sizeof line,
+                      "truth      %.1f ms  %.1f field values/ray (%.1f skipped by the bound)\n",
+                      st.totalMs, double(st.samples) / double(img.pixels.size()),
+                      double(st.skipped) / double(img.pixels.size()));
+        out << line;
         return kExitOk;
     }
 };
@@ -385,28 +433,46 @@ std::vector<T> parseList(const std::string& text, const std::string& option) {
 struct TradeoffCommand : Command {
     SceneOptions scene;
     int frames = 4;
-    std::string steps = "0.125,0.25,0.5,1,2", sizes = "256,512";
-    std::string csvPath = "tradeoff.csv", plotPath = "tradeoff.png";
+    std::string steps, sizes = "256,512", gradients = "central,bspline";
+    std::string csvPath, plotPath;
+    bool truth = false;
+    double truthStep = 1.0 / 32.0;
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand(
             "tradeoff",
-            "Image error against time per frame, over step sizes, image sizes and leap modes");
+            "Image error against time per frame, over step sizes, image sizes and leap modes "
+            "(and gradient filters, against the truth)");
         scene.add(app);
         app->add_option("--frames", frames, "Views along the colon (default 4)")
             ->check(CLI::Range(1, 1000));
         app->add_option("--steps", steps,
-                        "Steps in voxels, comma-separated (default 0.125,0.25,0.5,1,2)");
+                        "Steps in voxels, comma-separated (default 0.125,0.25,0.5,1,2; with "
+                        "--truth 0.25,0.5,1)");
         app->add_option("--sizes", sizes, "Square image sizes, comma-separated (default 256,512)");
-        app->add_option("--csv", csvPath, "CSV to write (default tradeoff.csv)");
-        app->add_option("--plot", plotPath, "Plot to write (default tradeoff.png)");
+        app->add_flag("--truth", truth,
+                      "Measure against the truth (the generated volume's continuous field, "
+                      "rendered at --truth-step) instead of a fine step of the same "
+                      "reconstruction: image, first-hit and shading-normal errors");
+        app->add_option("--truth-step", truthStep,
+                        "The truth's step in voxels (default 1/32)")
+            ->check(CLI::Range(1e-3, 1.0));
+        app->add_option("--gradients", gradients,
+                        "With --truth: gradient filters to compare (default central,bspline)");
+        app->add_option("--csv", csvPath,
+                        "CSV to write (default tradeoff.csv; with --truth tradeoff-truth.csv)");
+        app->add_option("--plot", plotPath,
+                        "Plot to write (default tradeoff.png; with --truth tradeoff-truth.png)");
         return app;
     }
     int threads() const override { return scene.threads; }
 
     int run(std::ostream& out, std::ostream& err) override {
+        if (csvPath.empty()) csvPath = truth ? "tradeoff-truth.csv" : "tradeoff.csv";
+        if (plotPath.empty()) plotPath = truth ? "tradeoff-truth.png" : "tradeoff.png";
         checkOutput(csvPath, false);
         checkOutput(plotPath, true);
+        if (truth) return runAgainstTruth(out, err);
         const TradeoffOptions opt = options();
         const Scene s = scene.load(err);
         const std::vector<TradeoffRow> rows =
@@ -424,21 +490,66 @@ struct TradeoffCommand : Command {
         return diff == 0 ? kExitOk : kExitVerifyFailed;
     }
 
-    TradeoffOptions options() const {
-        TradeoffOptions opt;
-        opt.frames = frames;
-        opt.stepsVoxels = parseList<double>(steps, "--steps");
-        for (double v : opt.stepsVoxels) {
+    int runAgainstTruth(std::ostream& out, std::ostream& err) const {
+        TruthTradeoffOptions opt;
+        if (!steps.empty()) opt.stepsVoxels = checkedSteps();
+        opt.sizes = checkedSizes();
+        opt.truthStepVoxels = truthStep;
+        opt.gradients.clear();
+        std::istringstream list(gradients);
+        for (std::string g; std::getline(list, g, ',');) {
+            try {
+                opt.gradients.push_back(parseGradientFilter(g));
+            } catch (const std::invalid_argument& e) {
+                throw CLI::ValidationError("--gradients", e.what());
+            }
+        }
+        const Scene s = scene.load(err);
+        if (!s.makeField) {
+            throw CLI::ValidationError("--truth", s.volumeDescription +
+                                                      " is read from a file: only generated "
+                                                      "volumes have a truth to measure against");
+        }
+        const std::unique_ptr<ScalarField> field = s.makeField();
+        const std::vector<TruthRow> rows =
+            runTruthTradeoff(s, *field, defaultViews(scene, s, frames), opt, err);
+        printTruthTradeoff(rows, out);
+        OutputSet outputs;  // the CSV and the chart, all or nothing
+        outputs.stage(csvPath).write(truthCsv(rows));
+        writeTruthPlot(rows, stageImage(outputs, plotPath),
+                       "leapscope: error against the truth and time per frame, " +
+                           std::to_string(frames) + " views");
+        outputs.publish();
+        out << "wrote " << csvPath << " and " << plotPath << "\n";
+        int64_t diff = 0;
+        for (const TruthRow& r : rows) diff += r.diffPixelsVsNone;
+        return diff == 0 ? kExitOk : kExitVerifyFailed;
+    }
+
+    std::vector<double> checkedSteps() const {
+        std::vector<double> v = parseList<double>(steps, "--steps");
+        for (double x : v) {
             // Its reference step is a quarter of the finest: below 0.01 voxels it would take hours.
-            if (!(v >= 0.01 && v <= 100.0)) {
+            if (!(x >= 0.01 && x <= 100.0)) {
                 throw CLI::ValidationError("--steps",
                                            "steps go from 0.01 to 100 voxels, got '" + steps + "'");
             }
         }
-        opt.sizes = parseList<int>(sizes, "--sizes");
-        for (int n : opt.sizes) {
+        return v;
+    }
+    std::vector<int> checkedSizes() const {
+        std::vector<int> v = parseList<int>(sizes, "--sizes");
+        for (int n : v) {
             if (n > 4096) throw CLI::ValidationError("--sizes", "sizes go up to 4096");
         }
+        return v;
+    }
+
+    TradeoffOptions options() const {
+        TradeoffOptions opt;
+        opt.frames = frames;
+        if (!steps.empty()) opt.stepsVoxels = checkedSteps();
+        opt.sizes = checkedSizes();
         opt.referenceStepVoxels =
             *std::min_element(opt.stepsVoxels.begin(), opt.stepsVoxels.end()) / 4.0;
         return opt;

@@ -2,6 +2,7 @@
 
 #include "app/volume_info.h"
 #include "datasets/colon_cache.h"
+#include "datasets/fields.h"
 #include "renderer/util/json_reader.h"
 
 #include <glm/geometric.hpp>
@@ -96,6 +97,7 @@ void readColonGenerator(const JsonValue& v, Scene& scene, const ProgressCallback
     if (!cacheProblem.empty()) scene.notes.push_back(colonCacheNote(cacheProblem));
     scene.volume = std::move(colon.volume);
     scene.truth = std::move(colon.truth);
+    scene.makeField = [p] { return std::make_unique<ColonField>(p); };
 }
 
 // The analytic generators (datasets/synthetic.h); false for a name that is none of them.
@@ -107,6 +109,7 @@ bool readAnalyticGenerator(const JsonValue& v, const std::string& g, Scene& scen
         const double radius =
             numberOr(v, "radius", 0.0, 1e6, 0.35 * double(std::min({d.x, d.y, d.z})));
         scene.volume = makeSphere(d, center, radius);
+        scene.makeField = [=] { return std::make_unique<SphereField>(center, radius); };
     } else if (g == "single_voxel") {
         v.expectKeys({"generator", "dims", "index"});
         const glm::i64vec3 d = dimsOr(v, "dims", {32, 32, 32});
@@ -123,13 +126,15 @@ bool readAnalyticGenerator(const JsonValue& v, const std::string& g, Scene& scen
         scene.volume = makeThinSheet(d, axis, index);
     } else if (g == "ramp") {
         v.expectKeys({"generator", "dims", "gradient"});
-        scene.volume =
-            makeLinearRamp(dimsOr(v, "dims", {32, 32, 32}), vec3Or(v, "gradient", {0.0, 0.0, 1.0}));
+        const glm::dvec3 gradient = vec3Or(v, "gradient", {0.0, 0.0, 1.0});
+        scene.volume = makeLinearRamp(dimsOr(v, "dims", {32, 32, 32}), gradient);
+        scene.makeField = [=] { return std::make_unique<LinearRampField>(gradient); };
     } else if (g == "marschner_lobb") {
         v.expectKeys({"generator", "dims"});
         MarschnerLobbParams p;
         p.dims = dimsOr(v, "dims", p.dims);
         scene.volume = makeMarschnerLobb(p);
+        scene.makeField = [=] { return std::make_unique<MarschnerLobbField>(p); };
     } else {
         return false;
     }
@@ -302,6 +307,7 @@ Scene defaultColonScene(const ProgressCallback& progress) {
     if (!cacheProblem.empty()) s.notes.push_back(colonCacheNote(cacheProblem));
     s.volume = std::move(colon.volume);
     s.truth = std::move(colon.truth);
+    s.makeField = [p] { return std::make_unique<ColonField>(p); };
     s.volumeDescription = "built-in synthetic colon (seed 1, 512x512x361 at 0.7 mm)";
     s.tf = transferFunctionPreset("colon");
     s.camera = cameraOnCenterline(s.truth->centerlineMm, 0.15, 20.0, 70.0);

@@ -20,11 +20,14 @@
 #include "datasets/synthetic.h"
 #include "datasets/volume_io.h"
 #include "renderer/camera.h"
+#include "renderer/field.h"
 #include "renderer/raycaster.h"
 #include "renderer/transfer_function.h"
 #include "renderer/volume.h"
 
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,6 +39,9 @@ struct Scene {
     std::string volumeDescription;    // file name or generator, for reports
     std::string seriesUid;            // the DICOM series read; empty for other volumes
     std::optional<ColonTruth> truth;  // the synthetic colon's ground truth, when that is the volume
+    // The continuous field a generated volume samples (datasets/fields.h), made on demand (the
+    // colon's rebuilds its course, a second or so); empty for volumes read from files.
+    std::function<std::unique_ptr<ScalarField>()> makeField;
     TransferFunction tf;
     Camera camera;
     int width = 512, height = 512;

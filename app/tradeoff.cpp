@@ -1,9 +1,13 @@
 #include "app/tradeoff.h"
 
 #include "app/plot.h"
+#include "renderer/truth.h"
 #include "renderer/verify.h"
 
+#include <glm/geometric.hpp>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -133,6 +137,200 @@ void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, StagedFile& file,
     }
     writePlot(file, {title, "time per frame (ms)", "RMS error against the fine-step reference"},
               series, PlotAxes{});  // log-log
+}
+
+// ---- Against the truth ----------------------------------------------------------------------
+
+namespace {
+
+double percentileOf(std::vector<double> v, double q) {
+    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+    const size_t i = std::min(v.size() - 1, size_t(q * double(v.size())));
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(i), v.end());
+    return v[i];
+}
+
+double rmsOf(const std::vector<double>& v) {
+    double s = 0.0;
+    for (double x : v) s += x * x;
+    return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::sqrt(s / double(v.size()));
+}
+
+// The first-hit and normal errors of one image against the truth's depth, added to the lists.
+struct HitErrors {
+    std::vector<double> depthMm, angleDeg;
+    int64_t mismatched = 0, pixels = 0;
+};
+
+void addHitErrors(const Scene& scene, const ScalarField& field, const Camera& camera,
+                  GradientFilter gradient, const DepthImage& depth, const DepthImage& truth,
+                  HitErrors& e) {
+    const CameraFrame frame(camera, depth.width, depth.height);
+    const GridPlacement& grid = scene.volume.placement();
+    for (int y = 0; y < depth.height; ++y) {
+        for (int x = 0; x < depth.width; ++x) {
+            const float t = depth.at(x, y), tt = truth.at(x, y);
+            ++e.pixels;
+            if (std::isfinite(t) != std::isfinite(tt)) ++e.mismatched;
+            if (!std::isfinite(t) || !std::isfinite(tt)) continue;
+            e.depthMm.push_back(std::abs(double(t) - double(tt)));
+            const glm::dvec3 p = frame.pointOnRay(x, y, t);
+            const glm::dvec3 g =
+                grid.toWorldAxes(shadingGradient(scene.volume, gradient, grid.worldToIndex(p)));
+            const glm::dvec3 gt = field.gradient(p);
+            const double lg = glm::length(g), lt = glm::length(gt);
+            if (!(lg > 0.0 && lt > 0.0)) continue;  // no direction to compare
+            const double c = std::min(1.0, std::abs(glm::dot(g, gt)) / (lg * lt));
+            e.angleDeg.push_back(std::acos(c) * 180.0 / 3.14159265358979323846);
+        }
+    }
+}
+
+}  // namespace
+
+std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& field,
+                                       const std::vector<Camera>& cameras,
+                                       const TruthTradeoffOptions& o, std::ostream& progress) {
+    const glm::dvec3 sp = scene.volume.spacing();
+    const double voxel = std::min({sp.x, sp.y, sp.z});
+    std::vector<TruthRow> rows;
+    const size_t perView = o.gradients.size() * o.stepsVoxels.size() * o.modes.size();
+    const size_t total = o.sizes.size() * cameras.size() * (1 + perView);
+    size_t done = 0;
+    const auto start = std::chrono::steady_clock::now();
+    auto step = [&] {
+        ++done;
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        progress << "\rtradeoff against the truth: " << done << " of " << total << " renders, "
+                 << int(std::lround(s / double(done) * double(total - done))) << " s left   "
+                 << std::flush;
+    };
+    for (int size : o.sizes) {
+        std::vector<TruthRow> block;
+        for (GradientFilter g : o.gradients) {
+            for (double st : o.stepsVoxels) {
+                for (LeapMode m : o.modes) {
+                    TruthRow r;
+                    r.size = size;
+                    r.stepVoxels = st;
+                    r.stepMm = st * voxel;
+                    r.mode = m;
+                    r.gradient = g;
+                    block.push_back(r);
+                }
+            }
+        }
+        std::vector<double> sumSq(block.size(), 0.0);
+        std::vector<HitErrors> hits(block.size());
+        for (const Camera& cam : cameras) {
+            RenderSettings s = scene.settings;
+            s.stepMm = o.truthStepVoxels * voxel;
+            Image truth, img, plain;
+            DepthImage truthDepth, depth;
+            renderTruth(field, scene.volume, scene.tf, cam, size, size, s, truth, &truthDepth);
+            step();
+            for (size_t i = 0; i < block.size(); ++i) {
+                TruthRow& r = block[i];
+                s.stepMm = r.stepMm;
+                s.leap = r.mode;
+                s.gradient = r.gradient;
+                const RenderStats stats = render(scene.volume, scene.tf, cam, size, size, s, img);
+                r.meanMs += stats.totalMs / double(cameras.size());
+                rgbError(img, truth, sumSq[i], r.maxError);
+                if (r.mode == LeapMode::None) {
+                    plain = img;
+                    // Depth and normals are the same in every leap mode (raycaster.h).
+                    render(scene.volume, scene.tf, cam, size, size, s, img, &depth);
+                    addHitErrors(scene, field, cam, r.gradient, depth, truthDepth, hits[i]);
+                } else if (!plain.pixels.empty()) {
+                    r.diffPixelsVsNone += compareImages(img, plain).differingPixels;
+                }
+                step();
+            }
+        }
+        const double n = 3.0 * size * size * double(cameras.size());
+        for (size_t i = 0; i < block.size(); ++i) {
+            TruthRow& r = block[i];
+            r.rms = std::sqrt(sumSq[i] / n);
+            // Leaped rows share their plain row's hits (the last plain row before them).
+            const HitErrors* h = &hits[i];
+            for (size_t k = i + 1; k-- > 0;) {
+                if (block[k].mode == LeapMode::None && block[k].gradient == r.gradient &&
+                    block[k].stepVoxels == r.stepVoxels) {
+                    h = &hits[k];
+                    break;
+                }
+            }
+            r.hitRmsMm = rmsOf(h->depthMm);
+            r.hitP99Mm = percentileOf(h->depthMm, 0.99);
+            r.hitMismatch = h->pixels ? double(h->mismatched) / double(h->pixels) : 0.0;
+            r.normalRmsDeg = rmsOf(h->angleDeg);
+            r.normalP99Deg = percentileOf(h->angleDeg, 0.99);
+            rows.push_back(r);
+        }
+    }
+    progress << "\n";
+    return rows;
+}
+
+std::string truthCsv(const std::vector<TruthRow>& rows) {
+    std::ostringstream o;
+    o << "width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_rms_mm,hit_"
+         "p99_mm,hit_mismatch,normal_rms_deg,normal_p99_deg,diff_pixels_vs_none\n";
+    char line[320];
+    for (const TruthRow& r : rows) {
+        std::snprintf(line, sizeof line,
+                      "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n", r.size,
+                      r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
+                      leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitRmsMm, r.hitP99Mm,
+                      r.hitMismatch, r.normalRmsDeg, r.normalP99Deg, (long long)r.diffPixelsVsNone);
+        o << line;
+    }
+    return o.str();
+}
+
+void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
+    char line[320];
+    std::snprintf(line, sizeof line, "%6s %-8s %8s %-7s %9s %9s %8s %9s %9s %9s %9s %8s\n",
+                  "size", "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit mm",
+                  "hit p99", "normal°", "nrm p99°", "diff px");
+    out << line;
+    for (const TruthRow& r : rows) {
+        std::snprintf(line, sizeof line,
+                      "%6d %-8s %8.3f %-7s %9.1f %9.5f %8.4f %9.4f %9.4f %9.2f %9.2f %8lld\n",
+                      r.size, gradientFilterName(r.gradient), r.stepVoxels, leapModeName(r.mode),
+                      r.meanMs, r.rms, r.maxError, r.hitRmsMm, r.hitP99Mm, r.normalRmsDeg,
+                      r.normalP99Deg, (long long)r.diffPixelsVsNone);
+        out << line;
+    }
+}
+
+void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& file, const std::string& title) {
+    std::vector<PlotSeries> series;
+    const glm::vec3 colours[] = {
+        {0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}, {0.55f, 0.30f, 0.65f}};
+    std::vector<std::pair<GradientFilter, int>> curves;  // (filter, size), in row order
+    for (const TruthRow& r : rows) {
+        const auto c = std::make_pair(r.gradient, r.size);
+        if (std::find(curves.begin(), curves.end(), c) == curves.end()) curves.push_back(c);
+    }
+    for (size_t ci = 0; ci < curves.size(); ++ci) {
+        for (LeapMode m : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
+            PlotSeries s;
+            s.label = std::string(gradientFilterName(curves[ci].first)) + " " + leapModeName(m) +
+                      " " + std::to_string(curves[ci].second) + "^2";
+            s.colour = colours[ci % 4] * (m == LeapMode::None ? 1.0f : 0.6f);
+            s.dashed = m == LeapMode::None;
+            for (const TruthRow& r : rows) {
+                if (r.gradient == curves[ci].first && r.size == curves[ci].second && r.mode == m)
+                    s.points.push_back({r.meanMs, r.rms});
+            }
+            if (!s.points.empty()) series.push_back(s);
+        }
+    }
+    writePlot(file, {title, "time per frame (ms)", "RMS image error against the truth"}, series,
+              PlotAxes{});
 }
 
 }  // namespace leapscope

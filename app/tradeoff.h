@@ -2,9 +2,15 @@
 // benchmark views and measures, for each, the time per frame and the image error against a
 // fine-step reference (RMS, largest difference, PSNR). Because leaping is exact, leaped and
 // plain images are identical at every step: leaping moves the curve left, never up.
+//
+// The fine-step reference shares the renderer's reconstruction, so it sees only the sampling
+// along the ray. The truth report (runTruthTradeoff) measures against the truth renderer
+// (renderer/truth.h) casting through the scene's continuous field instead: the image, the first
+// hit and the shading normal, for every gradient filter as well.
 #pragma once
 
 #include "app/scene.h"
+#include "renderer/field.h"
 
 #include <iosfwd>
 #include <string>
@@ -35,6 +41,40 @@ struct TradeoffRow {
 
 std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camera>& cameras,
                                      const TradeoffOptions& options, std::ostream& progress);
+
+struct TruthTradeoffOptions {
+    std::vector<double> stepsVoxels{0.25, 0.5, 1.0};  // in voxels of the finest axis
+    std::vector<int> sizes{256, 512};
+    std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer};
+    std::vector<GradientFilter> gradients{GradientFilter::Central, GradientFilter::BSpline};
+    double truthStepVoxels = 1.0 / 32.0;
+};
+
+struct TruthRow {
+    int size = 0;
+    double stepVoxels = 0.0, stepMm = 0.0;
+    LeapMode mode = LeapMode::None;
+    GradientFilter gradient = GradientFilter::Central;
+    double meanMs = 0.0;                    // mean timed frame
+    double rms = 0.0, maxError = 0.0;       // RGB over black against the truth image
+    double hitRmsMm = 0.0, hitP99Mm = 0.0;  // first-hit depth error, pixels both hit
+    double hitMismatch = 0.0;  // share of pixels hit in one of the two images only
+    // The angle between the shading gradient at the image's first hit and the field's gradient
+    // there, as lines (the headlight is two-sided), over the pixels both hit.
+    double normalRmsDeg = 0.0, normalP99Deg = 0.0;
+    int64_t diffPixelsVsNone = 0;  // leaped modes: pixels differing from plain
+};
+
+// Every option x step x size x mode over the views, against truth images of `field` rendered
+// once per view and size at the truth step. Progress (with the time left) on `progress`.
+std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& field,
+                                       const std::vector<Camera>& cameras,
+                                       const TruthTradeoffOptions& options, std::ostream& progress);
+std::string truthCsv(const std::vector<TruthRow>& rows);
+void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out);
+// Image RMS against time and normal RMS against time, side by side, one line per gradient
+// filter, size and mode.
+void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& out, const std::string& title);
 
 std::string tradeoffCsv(const std::vector<TradeoffRow>& rows);
 void printTradeoff(const std::vector<TradeoffRow>& rows, std::ostream& out);

@@ -19,7 +19,10 @@ class ScalarField {
     virtual glm::dvec3 gradient(const glm::dvec3& worldMm) const = 0;
     // An upper bound on |gradient| over all of space (value per mm), or +infinity when none is
     // known. The truth renderer uses it to skip exactly the samples that cannot reach an
-    // opaque value; a bound that is too small would make the truth wrong.
+    // opaque value; a bound that is too small would make the truth wrong. A field with steps
+    // (the synthetic colon's, datasets/fields.h) bounds its differentiable part: the truth may
+    // then step over a visible sliver behind a step, for at most one skip (a fraction of a
+    // millimetre), as any lattice of samples can.
     virtual double lipschitz() const { return std::numeric_limits<double>::infinity(); }
 };
 

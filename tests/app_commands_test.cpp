@@ -4,6 +4,8 @@
 #include "app/commands.h"
 #include "app/fly/fly_command.h"
 #include "app/scene.h"
+#include "datasets/synthetic.h"
+#include "datasets/volume_io.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
 #include "renderer/raycaster.h"
@@ -22,6 +24,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -597,6 +600,59 @@ TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
     EXPECT_GT(fs::file_size(png), 1000u);
     EXPECT_EQ(run({"tradeoff", "--scene", ballScene().string(), "--steps", "0,-1"}).code,
               kExitBadInput);
+}
+
+TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
+    const fs::path csv = dir_ / "truth.csv", png = dir_ / "truth.png";
+    const Result r =
+        run({"tradeoff", "--scene", ballScene().string(), "--truth", "--frames", "1", "--sizes",
+             "32", "--steps", "0.25,1", "--truth-step", "0.0625", "--csv", csv.string(), "--plot",
+             png.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    std::ifstream in(csv);
+    std::string header, line;
+    std::getline(in, header);
+    EXPECT_EQ(header.rfind("width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms", 0), 0u)
+        << header;
+    std::map<std::string, std::vector<std::string>> plain;  // "gradient step" -> fields
+    int rows = 0;
+    while (std::getline(in, line)) {
+        ++rows;
+        EXPECT_EQ(line.substr(line.rfind(',') + 1), "0") << "leaping is exact: " << line;
+        std::vector<std::string> f;
+        std::stringstream ls(line);
+        for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+        ASSERT_EQ(f.size(), 15u) << line;
+        if (f[5] == "none") plain[f[2] + " " + f[3]] = f;
+    }
+    EXPECT_EQ(rows, 8);  // 2 filters x 2 steps x 2 modes
+    // The finer step hits closer to the truth's surface; every column is a number.
+    EXPECT_LT(std::stod(plain["central 0.25"][9]), std::stod(plain["central 1"][9]));
+    for (const auto& [key, f] : plain) {
+        for (int c : {7, 9, 12}) EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
+    }
+    EXPECT_GT(fs::file_size(png), 1000u);
+}
+
+TEST_F(Commands, RenderTruthDrawsTheFieldAndRefusesVolumeFiles) {
+    const fs::path png = dir_ / "truth.png";
+    Result r = run({"render", "--scene", ballScene().string(), "--truth", "--out", png.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("rendered the truth"), std::string::npos) << r.out;
+    EXPECT_GT(fs::file_size(png), 100u);
+    const fs::path vol = dir_ / "ball.nrrd";
+    saveVolume(makeSphere({16, 16, 16}, glm::dvec3(7.5), 5.0), vol);
+    const fs::path scene = write("file.json", R"({"volume": {"file": "ball.nrrd"},
+        "transfer_function": {"points": [[0, 0, 0, 0, 0], [1, 1, 1, 1, 1]]},
+        "camera": {"eye": [7.5, 7.5, -20], "look_at": [7.5, 7.5, 7.5]}})");
+    r = run({"render", "--scene", scene.string(), "--truth", "--out", (dir_ / "t2.png").string()});
+    EXPECT_EQ(r.code, kExitBadInput);
+    EXPECT_NE(r.err.find("only generated volumes"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "t2.png"));
+    r = run({"tradeoff", "--scene", scene.string(), "--truth", "--csv", (dir_ / "x.csv").string(),
+             "--plot", (dir_ / "x.png").string()});
+    EXPECT_EQ(r.code, kExitBadInput);
+    EXPECT_FALSE(fs::exists(dir_ / "x.csv"));
 }
 
 TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {
