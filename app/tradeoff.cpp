@@ -262,9 +262,11 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                     break;
                 }
             }
+            r.hitMedianMm = percentileOf(h->depthMm, 0.5);
             r.hitRmsMm = rmsOf(h->depthMm);
             r.hitP99Mm = percentileOf(h->depthMm, 0.99);
             r.hitMismatch = h->pixels ? double(h->mismatched) / double(h->pixels) : 0.0;
+            r.normalMedianDeg = percentileOf(h->angleDeg, 0.5);
             r.normalRmsDeg = rmsOf(h->angleDeg);
             r.normalP99Deg = percentileOf(h->angleDeg, 0.99);
             rows.push_back(r);
@@ -276,15 +278,17 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
 
 std::string truthCsv(const std::vector<TruthRow>& rows) {
     std::ostringstream o;
-    o << "width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_rms_mm,hit_"
-         "p99_mm,hit_mismatch,normal_rms_deg,normal_p99_deg,diff_pixels_vs_none\n";
+    o << "width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_median_mm,hit_"
+         "rms_mm,hit_p99_mm,hit_mismatch,normal_median_deg,normal_rms_deg,normal_p99_deg,diff_"
+         "pixels_vs_none\n";
     char line[320];
     for (const TruthRow& r : rows) {
         std::snprintf(line, sizeof line,
-                      "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n", r.size,
-                      r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
-                      leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitRmsMm, r.hitP99Mm,
-                      r.hitMismatch, r.normalRmsDeg, r.normalP99Deg, (long long)r.diffPixelsVsNone);
+                      "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
+                      r.size, r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
+                      leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm,
+                      r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
+                      (long long)r.diffPixelsVsNone);
         o << line;
     }
     return o.str();
@@ -292,16 +296,19 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
 
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
     char line[320];
-    std::snprintf(line, sizeof line, "%6s %-8s %8s %-7s %9s %9s %8s %9s %9s %9s %9s %8s\n",
-                  "size", "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit mm",
-                  "hit p99", "normal°", "nrm p99°", "diff px");
+    std::snprintf(line, sizeof line,
+                  "%6s %-8s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n", "size",
+                  "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit med", "hit RMS",
+                  "hit p99", "nrm med", "nrm RMS", "nrm p99", "diff px");
     out << line;
     for (const TruthRow& r : rows) {
         std::snprintf(line, sizeof line,
-                      "%6d %-8s %8.3f %-7s %9.1f %9.5f %8.4f %9.4f %9.4f %9.2f %9.2f %8lld\n",
+                      "%6d %-8s %7.3f %-7s %9.1f %8.5f %7.4f %8.4f %8.4f %8.4f %8.2f %8.2f %8.2f "
+                      "%8lld\n",
                       r.size, gradientFilterName(r.gradient), r.stepVoxels, leapModeName(r.mode),
-                      r.meanMs, r.rms, r.maxError, r.hitRmsMm, r.hitP99Mm, r.normalRmsDeg,
-                      r.normalP99Deg, (long long)r.diffPixelsVsNone);
+                      r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm, r.hitP99Mm,
+                      r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
+                      (long long)r.diffPixelsVsNone);
         out << line;
     }
 }

@@ -57,11 +57,14 @@ struct TruthRow {
     GradientFilter gradient = GradientFilter::Central;
     double meanMs = 0.0;                    // mean timed frame
     double rms = 0.0, maxError = 0.0;       // RGB over black against the truth image
-    double hitRmsMm = 0.0, hitP99Mm = 0.0;  // first-hit depth error, pixels both hit
+    // First-hit depth error over the pixels both hit: the median (the wall), the RMS and 99th
+    // percentile (silhouettes, where one image sees a fold's edge and the other what lies
+    // behind, dominate those).
+    double hitMedianMm = 0.0, hitRmsMm = 0.0, hitP99Mm = 0.0;
     double hitMismatch = 0.0;  // share of pixels hit in one of the two images only
     // The angle between the shading gradient at the image's first hit and the field's gradient
     // there, as lines (the headlight is two-sided), over the pixels both hit.
-    double normalRmsDeg = 0.0, normalP99Deg = 0.0;
+    double normalMedianDeg = 0.0, normalRmsDeg = 0.0, normalP99Deg = 0.0;
     int64_t diffPixelsVsNone = 0;  // leaped modes: pixels differing from plain
 };
 

@@ -59,7 +59,9 @@ struct RenderSettings {
     double referenceStepMm = 1.0;  // the step the transfer function's opacities are given for
     LeapMode leap = LeapMode::Buffer;
     bool shading = true;  // gradient shading; off costs nothing per sample
-    GradientFilter gradient = GradientFilter::Central;
+    // The B-spline: no voxel-grid ripple, a third of central differences' normal error on the
+    // colon wall, for about a tenth more time per frame (README, "Reconstruction").
+    GradientFilter gradient = GradientFilter::BSpline;
     Shading shade;
     float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)
     // Largest dilation (in voxels of the finest axis) of a detector's empty-space test. With

@@ -622,14 +622,14 @@ TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
         std::vector<std::string> f;
         std::stringstream ls(line);
         for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-        ASSERT_EQ(f.size(), 15u) << line;
+        ASSERT_EQ(f.size(), 17u) << line;
         if (f[5] == "none") plain[f[2] + " " + f[3]] = f;
     }
     EXPECT_EQ(rows, 8);  // 2 filters x 2 steps x 2 modes
     // The finer step hits closer to the truth's surface; every column is a number.
     EXPECT_LT(std::stod(plain["central 0.25"][9]), std::stod(plain["central 1"][9]));
     for (const auto& [key, f] : plain) {
-        for (int c : {7, 9, 12}) EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
+        for (int c : {7, 9, 10, 13, 14}) EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
     }
     EXPECT_GT(fs::file_size(png), 1000u);
 }

@@ -1,12 +1,16 @@
 // The truth renderer (renderer/truth.h) against closed forms, and against render() where the
 // reconstruction is exact.
+#include "app/scene.h"
+#include "datasets/fields.h"
 #include "datasets/synthetic.h"
 #include "renderer/truth.h"
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace leapscope {
 namespace {
@@ -190,6 +194,130 @@ TEST(Truth, EqualsTheRendererWhereTrilinearReconstructionIsExact) {
         // table position by ~1e-5 of an entry: differences stay far below 1e-3.
         EXPECT_LT(worst, 1e-3f) << gradientFilterName(filter);
     }
+}
+
+// The angle (degrees) between the shading gradient at each pixel's first hit and the field's
+// gradient there, as lines, over the pixels that hit; sorted.
+std::vector<double> normalErrors(const Volume& v, const ScalarField& field,
+                                 const TransferFunction& tf, const Camera& cam, int n,
+                                 RenderSettings s) {
+    Image img;
+    DepthImage depth;
+    render(v, tf, cam, n, n, s, img, &depth);
+    const CameraFrame frame(cam, n, n);
+    std::vector<double> out;
+    for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) {
+            if (!std::isfinite(depth.at(x, y))) continue;
+            const glm::dvec3 p = frame.pointOnRay(x, y, depth.at(x, y));
+            const glm::dvec3 g = shadingGradient(v, s.gradient, v.placement().worldToIndex(p));
+            const glm::dvec3 t = field.gradient(p);
+            if (!(glm::length(g) > 0.0 && glm::length(t) > 0.0)) continue;
+            const double c = std::abs(glm::dot(glm::normalize(g), glm::normalize(t)));
+            out.push_back(std::acos(std::min(1.0, c)) * 180.0 / 3.14159265358979323846);
+        }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+double quantile(const std::vector<double>& sorted, double q) {
+    return sorted[std::min(sorted.size() - 1, size_t(q * double(sorted.size())))];
+}
+
+// A ball of radius 10 voxels at `c` whose edge is a smoothstep `edge` voxels wide.
+class WideBall : public ScalarField {
+  public:
+    WideBall(glm::dvec3 c, double edge) : c_(c), edge_(edge) {}
+    double value(const glm::dvec3& p) const override {
+        const double t = std::clamp(0.5 - (glm::length(p - c_) - 10.0) / edge_, 0.0, 1.0);
+        return t * t * (3.0 - 2.0 * t);
+    }
+    glm::dvec3 gradient(const glm::dvec3& p) const override {
+        const double d = glm::length(p - c_);
+        const double t = std::clamp(0.5 - (d - 10.0) / edge_, 0.0, 1.0);
+        return -6.0 * t * (1.0 - t) / edge_ * (p - c_) / d;
+    }
+
+  private:
+    glm::dvec3 c_;
+    double edge_;
+};
+
+struct NormalErrors {
+    double median, p99;
+};
+NormalErrors sphereNormalErrors(double edge, GradientFilter filter) {
+    const glm::dvec3 c(20.3, 19.6, 20.1);
+    const WideBall field(c, edge);
+    Volume v(VoxelType::F32, {42, 42, 42});
+    for (int64_t k = 0; k < 42; ++k)
+        for (int64_t j = 0; j < 42; ++j)
+            for (int64_t i = 0; i < 42; ++i) v.setValue(i, j, k, field.value(glm::dvec3(i, j, k)));
+    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.3, {1, 1, 1, 0}}, {0.7, {1, 1, 1, 1}}});
+    Camera cam;
+    cam.eye = {-8, 6, 2};
+    cam.lookAt = c;
+    cam.fovYDeg = 45;
+    RenderSettings s;
+    s.stepMm = 0.25;
+    s.gradient = filter;
+    const std::vector<double> e = normalErrors(v, field, tf, cam, 96, s);
+    EXPECT_GT(e.size(), 2000u);
+    return {quantile(e, 0.5), quantile(e, 0.99)};
+}
+
+TEST(Truth, DefaultGradientHalvesTheNormalErrorOnAWellSampledSphere) {
+    // The edge over 2.5 voxels, as CT blurs a wall over 1.5 to 2 mm at 0.7 mm voxels: the
+    // voxels resolve the surface, and what is left of the error is the reconstruction's.
+    // Central differences of the trilinear field wobble with the grid; the B-spline's gradient
+    // is smooth. (Measured: central median 2.1 degrees, p99 3.6; B-spline 0.19 and 0.51.)
+    ASSERT_EQ(RenderSettings{}.gradient, GradientFilter::BSpline) << "the default tested here";
+    const NormalErrors central = sphereNormalErrors(2.5, GradientFilter::Central);
+    const NormalErrors bspline = sphereNormalErrors(2.5, GradientFilter::BSpline);
+    std::printf("normal error, 2.5-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
+                "p99 %.2f degrees\n",
+                central.median, central.p99, bspline.median, bspline.p99);
+    EXPECT_LE(bspline.median, 0.5 * central.median);
+    EXPECT_LE(bspline.p99, 0.5 * central.p99);
+    EXPECT_LT(bspline.p99, 2.0);
+}
+
+TEST(Truth, DefaultGradientImprovesTheNormalsOfAnAliasedSphere) {
+    // makeSphere's edge of one voxel is not band-limited: the voxels themselves alias, which
+    // no reconstruction undoes. The B-spline still does better, by less.
+    const NormalErrors central = sphereNormalErrors(1.0, GradientFilter::Central);
+    const NormalErrors bspline = sphereNormalErrors(1.0, GradientFilter::BSpline);
+    std::printf("normal error, 1-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
+                "p99 %.2f degrees\n",
+                central.median, central.p99, bspline.median, bspline.p99);
+    EXPECT_LE(bspline.median, 0.85 * central.median);
+    EXPECT_LE(bspline.p99, 0.85 * central.p99);
+}
+
+TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
+    // A colon at the default 0.7 mm voxels (so its walls blend over 1.5 mm, two voxels), in
+    // the smallest box the generator allows, looking along the lumen. On the wall (the median
+    // pixel) the B-spline's error must be at most half of central differences'. The tail (99th
+    // percentile) is set by what no reconstruction of these voxels can know: fold ridges
+    // sharper than a voxel and the field's steps (datasets/fields.h); there it must be no worse.
+    const ColonParams p{1, {144, 144, 144}, glm::dvec3(0.7)};
+    const SyntheticColon colon = generateColon(p);
+    const ColonField field(p);
+    const TransferFunction tf = transferFunctionPreset("colon");
+    const Camera cam = cameraOnCenterline(colon.truth.centerlineMm, 0.2, 20.0, 70.0);
+    RenderSettings s;
+    s.stepMm = 0.35;  // the default scene's
+    const std::vector<double> bspline = normalErrors(colon.volume, field, tf, cam, 128, s);
+    s.gradient = GradientFilter::Central;
+    const std::vector<double> central = normalErrors(colon.volume, field, tf, cam, 128, s);
+    ASSERT_GT(bspline.size(), 10000u) << "the view must see the wall";
+    std::printf("colon normal error: central median %.2f p99 %.2f, B-spline median %.2f p99 "
+                "%.2f degrees\n",
+                quantile(central, 0.5), quantile(central, 0.99), quantile(bspline, 0.5),
+                quantile(bspline, 0.99));
+    EXPECT_LE(quantile(bspline, 0.5), 0.5 * quantile(central, 0.5));
+    EXPECT_LE(quantile(bspline, 0.99), quantile(central, 0.99));
 }
 
 }  // namespace
