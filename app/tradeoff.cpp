@@ -331,13 +331,15 @@ void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& file, const s
             s.dashed = m == LeapMode::None;
             for (const TruthRow& r : rows) {
                 if (r.gradient == curves[ci].first && r.size == curves[ci].second && r.mode == m)
-                    s.points.push_back({r.meanMs, r.rms});
+                    s.points.push_back({r.meanMs, r.normalMedianDeg});
             }
             if (!s.points.empty()) series.push_back(s);
         }
     }
-    writePlot(file, {title, "time per frame (ms)", "RMS image error against the truth"}, series,
-              PlotAxes{});
+    writePlot(file,
+              {title, "time per frame (ms)",
+               "shading normal's angle to the truth's, median over the wall (degrees)"},
+              series, PlotAxes{});
 }
 
 }  // namespace leapscope

@@ -75,8 +75,9 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                                        const TruthTradeoffOptions& options, std::ostream& progress);
 std::string truthCsv(const std::vector<TruthRow>& rows);
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out);
-// Image RMS against time and normal RMS against time, side by side, one line per gradient
-// filter, size and mode.
+// The median normal error (the error the voxel-grid ripple shows in; the image RMS is set by
+// the geometry the voxels cannot hold, and barely moves) against time per frame, log-log, one
+// line per gradient filter, size and mode.
 void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& out, const std::string& title);
 
 std::string tradeoffCsv(const std::vector<TradeoffRow>& rows);
