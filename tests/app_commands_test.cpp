@@ -4,6 +4,7 @@
 #include "app/commands.h"
 #include "app/fly/fly_command.h"
 #include "app/scene.h"
+#include "datasets/fields.h"
 #include "datasets/synthetic.h"
 #include "datasets/volume_io.h"
 #include "navigation/default_path.h"
@@ -711,8 +712,9 @@ TEST(DefaultPath, ShippedFileMatchesTheBuiltInColon) {
     const std::filesystem::path shipped = std::filesystem::path(LEAPSCOPE_TEST_DATA_DIR) / ".." /
                                           ".." / "datasets" / "paths" / "colon-default.path.json";
     const RecordedPath file = readRecordedPath(shipped);
+    // The field's truth is generateColon's (datasets_fields_test), without the voxel pass.
     const RecordedPath made =
-        defaultColonFlightPath(generateColon(ColonParams{}).truth.centerlineMm);
+        defaultColonFlightPath(ColonField(ColonParams{}).truth().centerlineMm);
     ASSERT_EQ(file.poses.size(), made.poses.size());
     for (size_t i = 0; i < file.poses.size(); ++i) {
         // JSON keeps 17 significant digits; 1e-9 mm and 1e-12 leave room for the last one.

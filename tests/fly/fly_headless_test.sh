@@ -62,14 +62,17 @@ shot)
     shift 5
     shot="$outdir/$name.png"
     rm -f "$shot"
-    fly_under_xvfb "$outdir" --size 256x256 --frames 10 --screenshot "$shot" "$@"
+    scene=$(small_colon_scene "$outdir/$name-scene")
+    fly_under_xvfb "$outdir" --scene "$scene" --size 256x256 --frames 10 --screenshot "$shot" "$@"
     exec "$checker" "$shot"
     ;;
 click)
     checker=$3 outdir=$4 name=$5
     shot="$outdir/$name.png"
     rm -f "$shot"
-    fly_under_xvfb "$outdir" --size 1280x800 --frames 8 --click 384,400 --screenshot "$shot"
+    scene=$(small_colon_scene "$outdir/$name-scene")
+    fly_under_xvfb "$outdir" --scene "$scene" --size 1280x800 --frames 8 --click 384,400 \
+        --screenshot "$shot"
     if ! printf '%s' "$out" | grep -q "slices at the surface point"; then
         echo "FAIL: the click did not move the slices to a surface point"
         exit 1
@@ -88,7 +91,8 @@ click)
     ;;
 coverage)
     outdir=$3
-    fly_under_xvfb "$outdir" --size 640x400 --frames 20
+    scene=$(small_colon_scene "$outdir/coverage-scene")
+    fly_under_xvfb "$outdir" --scene "$scene" --size 640x400 --frames 20
     if ! printf '%s' "$out" | grep -q "wall surface\.\.\. [0-9]* elements"; then
         echo "FAIL: no wall surface was found"
         exit 1
