@@ -183,10 +183,10 @@ void printBench(const BenchResult& r, std::ostream& out) {
     }
     out << "\n";
     char line[256];
-    std::snprintf(line, sizeof line, r.versus ? "%-15s %9s %9s %9s %7s %8s %12s %10s\n"
-                                              : "%-7s %9s %9s %9s %7s %8s %12s %10s\n",
-                  "mode", "mean ms",
-                  "median", "p95", "fps", "speedup", "samples/ray", "diff px");
+    std::snprintf(
+        line, sizeof line,
+        r.versus ? "%-15s %9s %9s %9s %7s %8s %12s %10s\n" : "%-7s %9s %9s %9s %7s %8s %12s %10s\n",
+        "mode", "mean ms", "median", "p95", "fps", "speedup", "samples/ray", "diff px");
     out << line;
     for (const BenchModeResult& m : r.modes) {
         std::snprintf(line, sizeof line,
@@ -201,9 +201,8 @@ void printBench(const BenchResult& r, std::ostream& out) {
         out << "\n";
         for (const BenchModeResult& m : r.modes) {
             if (m.gradient == r.gradient) continue;
-            std::snprintf(line, sizeof line, "%s: %.2fx the time of %s\n",
-                          modeLabel(r, m).c_str(), m.mean() / r.find(m.mode)->mean(),
-                          modeLabel(r, *r.find(m.mode)).c_str());
+            std::snprintf(line, sizeof line, "%s: %.2fx the time of %s\n", modeLabel(r, m).c_str(),
+                          m.mean() / r.find(m.mode)->mean(), modeLabel(r, *r.find(m.mode)).c_str());
             out << line;
         }
     }

@@ -283,12 +283,13 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
          "pixels_vs_none\n";
     char line[320];
     for (const TruthRow& r : rows) {
-        std::snprintf(line, sizeof line,
-                      "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
-                      r.size, r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
-                      leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm,
-                      r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
-                      (long long)r.diffPixelsVsNone);
+        std::snprintf(
+            line, sizeof line,
+            "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
+            r.size, r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
+            leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm,
+            r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
+            (long long)r.diffPixelsVsNone);
         o << line;
     }
     return o.str();
@@ -296,10 +297,9 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
 
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
     char line[320];
-    std::snprintf(line, sizeof line,
-                  "%6s %-8s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n", "size",
-                  "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit med", "hit RMS",
-                  "hit p99", "nrm med", "nrm RMS", "nrm p99", "diff px");
+    std::snprintf(line, sizeof line, "%6s %-8s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n",
+                  "size", "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit med",
+                  "hit RMS", "hit p99", "nrm med", "nrm RMS", "nrm p99", "diff px");
     out << line;
     for (const TruthRow& r : rows) {
         std::snprintf(line, sizeof line,

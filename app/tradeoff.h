@@ -55,8 +55,8 @@ struct TruthRow {
     double stepVoxels = 0.0, stepMm = 0.0;
     LeapMode mode = LeapMode::None;
     GradientFilter gradient = GradientFilter::Central;
-    double meanMs = 0.0;                    // mean timed frame
-    double rms = 0.0, maxError = 0.0;       // RGB over black against the truth image
+    double meanMs = 0.0;               // mean timed frame
+    double rms = 0.0, maxError = 0.0;  // RGB over black against the truth image
     // First-hit depth error over the pixels both hit: the median (the wall), the RMS and 99th
     // percentile (silhouettes, where one image sees a fold's edge and the other what lies
     // behind, dominate those).

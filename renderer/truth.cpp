@@ -52,9 +52,9 @@ class TruthRay {
 glm::dvec3 shade(const Shading& s, const glm::dvec3& gradient, const glm::dvec3& dir,
                  const glm::dvec3& colour) {
     const double len = glm::length(gradient);
-    const double ndotl =
-        len > 0.0 && std::isfinite(len) ? std::min(1.0, std::abs(glm::dot(gradient, dir)) / len)
-                                        : 1.0;
+    const double ndotl = len > 0.0 && std::isfinite(len)
+                             ? std::min(1.0, std::abs(glm::dot(gradient, dir)) / len)
+                             : 1.0;
     const double lit = s.ambient + s.diffuse * ndotl;
     return colour * lit + glm::dvec3(s.specular * std::pow(ndotl, s.shininess));
 }
@@ -113,8 +113,8 @@ TruthStats renderTruth(const ScalarField& field, const Volume& volume, const Tra
                         // |field(t') - v| <= lipschitz * |t' - t|: samples within r / L are
                         // empty too.
                         const double reach = emptyRadius(table, v, span) / lipschitz;
-                        const int32_t skip = int32_t(
-                            std::min(std::floor(reach / dt), double(ray.jEnd - j)));
+                        const int32_t skip =
+                            int32_t(std::min(std::floor(reach / dt), double(ray.jEnd - j)));
                         k.skipped += skip;
                         j += skip + 1;
                         continue;
@@ -152,8 +152,8 @@ TruthStats renderTruth(const ScalarField& field, const Volume& volume, const Tra
         st.shaded += k.shaded;
         st.skipped += k.skipped;
     });
-    st.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count();
+    st.totalMs =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     return st;
 }
 

@@ -28,9 +28,9 @@
 namespace leapscope {
 
 struct TruthStats {
-    int64_t samples = 0;       // field values taken along the rays (skipped ones not counted)
-    int64_t shaded = 0;        // field gradients taken for shading
-    int64_t skipped = 0;       // lattice samples skipped by the Lipschitz bound
+    int64_t samples = 0;  // field values taken along the rays (skipped ones not counted)
+    int64_t shaded = 0;   // field gradients taken for shading
+    int64_t skipped = 0;  // lattice samples skipped by the Lipschitz bound
     double totalMs = 0.0;
 };
 

@@ -46,8 +46,9 @@ TEST(Gradient, FiltersHaveNamesAndRejectOthers) {
 
 TEST(Gradient, BothFiltersAreExactOnALinearRampWithAnisotropicSpacing) {
     const glm::dvec3 spacing(0.7, 1.1, 2.5), slope(3.0, -5.0, 7.0);  // value per mm
-    const Volume v = sampled({12, 11, 10}, spacing,
-                             [&](const glm::dvec3& i) { return 20.0 + glm::dot(slope, i * spacing); });
+    const Volume v = sampled({12, 11, 10}, spacing, [&](const glm::dvec3& i) {
+        return 20.0 + glm::dot(slope, i * spacing);
+    });
     test::Rng rng(5);
     for (GradientFilter f : kFilters) {
         for (int t = 0; t < 200; ++t) {
@@ -79,8 +80,8 @@ TEST(Gradient, BothFiltersAreExactOnAQuadratic) {
 }
 
 TEST(Gradient, CubicTruncationErrorsAreTheKnownOnes) {
-    const Volume v = sampled({16, 6, 6}, glm::dvec3(1.0),
-                             [](const glm::dvec3& i) { return i.x * i.x * i.x; });
+    const Volume v =
+        sampled({16, 6, 6}, glm::dvec3(1.0), [](const glm::dvec3& i) { return i.x * i.x * i.x; });
     test::Rng rng(7);
     for (int t = 0; t < 200; ++t) {
         const glm::dvec3 p = interiorPoint(rng, v.dims());
@@ -98,9 +99,8 @@ TEST(Gradient, CentralIsTheTrilinearInterpolationOfTheGridsCentralDifferences) {
     // trilinearly" is today's filter itself: shifting the trilinear field by one voxel keeps
     // its weights, so the two differ by rounding only.
     test::Rng rng(8);
-    const Volume v = sampled({9, 8, 7}, glm::dvec3(1.0), [&](const glm::dvec3&) {
-        return rng.uniform(-100.0, 100.0);
-    });
+    const Volume v = sampled({9, 8, 7}, glm::dvec3(1.0),
+                             [&](const glm::dvec3&) { return rng.uniform(-100.0, 100.0); });
     auto gridDifference = [&](glm::i64vec3 i, int a) {
         glm::i64vec3 lo = i, hi = i;
         lo[a] -= 1;
@@ -130,9 +130,8 @@ TEST(Gradient, BSplineIsContinuousAcrossVoxelPlanesWhereCentralKinks) {
     // every voxel plane, the B-spline's gradient does not (it is C1). On random data, compare
     // the gradient's slope just before and just after the plane x = 4.
     test::Rng rng(9);
-    const Volume v = sampled({9, 9, 9}, glm::dvec3(1.0), [&](const glm::dvec3&) {
-        return rng.uniform(-100.0, 100.0);
-    });
+    const Volume v = sampled({9, 9, 9}, glm::dvec3(1.0),
+                             [&](const glm::dvec3&) { return rng.uniform(-100.0, 100.0); });
     double kinkCentral = 0.0, kinkBSpline = 0.0;
     const double h = 1e-2;
     for (int t = 0; t < 50; ++t) {

@@ -140,8 +140,10 @@ TEST(Truth, SphereSilhouetteAndDepthAreTheClosedForm) {
 TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
     const glm::dvec3 c(20.0, 18.0, 21.0);
     const Volume geometry(VoxelType::F32, {40, 40, 40});
-    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.3, {0.9f, 0.5f, 0.4f, 0}},
-                               {0.6, {0.9f, 0.5f, 0.4f, 0.8f}}, {1, {1, 1, 1, 1}}});
+    const TransferFunction tf({{0, {0, 0, 0, 0}},
+                               {0.3, {0.9f, 0.5f, 0.4f, 0}},
+                               {0.6, {0.9f, 0.5f, 0.4f, 0.8f}},
+                               {1, {1, 1, 1, 1}}});
     RenderSettings s;
     s.stepMm = 0.05;
     Camera cam;
@@ -150,10 +152,10 @@ TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
     cam.fovYDeg = 50;
     Image skipping, plain;
     DepthImage dSkip, dPlain;
-    const TruthStats a = renderTruth(Ball(c, 9.0, true), geometry, tf, cam, 40, 30, s, skipping,
-                                     &dSkip);
-    const TruthStats b = renderTruth(Ball(c, 9.0, false), geometry, tf, cam, 40, 30, s, plain,
-                                     &dPlain);
+    const TruthStats a =
+        renderTruth(Ball(c, 9.0, true), geometry, tf, cam, 40, 30, s, skipping, &dSkip);
+    const TruthStats b =
+        renderTruth(Ball(c, 9.0, false), geometry, tf, cam, 40, 30, s, plain, &dPlain);
     // The ball's value is 0 outside, 0.3 below the first visible value, and its slope up to
     // 1.5: each value taken outside skips about 0.2 mm, four samples.
     EXPECT_GT(a.skipped, 2 * a.samples);
@@ -170,8 +172,10 @@ TEST(Truth, EqualsTheRendererWhereTrilinearReconstructionIsExact) {
     // filters, so render() and the truth differ by float against double arithmetic only.
     const glm::dvec3 g(0.02, 0.01, 0.03);
     const Volume ramp = makeLinearRamp({32, 32, 32}, g);
-    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.8, {0.8f, 0.6f, 0.5f, 0}},
-                               {1.2, {0.8f, 0.6f, 0.5f, 0.6f}}, {3, {1, 1, 1, 1}}});
+    const TransferFunction tf({{0, {0, 0, 0, 0}},
+                               {0.8, {0.8f, 0.6f, 0.5f, 0}},
+                               {1.2, {0.8f, 0.6f, 0.5f, 0.6f}},
+                               {3, {1, 1, 1, 1}}});
     RenderSettings s;
     s.stepMm = 0.25;
     s.leap = LeapMode::None;
@@ -275,9 +279,10 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnAWellSampledSphere) {
     ASSERT_EQ(RenderSettings{}.gradient, GradientFilter::BSpline) << "the default tested here";
     const NormalErrors central = sphereNormalErrors(2.5, GradientFilter::Central);
     const NormalErrors bspline = sphereNormalErrors(2.5, GradientFilter::BSpline);
-    std::printf("normal error, 2.5-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
-                "p99 %.2f degrees\n",
-                central.median, central.p99, bspline.median, bspline.p99);
+    std::printf(
+        "normal error, 2.5-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
+        "p99 %.2f degrees\n",
+        central.median, central.p99, bspline.median, bspline.p99);
     EXPECT_LE(bspline.median, 0.5 * central.median);
     EXPECT_LE(bspline.p99, 0.5 * central.p99);
     EXPECT_LT(bspline.p99, 2.0);
@@ -288,9 +293,10 @@ TEST(Truth, DefaultGradientImprovesTheNormalsOfAnAliasedSphere) {
     // no reconstruction undoes. The B-spline still does better, by less.
     const NormalErrors central = sphereNormalErrors(1.0, GradientFilter::Central);
     const NormalErrors bspline = sphereNormalErrors(1.0, GradientFilter::BSpline);
-    std::printf("normal error, 1-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
-                "p99 %.2f degrees\n",
-                central.median, central.p99, bspline.median, bspline.p99);
+    std::printf(
+        "normal error, 1-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
+        "p99 %.2f degrees\n",
+        central.median, central.p99, bspline.median, bspline.p99);
     EXPECT_LE(bspline.median, 0.85 * central.median);
     EXPECT_LE(bspline.p99, 0.85 * central.p99);
 }
@@ -312,10 +318,11 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
     s.gradient = GradientFilter::Central;
     const std::vector<double> central = normalErrors(colon.volume, field, tf, cam, 128, s);
     ASSERT_GT(bspline.size(), 10000u) << "the view must see the wall";
-    std::printf("colon normal error: central median %.2f p99 %.2f, B-spline median %.2f p99 "
-                "%.2f degrees\n",
-                quantile(central, 0.5), quantile(central, 0.99), quantile(bspline, 0.5),
-                quantile(bspline, 0.99));
+    std::printf(
+        "colon normal error: central median %.2f p99 %.2f, B-spline median %.2f p99 "
+        "%.2f degrees\n",
+        quantile(central, 0.5), quantile(central, 0.99), quantile(bspline, 0.5),
+        quantile(bspline, 0.99));
     EXPECT_LE(quantile(bspline, 0.5), 0.5 * quantile(central, 0.5));
     EXPECT_LE(quantile(bspline, 0.99), quantile(central, 0.99));
 }

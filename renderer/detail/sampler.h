@@ -228,18 +228,8 @@ class VolumeView {
 
     simd::V3 centralDifferencePacket(const simd::V3& p) const {
         using namespace simd;
-        const Vi interior = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) &
-                            (p.x < maxPos_.x - 1.0f) & (p.y < maxPos_.y - 1.0f) &
-                            (p.z < maxPos_.z - 1.0f);
-        if (count(interior) != kLanes) {  // near the border: the scalar code, lane by lane
-            V3 g;
-            for (int l = 0; l < kLanes; ++l) {
-                const glm::vec3 gl = centralDifference(glm::vec3(p.x[l], p.y[l], p.z[l]));
-                g.x[l] = gl.x;
-                g.y[l] = gl.y;
-                g.z[l] = gl.z;
-            }
-            return g;
+        if (!allInterior(p)) {  // near the border: the scalar code, lane by lane
+            return laneByLane(p, [this](const glm::vec3& q) { return centralDifference(q); });
         }
         Vf fx, fy, fz;
         const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy),
@@ -301,18 +291,8 @@ class VolumeView {
     // on every axis) each row of four voxels comes as two pairs (xPair); near it, lane by lane.
     simd::V3 bsplineGradientPacket(const simd::V3& p) const {
         using namespace simd;
-        const Vi interior = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) &
-                            (p.x < maxPos_.x - 1.0f) & (p.y < maxPos_.y - 1.0f) &
-                            (p.z < maxPos_.z - 1.0f);
-        if (count(interior) != kLanes) {
-            V3 g;
-            for (int l = 0; l < kLanes; ++l) {
-                const glm::vec3 gl = bsplineGradient(glm::vec3(p.x[l], p.y[l], p.z[l]));
-                g.x[l] = gl.x;
-                g.y[l] = gl.y;
-                g.z[l] = gl.z;
-            }
-            return g;
+        if (!allInterior(p)) {
+            return laneByLane(p, [this](const glm::vec3& q) { return bsplineGradient(q); });
         }
         Vf fx, fy, fz;
         const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy),
@@ -428,6 +408,27 @@ class VolumeView {
     }
 
   private:
+    // Whether every lane's position p has 1 <= p < n - 2 on every axis: its cell c and the
+    // voxels c - 1 .. c + 2 around it are inside the volume (false on axes of 3 voxels or fewer).
+    bool allInterior(const simd::V3& p) const {
+        using namespace simd;
+        const Vi in = (p.x >= 1.0f) & (p.y >= 1.0f) & (p.z >= 1.0f) & (p.x < maxPos_.x - 1.0f) &
+                      (p.y < maxPos_.y - 1.0f) & (p.z < maxPos_.z - 1.0f);
+        return count(in) == kLanes;
+    }
+    // The scalar gradient f at each lane's position.
+    template <typename F>
+    static simd::V3 laneByLane(const simd::V3& p, F&& f) {
+        simd::V3 g;
+        for (int l = 0; l < simd::kLanes; ++l) {
+            const glm::vec3 gl = f(glm::vec3(p.x[l], p.y[l], p.z[l]));
+            g.x[l] = gl.x;
+            g.y[l] = gl.y;
+            g.z[l] = gl.z;
+        }
+        return g;
+    }
+
     int clampIndex(int a, int i) const { return i < 0 ? 0 : (i > maxIndex_[a] ? maxIndex_[a] : i); }
 
     // Uniform cubic B-spline weights w of the voxels c-1 .. c+2 at fraction x of cell c, and
