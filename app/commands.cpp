@@ -455,10 +455,12 @@ struct TradeoffCommand : Command {
                       "rendered at --truth-step) instead of a fine step of the same "
                       "reconstruction: image, first-hit and shading-normal errors");
         app->add_option("--truth-step", truthStep,
-                        "The truth's step in voxels (default 1/32)")
-            ->check(CLI::Range(1e-3, 1.0));
+                        "With --truth: the truth's step in voxels (default 1/32)")
+            ->check(CLI::Range(1e-3, 1.0))
+            ->needs("--truth");
         app->add_option("--gradients", gradients,
-                        "With --truth: gradient filters to compare (default central,bspline)");
+                        "With --truth: gradient filters to compare (default central,bspline)")
+            ->needs("--truth");
         app->add_option("--csv", csvPath,
                         "CSV to write (default tradeoff.csv; with --truth tradeoff-truth.csv)");
         app->add_option("--plot", plotPath,
@@ -503,6 +505,9 @@ struct TradeoffCommand : Command {
             } catch (const std::invalid_argument& e) {
                 throw CLI::ValidationError("--gradients", e.what());
             }
+        }
+        if (opt.gradients.empty()) {
+            throw CLI::ValidationError("--gradients", "needs at least one filter");
         }
         const Scene s = scene.load(err);
         if (!s.makeField) {

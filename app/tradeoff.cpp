@@ -194,7 +194,13 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
     const glm::dvec3 sp = scene.volume.spacing();
     const double voxel = std::min({sp.x, sp.y, sp.z});
     std::vector<TruthRow> rows;
-    const size_t perView = o.gradients.size() * o.stepsVoxels.size() * o.modes.size();
+    // Plain casting first for each filter and step: the leaped rows are checked against it and
+    // share its hits.
+    std::vector<LeapMode> modes{LeapMode::None};
+    for (LeapMode m : o.modes) {
+        if (m != LeapMode::None) modes.push_back(m);
+    }
+    const size_t perView = o.gradients.size() * o.stepsVoxels.size() * modes.size();
     const size_t total = o.sizes.size() * cameras.size() * (1 + perView);
     size_t done = 0;
     const auto start = std::chrono::steady_clock::now();
@@ -210,7 +216,7 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
         std::vector<TruthRow> block;
         for (GradientFilter g : o.gradients) {
             for (double st : o.stepsVoxels) {
-                for (LeapMode m : o.modes) {
+                for (LeapMode m : modes) {
                     TruthRow r;
                     r.size = size;
                     r.stepVoxels = st;
@@ -253,15 +259,10 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
         for (size_t i = 0; i < block.size(); ++i) {
             TruthRow& r = block[i];
             r.rms = std::sqrt(sumSq[i] / n);
-            // Leaped rows share their plain row's hits (the last plain row before them).
-            const HitErrors* h = &hits[i];
-            for (size_t k = i + 1; k-- > 0;) {
-                if (block[k].mode == LeapMode::None && block[k].gradient == r.gradient &&
-                    block[k].stepVoxels == r.stepVoxels) {
-                    h = &hits[k];
-                    break;
-                }
-            }
+            // Leaped rows share the hits of their plain row, the last plain row before them.
+            size_t k = i;
+            while (block[k].mode != LeapMode::None) --k;
+            const HitErrors* h = &hits[k];
             r.hitMedianMm = percentileOf(h->depthMm, 0.5);
             r.hitRmsMm = rmsOf(h->depthMm);
             r.hitP99Mm = percentileOf(h->depthMm, 0.99);

@@ -45,7 +45,7 @@ std::vector<TradeoffRow> runTradeoff(const Scene& scene, const std::vector<Camer
 struct TruthTradeoffOptions {
     std::vector<double> stepsVoxels{0.25, 0.5, 1.0};  // in voxels of the finest axis
     std::vector<int> sizes{256, 512};
-    std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer};
+    std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer};  // none always runs, first
     std::vector<GradientFilter> gradients{GradientFilter::Central, GradientFilter::BSpline};
     double truthStepVoxels = 1.0 / 32.0;
 };

@@ -59,8 +59,8 @@ struct RenderSettings {
     double referenceStepMm = 1.0;  // the step the transfer function's opacities are given for
     LeapMode leap = LeapMode::Buffer;
     bool shading = true;  // gradient shading; off costs nothing per sample
-    // The B-spline: no voxel-grid ripple, a third of central differences' normal error on the
-    // colon wall, for about a tenth more time per frame (README, "Reconstruction").
+    // The B-spline: no voxel-grid ripple on the plain wall, a third of central differences'
+    // normal error there, for 1.17x the time of a leaped frame (README, "Reconstruction").
     GradientFilter gradient = GradientFilter::BSpline;
     Shading shade;
     float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)

@@ -75,6 +75,17 @@ double emptyRadius(const ClassifiedTable& table, double v, double span) {
     return r;
 }
 
+// How many of the `left` lattice samples after an empty sample of value v are empty too:
+// |field(t') - v| <= lipschitz * |t' - t|, so those within emptyRadius / lipschitz are. A field
+// that is constant (lipschitz 0) stays at v to the ray's end.
+int32_t emptySamples(const ClassifiedTable& table, double v, double span, double lipschitz,
+                     double dt, int32_t left) {
+    const double r = emptyRadius(table, v, span);
+    if (!(r > 0.0) || !(lipschitz >= 0.0)) return 0;
+    const double samples = lipschitz > 0.0 ? std::floor(r / lipschitz / dt) : double(left);
+    return samples < double(left) ? int32_t(samples) : left;
+}
+
 struct Counts {
     int64_t samples = 0, shaded = 0, skipped = 0;
 };
@@ -110,11 +121,8 @@ TruthStats renderTruth(const ScalarField& field, const Volume& volume, const Tra
                     ++k.samples;
                     const glm::vec4 rgba = table.lookup(float(v));
                     if (rgba.a <= 0.0f) {
-                        // |field(t') - v| <= lipschitz * |t' - t|: samples within r / L are
-                        // empty too.
-                        const double reach = emptyRadius(table, v, span) / lipschitz;
-                        const int32_t skip =
-                            int32_t(std::min(std::floor(reach / dt), double(ray.jEnd - j)));
+                        const int32_t skip = emptySamples(table, v, span, lipschitz, dt,
+                                                          ray.jEnd - j - 1);
                         k.skipped += skip;
                         j += skip + 1;
                         continue;

@@ -654,6 +654,18 @@ TEST_F(Commands, RenderTruthDrawsTheFieldAndRefusesVolumeFiles) {
              "--plot", (dir_ / "x.png").string()});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_FALSE(fs::exists(dir_ / "x.csv"));
+    // The truth's options need --truth, and --gradients a filter.
+    const std::string ball = ballScene().string(), csv = (dir_ / "y.csv").string();
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"tradeoff", "--scene", ball, "--gradients", "central"},
+          {"tradeoff", "--scene", ball, "--truth-step", "0.1"},
+          {"tradeoff", "--scene", ball, "--truth", "--gradients", ""},
+          {"tradeoff", "--scene", ball, "--truth", "--gradients", "sobel"}}) {
+        std::vector<std::string> a = args;
+        a.insert(a.end(), {"--csv", csv});
+        EXPECT_EQ(run(a).code, kExitBadInput) << a.back();
+        EXPECT_FALSE(fs::exists(csv));
+    }
 }
 
 TEST_F(Commands, CenterlineOfAGeneratedColonIsNearItsTruth) {

@@ -176,8 +176,10 @@ TEST(DatasetsColonField, GradientIsTheFieldsSlope) {
 // h / 10, or falls back to the slope beside the step: either way it changes with h, which
 // tells the few probes within 1e-4 mm of a step from a slope above the bound.
 TEST(DatasetsColonField, LipschitzBoundsTheGradient) {
+    // The last is the built-in colon's 0.7 mm in the smallest box (what README figures use).
     for (const ColonParams& params : {smallColon(), ColonParams{3, {100, 120, 90}, {1.5, 1.2, 1.7}},
-                                      ColonParams{2, {128, 128, 96}, glm::dvec3(2.8)}}) {
+                                      ColonParams{2, {128, 128, 96}, glm::dvec3(2.8)},
+                                      ColonParams{1, {144, 144, 144}, glm::dvec3(0.7)}}) {
         const ColonField f(params);
         const double bound = f.lipschitz();
         ASSERT_TRUE(std::isfinite(bound));

@@ -167,6 +167,21 @@ TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
     }
 }
 
+TEST(Truth, AConstantFieldIsSkippedToTheRaysEnd) {
+    // A Lipschitz bound of 0: the value never changes along the ray, so one sample decides it.
+    const Volume geometry(VoxelType::F32, {20, 20, 20});
+    const TransferFunction tf({{0, {0, 0, 0, 0}}, {0.5, {0, 0, 0, 0}}, {1, {1, 1, 1, 1}}});
+    RenderSettings s;
+    s.stepMm = 0.05;
+    Image img;
+    const TruthStats st = renderTruth(Ramp(glm::dvec3(0.0)), geometry, tf,
+                                      orthoCamera({10, 10, -5}, {10, 10, 10}, 10), 4, 4, s, img);
+    EXPECT_EQ(st.samples, 16) << "one value per ray";
+    EXPECT_GT(st.skipped, 16 * 300);
+    EXPECT_LT(st.skipped, 16 * 420) << "no more than the rays' lattice samples in the volume";
+    for (const glm::vec4& p : img.pixels) EXPECT_EQ(p, glm::vec4(0.0f));
+}
+
 TEST(Truth, EqualsTheRendererWhereTrilinearReconstructionIsExact) {
     // A linear ramp is reproduced exactly by trilinear interpolation and by both gradient
     // filters, so render() and the truth differ by float against double arithmetic only.
