@@ -25,7 +25,7 @@ class TruthRay {
   public:
     TruthRay(const ScalarField& field, const detail::Frame& f, const GridPlacement& grid, int x,
              int y)
-        : field_(field), grid_(grid) {
+        : field_(field) {
         glm::dvec3 o, d;  // grid axes, mm
         f.cam.rayThrough(x + 0.5, y + 0.5, o, d);
         // World position origin + direction * (q - origin) for the grid-axes point q.
@@ -44,7 +44,6 @@ class TruthRay {
 
   private:
     const ScalarField& field_;
-    const GridPlacement& grid_;
     glm::dvec3 origin_, dir_;
 };
 

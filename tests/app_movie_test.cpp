@@ -19,6 +19,8 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -50,10 +52,13 @@ fs::path writeSmallColonScene(const fs::path& dir) {
     return scene;
 }
 
-// The scene once for the suite; its folder outlives the tests (in the gtest temp folder).
+// The scene once for the suite; its folder outlives the tests (in the gtest temp folder). One
+// folder per process: CTest runs each test in a process of its own, two at a time, and a shared
+// file would be truncated by one while the other reads it.
 const Scene& smallColon() {
     static const Scene scene = [] {
-        const fs::path dir = fs::path(::testing::TempDir()) / "leapscope_tests" / "movie_scene";
+        const fs::path dir = fs::path(::testing::TempDir()) / "leapscope_tests" /
+                             ("movie_scene_" + std::to_string(::getpid()));
         fs::create_directories(dir);
         return loadScene(writeSmallColonScene(dir));
     }();
