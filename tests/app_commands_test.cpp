@@ -268,6 +268,28 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
     EXPECT_EQ(run({"make-colon", "--out", vol.string(), "--dims", "64", "64"}).code, kExitBadInput);
 }
 
+TEST_F(Commands, BenchVersusGradientTimesBothFiltersAndChecksEach) {
+    const fs::path json = dir_ / "versus.json";
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "2", "--repeat",
+                          "1", "--modes", "none,buffer", "--versus-gradient", "central", "--json",
+                          json.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("buffer/bspline"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("buffer/central: "), std::string::npos) << r.out;
+    std::ifstream in(json);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["gradient"], "bspline");  // the scene says nothing: the default
+    for (const char* mode : {"none", "buffer"}) {
+        const nlohmann::json& e = j["versus_gradient"]["central"][mode];
+        EXPECT_EQ(e["diff_pixels_total"], 0) << "checked against plain casting with central";
+        EXPECT_GT(e["time_vs_scene_gradient"].get<double>(), 0.0) << mode;
+        EXPECT_EQ(e["frame_ms"].size(), 2u);
+        EXPECT_EQ(j["modes"][mode]["frame_ms"].size(), 2u);
+    }
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--versus-gradient", "sobel"}).code,
+              kExitBadInput);
+}
+
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     const fs::path json = dir_ / "bench.json", png = dir_ / "bench.png";
     const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat",
