@@ -2,6 +2,7 @@
 
 #include "app/command_options.h"
 #include "app/plot.h"
+#include "app/statistics.h"
 #include "navigation/coverage.h"
 #include "navigation/default_path.h"
 #include "navigation/lumen.h"
@@ -22,17 +23,6 @@
 #include <thread>
 
 namespace leapscope {
-
-namespace {
-double percentile(std::vector<double> v, double q) {
-    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-    std::sort(v.begin(), v.end());
-    const double pos = q * (v.size() - 1);
-    const size_t i = static_cast<size_t>(pos);
-    const double f = pos - i;
-    return i + 1 < v.size() ? v[i] + f * (v[i + 1] - v[i]) : v[i];
-}
-}  // namespace
 
 double BenchModeResult::mean() const {
     return frameMs.empty() ? std::numeric_limits<double>::quiet_NaN()

@@ -1,6 +1,7 @@
 #include "app/tradeoff.h"
 
 #include "app/plot.h"
+#include "app/statistics.h"
 #include "renderer/truth.h"
 #include "renderer/verify.h"
 
@@ -143,13 +144,6 @@ void writeTradeoffPlot(const std::vector<TradeoffRow>& rows, StagedFile& file,
 
 namespace {
 
-double percentileOf(std::vector<double> v, double q) {
-    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-    const size_t i = std::min(v.size() - 1, size_t(q * double(v.size())));
-    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(i), v.end());
-    return v[i];
-}
-
 double rmsOf(const std::vector<double>& v) {
     double s = 0.0;
     for (double x : v) s += x * x;
@@ -263,13 +257,13 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
             size_t k = i;
             while (block[k].mode != LeapMode::None) --k;
             const HitErrors* h = &hits[k];
-            r.hitMedianMm = percentileOf(h->depthMm, 0.5);
+            r.hitMedianMm = percentile(h->depthMm, 0.5);
             r.hitRmsMm = rmsOf(h->depthMm);
-            r.hitP99Mm = percentileOf(h->depthMm, 0.99);
+            r.hitP99Mm = percentile(h->depthMm, 0.99);
             r.hitMismatch = h->pixels ? double(h->mismatched) / double(h->pixels) : 0.0;
-            r.normalMedianDeg = percentileOf(h->angleDeg, 0.5);
+            r.normalMedianDeg = percentile(h->angleDeg, 0.5);
             r.normalRmsDeg = rmsOf(h->angleDeg);
-            r.normalP99Deg = percentileOf(h->angleDeg, 0.99);
+            r.normalP99Deg = percentile(h->angleDeg, 0.99);
             rows.push_back(r);
         }
     }

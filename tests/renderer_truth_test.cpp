@@ -26,37 +26,15 @@ class Slab : public ScalarField {
     double z0_, h_;
 };
 
-// makeSphere's function: smoothstep(0.5 - (|p - c| - r)), 1 inside, 0 outside.
-class Ball : public ScalarField {
+// `field` without its Lipschitz bound: the truth renderer then takes every sample.
+class WithoutBound : public ScalarField {
   public:
-    Ball(glm::dvec3 c, double r, bool bounded) : c_(c), r_(r), bounded_(bounded) {}
-    double value(const glm::dvec3& p) const override {
-        const double t = std::clamp(0.5 - (glm::length(p - c_) - r_), 0.0, 1.0);
-        return t * t * (3.0 - 2.0 * t);
-    }
-    glm::dvec3 gradient(const glm::dvec3& p) const override {
-        const double d = glm::length(p - c_), t = std::clamp(0.5 - (d - r_), 0.0, 1.0);
-        return d > 0.0 ? -6.0 * t * (1.0 - t) * (p - c_) / d : glm::dvec3(0.0);
-    }
-    double lipschitz() const override {
-        return bounded_ ? 1.5 : std::numeric_limits<double>::infinity();  // smoothstep's slope
-    }
+    explicit WithoutBound(const ScalarField& f) : f_(f) {}
+    double value(const glm::dvec3& p) const override { return f_.value(p); }
+    glm::dvec3 gradient(const glm::dvec3& p) const override { return f_.gradient(p); }
 
   private:
-    glm::dvec3 c_;
-    double r_;
-    bool bounded_;
-};
-
-class Ramp : public ScalarField {
-  public:
-    explicit Ramp(glm::dvec3 g) : g_(g) {}
-    double value(const glm::dvec3& p) const override { return glm::dot(g_, p); }
-    glm::dvec3 gradient(const glm::dvec3&) const override { return g_; }
-    double lipschitz() const override { return glm::length(g_); }
-
-  private:
-    glm::dvec3 g_;
+    const ScalarField& f_;
 };
 
 Camera orthoCamera(glm::dvec3 eye, glm::dvec3 lookAt, double heightMm) {
@@ -108,33 +86,29 @@ TEST(Truth, SphereSilhouetteAndDepthAreTheClosedForm) {
     const int n = 48;
     Image img;
     DepthImage depth;
-    for (bool bounded : {false, true}) {
-        // (Every value above 0 is visible here, so the bound skips nothing: both runs take
-        // every sample.)
-        renderTruth(Ball(c, r, bounded), geometry, tf, cam, n, n, s, img, &depth);
-        const CameraFrame frame(cam, n, n);
-        int hits = 0;
-        for (int y = 0; y < n; ++y) {
-            for (int x = 0; x < n; ++x) {
-                glm::dvec3 o, d;
-                frame.ray(x, y, o, d);
-                const double tc = glm::dot(c - o, d);
-                const double dist = glm::length(o + tc * d - c);
-                const float t = depth.at(x, y);
-                if (std::abs(dist - R) < 0.01) continue;  // chords shorter than a step
-                ASSERT_EQ(std::isfinite(t), dist < R) << x << " " << y << " at " << dist;
-                if (dist >= R) continue;
-                ++hits;
-                // Bisection to a millionth of the step, a float depth near 20 mm (ulp 2e-6), and
-                // the table's threshold: opacity starts a few 1e-12 above 0 in value (float
-                // rounding of the table position), 2e-6 mm inside R, which grazing rays see
-                // magnified by dist / sqrt(R^2 - dist^2).
-                const double chord = std::sqrt(R * R - dist * dist);
-                EXPECT_NEAR(t, tc - chord, 1e-5 + 3e-6 * dist / chord) << x << " " << y;
-            }
+    renderTruth(SphereField(c, r), geometry, tf, cam, n, n, s, img, &depth);
+    const CameraFrame frame(cam, n, n);
+    int hits = 0;
+    for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) {
+            glm::dvec3 o, d;
+            frame.ray(x, y, o, d);
+            const double tc = glm::dot(c - o, d);
+            const double dist = glm::length(o + tc * d - c);
+            const float t = depth.at(x, y);
+            if (std::abs(dist - R) < 0.01) continue;  // chords shorter than a step
+            ASSERT_EQ(std::isfinite(t), dist < R) << x << " " << y << " at " << dist;
+            if (dist >= R) continue;
+            ++hits;
+            // Bisection to a millionth of the step, a float depth near 20 mm (ulp 2e-6), and
+            // the table's threshold: opacity starts a few 1e-12 above 0 in value (float
+            // rounding of the table position), 2e-6 mm inside R, which grazing rays see
+            // magnified by dist / sqrt(R^2 - dist^2).
+            const double chord = std::sqrt(R * R - dist * dist);
+            EXPECT_NEAR(t, tc - chord, 1e-5 + 3e-6 * dist / chord) << x << " " << y;
         }
-        EXPECT_GT(hits, 400);
     }
+    EXPECT_GT(hits, 400);
 }
 
 TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
@@ -153,9 +127,9 @@ TEST(Truth, SkippingByTheLipschitzBoundChangesNoPixel) {
     Image skipping, plain;
     DepthImage dSkip, dPlain;
     const TruthStats a =
-        renderTruth(Ball(c, 9.0, true), geometry, tf, cam, 40, 30, s, skipping, &dSkip);
-    const TruthStats b =
-        renderTruth(Ball(c, 9.0, false), geometry, tf, cam, 40, 30, s, plain, &dPlain);
+        renderTruth(SphereField(c, 9.0), geometry, tf, cam, 40, 30, s, skipping, &dSkip);
+    const TruthStats b = renderTruth(WithoutBound(SphereField(c, 9.0)), geometry, tf, cam, 40, 30,
+                                     s, plain, &dPlain);
     // The ball's value is 0 outside, 0.3 below the first visible value, and its slope up to
     // 1.5: each value taken outside skips about 0.2 mm, four samples.
     EXPECT_GT(a.skipped, 2 * a.samples);
@@ -174,7 +148,7 @@ TEST(Truth, AConstantFieldIsSkippedToTheRaysEnd) {
     RenderSettings s;
     s.stepMm = 0.05;
     Image img;
-    const TruthStats st = renderTruth(Ramp(glm::dvec3(0.0)), geometry, tf,
+    const TruthStats st = renderTruth(LinearRampField(glm::dvec3(0.0)), geometry, tf,
                                       orthoCamera({10, 10, -5}, {10, 10, 10}, 10), 4, 4, s, img);
     EXPECT_EQ(st.samples, 16) << "one value per ray";
     EXPECT_GT(st.skipped, 16 * 300);
@@ -201,7 +175,7 @@ TEST(Truth, EqualsTheRendererWhereTrilinearReconstructionIsExact) {
     for (GradientFilter filter : {GradientFilter::Central, GradientFilter::BSpline}) {
         s.gradient = filter;
         Image truth, img;
-        renderTruth(Ramp(g), ramp, tf, cam, 32, 32, s, truth);
+        renderTruth(LinearRampField(g), ramp, tf, cam, 32, 32, s, truth);
         render(ramp, tf, cam, 32, 32, s, img);
         float worst = 0.0f;
         for (size_t i = 0; i < img.pixels.size(); ++i) {
@@ -266,6 +240,15 @@ class WideBall : public ScalarField {
 struct NormalErrors {
     double median, p99;
 };
+NormalErrors summary(const std::vector<double>& sorted) {
+    return {quantile(sorted, 0.5), quantile(sorted, 0.99)};
+}
+void print(const char* what, const NormalErrors& central, const NormalErrors& bspline) {
+    std::printf(
+        "normal error, %s: central median %.2f p99 %.2f, B-spline median %.2f p99 %.2f "
+        "degrees\n",
+        what, central.median, central.p99, bspline.median, bspline.p99);
+}
 NormalErrors sphereNormalErrors(double edge, GradientFilter filter) {
     const glm::dvec3 c(20.3, 19.6, 20.1);
     const WideBall field(c, edge);
@@ -283,7 +266,7 @@ NormalErrors sphereNormalErrors(double edge, GradientFilter filter) {
     s.gradient = filter;
     const std::vector<double> e = normalErrors(v, field, tf, cam, 96, s);
     EXPECT_GT(e.size(), 2000u);
-    return {quantile(e, 0.5), quantile(e, 0.99)};
+    return summary(e);
 }
 
 TEST(Truth, DefaultGradientHalvesTheNormalErrorOnAWellSampledSphere) {
@@ -294,10 +277,7 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnAWellSampledSphere) {
     ASSERT_EQ(RenderSettings{}.gradient, GradientFilter::BSpline) << "the default tested here";
     const NormalErrors central = sphereNormalErrors(2.5, GradientFilter::Central);
     const NormalErrors bspline = sphereNormalErrors(2.5, GradientFilter::BSpline);
-    std::printf(
-        "normal error, 2.5-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
-        "p99 %.2f degrees\n",
-        central.median, central.p99, bspline.median, bspline.p99);
+    print("2.5-voxel edge", central, bspline);
     EXPECT_LE(bspline.median, 0.5 * central.median);
     EXPECT_LE(bspline.p99, 0.5 * central.p99);
     EXPECT_LT(bspline.p99, 2.0);
@@ -308,10 +288,7 @@ TEST(Truth, DefaultGradientImprovesTheNormalsOfAnAliasedSphere) {
     // no reconstruction undoes. The B-spline still does better, by less.
     const NormalErrors central = sphereNormalErrors(1.0, GradientFilter::Central);
     const NormalErrors bspline = sphereNormalErrors(1.0, GradientFilter::BSpline);
-    std::printf(
-        "normal error, 1-voxel edge: central median %.2f p99 %.2f, B-spline median %.2f "
-        "p99 %.2f degrees\n",
-        central.median, central.p99, bspline.median, bspline.p99);
+    print("1-voxel edge", central, bspline);
     EXPECT_LE(bspline.median, 0.85 * central.median);
     EXPECT_LE(bspline.p99, 0.85 * central.p99);
 }
@@ -329,17 +306,14 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
     const Camera cam = cameraOnCenterline(colon.truth.centerlineMm, 0.2, 20.0, 70.0);
     RenderSettings s;
     s.stepMm = 0.35;  // the default scene's
-    const std::vector<double> bspline = normalErrors(colon.volume, field, tf, cam, 128, s);
+    const std::vector<double> b = normalErrors(colon.volume, field, tf, cam, 128, s);
     s.gradient = GradientFilter::Central;
-    const std::vector<double> central = normalErrors(colon.volume, field, tf, cam, 128, s);
-    ASSERT_GT(bspline.size(), 10000u) << "the view must see the wall";
-    std::printf(
-        "colon normal error: central median %.2f p99 %.2f, B-spline median %.2f p99 "
-        "%.2f degrees\n",
-        quantile(central, 0.5), quantile(central, 0.99), quantile(bspline, 0.5),
-        quantile(bspline, 0.99));
-    EXPECT_LE(quantile(bspline, 0.5), 0.5 * quantile(central, 0.5));
-    EXPECT_LE(quantile(bspline, 0.99), quantile(central, 0.99));
+    const std::vector<double> c = normalErrors(colon.volume, field, tf, cam, 128, s);
+    ASSERT_GT(b.size(), 10000u) << "the view must see the wall";
+    const NormalErrors bspline = summary(b), central = summary(c);
+    print("colon wall", central, bspline);
+    EXPECT_LE(bspline.median, 0.5 * central.median);
+    EXPECT_LE(bspline.p99, central.p99);
 }
 
 }  // namespace
