@@ -42,8 +42,11 @@ constexpr double kMinRadiusMm = 10.0;  // lumen radius bounds before scaling
 constexpr double kMaxRadiusMm = 30.0;
 constexpr double kPadMm = 3.0;      // fat kept between the wall and the box or another part
 constexpr double kFoldDepth = 0.3;  // fold height as a fraction of the local radius
-constexpr double kFoldHalfWidthMm = 3.5;
-constexpr double kFoldSpacingMm[2] = {15.0, 25.0};
+// Wide enough that a fold's crest and foot curve with a radius of at least 2 H^2 / (pi^2 k r):
+// over 1 mm for every lumen radius r, so that 0.7 mm voxels resolve them (3.5 mm made crests
+// of 0.3 mm, which the voxels aliased into stripes across every fold).
+constexpr double kFoldHalfWidthMm = 7.0;
+constexpr double kFoldSpacingMm[2] = {18.0, 28.0};
 constexpr double kPolypRadiusMm[2] = {3.0, 10.0};
 constexpr double kNoiseHu = 4.0;  // noise is triangular in [-kNoiseHu, kNoiseHu]
 
@@ -85,6 +88,19 @@ glm::dvec3 normalize(const glm::dvec3& a) { return a / length(a); }
 glm::dvec3 cross(const glm::dvec3& a, const glm::dvec3& b) {
     return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
+// The integral of the uniform cubic B-spline over [0, 1] (its four knot intervals scaled to
+// quarters): 0 below, 1 above, C2, a scanner-like edge whose spectrum falls as 1 / f^4 (a
+// smoothstep's falls as 1 / f^2, and aliases at the voxel pitch). Slope at most 8 / 3.
+double bsplineEdge01(double t) {
+    const auto lowerHalf = [](double u) {  // u = 4 t in [0, 2]
+        if (u <= 1.0) return u * u * u * u / 24.0;
+        return (((-0.75 * u + 4.0) * u - 6.0) * u + 4.0) * u / 6.0 - 1.0 / 6.0;
+    };
+    const double u = 4.0 * std::clamp(t, 0.0, 1.0);
+    return u <= 2.0 ? lowerHalf(u) : 1.0 - lowerHalf(4.0 - u);
+}
+constexpr double kEdgeSlope = 8.0 / 3.0;  // the largest d bsplineEdge01 / dt
+
 double smoothstep01(double t) {
     t = std::clamp(t, 0.0, 1.0);
     return t * t * (3.0 - 2.0 * t);
@@ -242,8 +258,10 @@ Course buildCourse(const ColonParams& params, SplitMix64& rng) {
 Folds placeFolds(const Course& course, SplitMix64& rng) {
     Folds folds;
     const double total = course.step * double(course.point.size() - 1);
+    // The first fold clear of the caecum's blind end (the Lipschitz bound needs none there).
+    const double first = kFoldHalfWidthMm + 1.5;
     for (auto& sector : folds.at) {
-        for (double s = rng.uniform(5.0, 5.0 + kFoldSpacingMm[0]); s < total;
+        for (double s = rng.uniform(first, first + kFoldSpacingMm[0]); s < total;
              s += rng.uniform(kFoldSpacingMm[0], kFoldSpacingMm[1])) {
             sector.push_back(s);
         }
@@ -434,11 +452,11 @@ struct ColonModel {
     std::vector<int32_t> allSegments;  // the candidates of a point outside the grid
     uint32_t allPolyps = 0;
     CandidateGrid grid;
-    double blend = 1.0;  // partial-volume width, mm
+    double blend = 1.0;  // partial-volume width (the edge's support), mm
     double reach = 0.0;  // beyond this distance from the axis everything is fat
 
-    // Signed distance d (negative inside) to coverage in [0, 1], blended over one voxel.
-    double inside(double d) const { return smoothstep01(0.5 - d / blend); }
+    // Signed distance d (negative inside) to coverage in [0, 1], blended over `blend`.
+    double inside(double d) const { return bsplineEdge01(0.5 - d / blend); }
 
     // The cell's lists inside the grid (which covers the volume); every segment and polyp
     // outside it, so that the field is the same function everywhere.
@@ -536,11 +554,12 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
     m->allPolyps = uint32_t((uint64_t(1) << m->truth.polyps.size()) - 1);
     m->noiseSeed = rng.next();
     addAxis(*m);
-    // CT blurs an edge over about 1.5 mm. A blend of one voxel is not band-limited, and
-    // trilinear iso-surfaces of it show the voxel grid as ripples; so 1.5 mm, kept between one
-    // and two voxels (coarse test volumes keep their 3 mm wall).
+    // A scanner's point-spread function blurs an edge: the B-spline edge over 2.8 mm has the
+    // spread (sigma) of a Gaussian of 0.4 mm, about 1 mm across at half height, like CT's. At
+    // most four voxels, so that finer volumes stay sharp; at least 1.5, so that the voxels hold
+    // the edge (below four the voxel grid shows as ripples on the walls).
     const double voxel = std::max({params.spacing.x, params.spacing.y, params.spacing.z});
-    m->blend = std::clamp(1.5, voxel, 2.0 * voxel);
+    m->blend = std::clamp(2.8, 1.5 * voxel, 4.0 * voxel);
     const double rMax = *std::max_element(m->course.radius.begin(), m->course.radius.end());
     m->reach = rMax + kColonWallMm + m->blend;
     m->grid = buildCandidates(extent, m->axis, m->truth.polyps, m->reach, m->blend);
@@ -551,7 +570,7 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
 //
 // hu = F + tissue (W - F) + air (A - F - tissue (W - F)) with air and tissue in [0, 1], so
 //   |grad hu| <= (W - A) |grad air| + (W - F) |grad tissue|,
-// both smoothsteps of distances over the blend b, whose slope is at most 1.5 / b.
+// both B-spline edges of distances over the blend b, whose slope is at most kEdgeSlope / b.
 // Let v = p - foot (|v| = best, the distance to the axis), s the foot's arc length and u its
 // segment's direction. For a foot inside a segment, grad best = v / |v|, grad s = S_seg u
 // (S_seg the segment's arc over its chord; S the largest, at least 1) and grad theta are
@@ -561,7 +580,7 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
 // pi^2 / (2 H^2), a(theta) in [0, 1] with |a'| <= 1.5, and k = kFoldDepth:
 // - tissue = smooth(best - r0 - wall): |grad(best - r0)| <= sqrt(1 + (R S)^2).
 // - air = smooth(dLumen) (1 - smooth(dPolyp)), the polyp distance being 1-Lipschitz:
-//   |grad air| <= 1.5 / b (|grad dLumen| + 1).
+//   |grad air| <= kEdgeSlope / b (|grad dLumen| + 1).
 // - dLumen = (best - r) / q, r = r0 (1 - k w a g), q = sqrt(1 + d^2), d = drds = k r0 w a g',
 //   matters only where |dLumen| < b / 2, so where best >= lo (1 - k wh) - q b / 2, and there
 //     grad dLumen = grad(best - r) / q - (best - r) d grad(d) / q^3,
@@ -575,7 +594,7 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
 // The bound is +infinity where this fails: where the air's blend reaches the axis (rho's
 // bound is not positive: voxels as large as the lumen), where the folds do not vanish at the
 // blind ends (beyond them the foot is the end sample for a half-space of any theta; the rectum
-// has no haustra and the first fold is at least 5 mm from the caecum's end), and where the
+// has no haustra and the first fold ends 1.5 mm or more from the caecum's end), and where the
 // formula is not fat at the reach beyond which the search returns fat (saturatedAtReach).
 //
 // Where the field steps, so that no bound holds. On the inner side of every axis vertex (every
@@ -681,8 +700,8 @@ double intervalBound(const ColonModel& m, size_t i, double S, double sigma) {
         k * (R * wh * kFoldSlope + hi * Wd * kFoldSlope + hi * wh * kFoldCurve) * S +
         around * kFoldSlope;
     const double lumenSlope = surface + 0.25 * b * drdsSlope;
-    const double air = 1.5 / b * (lumenSlope + 1.0);
-    const double tissue = 1.5 / b * std::sqrt(1.0 + R * S * R * S);
+    const double air = kEdgeSlope / b * (lumenSlope + 1.0);
+    const double tissue = kEdgeSlope / b * std::sqrt(1.0 + R * S * R * S);
     return (kWallHu - kAirHu) * air + (kWallHu - kFatHu) * tissue;
 }
 

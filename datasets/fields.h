@@ -27,7 +27,7 @@ class ColonField : public ScalarField {
 
     double value(const glm::dvec3& worldMm) const override;
     // Central differences (the field is built from nearest-segment searches and clamped
-    // smoothsteps, whose derivatives are not worth writing out).
+    // B-spline edges, whose derivatives are not worth writing out).
     glm::dvec3 gradient(const glm::dvec3& worldMm) const override;
     // Derived from the model's own radii, fold weights and frames (colon.cpp); +infinity where
     // the derivation fails (voxels about as wide as the lumen). It bounds the gradient wherever

@@ -58,7 +58,7 @@ constexpr double kMinColonExtentMm = 100.0;
 constexpr double kMaxColonExtentMm = 1000.0;
 
 // Bump when generateColon's output changes for the same parameters: it names cached colons.
-constexpr int kColonGeneratorVersion = 2;
+constexpr int kColonGeneratorVersion = 3;
 
 // Hounsfield units of the colon volume's tissues (before noise and partial-volume blending).
 constexpr double kAirHu = -1000.0;
@@ -84,9 +84,10 @@ struct SyntheticColon {
 };
 
 // A CT-like i16 volume: air (~-1000 HU) in a lumen of 10 to 30 mm radius along the course, with
-// haustral folds every 15 to 25 mm narrowing it by up to 30%, a wall of kColonWallMm (~+40 HU),
-// fat (~-100 HU) around it, 6 to 10 polyps on the wall, a partial-volume blend over one voxel
-// (the largest spacing) at every boundary and +-4 HU of deterministic noise. In boxes too small
+// haustral folds every 18 to 28 mm narrowing it by up to 30%, a wall of kColonWallMm (~+40 HU),
+// fat (~-100 HU) around it, 6 to 10 polyps on the wall, every boundary blurred as a scanner
+// would (over 2.8 mm, sigma 0.4 mm; 1.5 to 4 voxels of the largest spacing, so that the voxels
+// resolve it) and +-4 HU of deterministic noise. In boxes too small
 // for the full radii (below about 180 x 180 x 180 mm), all radii, polyps included, shrink
 // together so that separate parts of the colon never touch.
 // Throws std::invalid_argument for non-positive dims or spacing or an extent below

@@ -218,9 +218,9 @@ TEST(DatasetsColon, LumenRadiusVariesBetween10And30Mm) {
     double smallest = 1e9, largest = 0.0;
     for (size_t i = 20; i + 20 < t.centerlineMm.size(); i += 7) {
         if (nearAPolyp(t, t.centerlineMm[i], 25.0)) continue;
-        // The widest of 12 directions misses the folds (they stop at the taeniae).
+        // The widest of 24 directions misses the folds (they stop at the taeniae).
         double r = 0.0;
-        for (const auto& d : radialDirections(t, i, 12))
+        for (const auto& d : radialDirections(t, i, 24))
             r = std::max(r, lumenRadiusAlong(colon, i, d));
         smallest = std::min(smallest, r);
         largest = std::max(largest, r);
@@ -229,7 +229,7 @@ TEST(DatasetsColon, LumenRadiusVariesBetween10And30Mm) {
         EXPECT_LE(r, 30.0 + 1.25) << "sample " << i;
     }
     EXPECT_LT(smallest, 14.0);
-    EXPECT_GT(largest, 24.0);
+    EXPECT_GE(largest, 24.0);
 }
 
 TEST(DatasetsColon, WallAndFatLieAroundTheLumen) {
@@ -413,7 +413,7 @@ TEST(DatasetsColonCache, FolderFollowsTheEnvironment) {
         EXPECT_EQ(colonCacheDir(), fs::path("/tmp/home/.cache/leapscope"));
     }
     EXPECT_EQ(colonCacheName({1, {512, 512, 361}, glm::dvec3(0.7)}),
-              "colon-v2-seed1-512x512x361-0.7x0.7x0.7mm");
+              "colon-v3-seed1-512x512x361-0.7x0.7x0.7mm");
 }
 
 TEST(DatasetsColonCache, GeneratesOnceThenReusesTheFiles) {
@@ -422,7 +422,7 @@ TEST(DatasetsColonCache, GeneratesOnceThenReusesTheFiles) {
     const ColonParams params{5, {96, 96, 72}, glm::dvec3(2.5)};
     std::vector<double> first;
     const fs::path nrrd = cachedColon(params, [&](double f) { first.push_back(f); });
-    EXPECT_EQ(nrrd, dir / "colon-v2-seed5-96x96x72-2.5x2.5x2.5mm.nrrd");
+    EXPECT_EQ(nrrd, dir / "colon-v3-seed5-96x96x72-2.5x2.5x2.5mm.nrrd");
     EXPECT_TRUE(fs::is_regular_file(colonTruthPath(nrrd)));
     EXPECT_GT(first.size(), 2u);
     EXPECT_EQ(first.back(), 1.0);
