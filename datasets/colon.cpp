@@ -492,9 +492,12 @@ struct ColonModel {
         double theta = std::atan2(dot(v, course.binormal[at]), dot(v, course.normal[at]));
         if (theta < 0.0) theta += 2.0 * kPi;
 
-        // Folds lie between the three taeniae (at 0, 120 and 240 degrees), highest midway.
+        // Folds lie between the three taeniae (at 0, 120 and 240 degrees), highest midway, and
+        // fade into them flat (sin^2): a sector's folds need not meet its neighbour's, and a
+        // crease where they end would be sharper than the voxels.
         const int sector = std::min(2, int(theta / (2.0 * kPi / 3.0)));
-        const double a = std::sin(1.5 * (theta - sector * 2.0 * kPi / 3.0));
+        const double sa = std::sin(1.5 * (theta - sector * 2.0 * kPi / 3.0));
+        const double a = sa * sa;  // |da / dtheta| = 1.5 |sin(3 theta)| <= kSectorSlope
         double g, dg;
         foldProfile(folds.at[sector], s, g, dg);
         const double r = r0 * (1.0 - kFoldDepth * w * a * g);
