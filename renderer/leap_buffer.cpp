@@ -27,9 +27,9 @@ void LeapBuffer::fillRows(int y0, int y1) {
         const bool upBorder = y - 1 == 0, downBorder = y + 1 == h - 1;
         if ((y & 1) == 0) {
             for (int x = 1 + ((y >> 1) & 1); x < w - 1; x += 2) {  // x + y/2 odd
-                uint16_t m = std::min(row[x - 1], row[x + 1]);
-                if (upBorder) m = std::min(m, up[x]);
-                if (downBorder) m = std::min(m, down[x]);
+                uint16_t m = std::max(row[x - 1], row[x + 1]);
+                if (upBorder) m = std::max(m, up[x]);
+                if (downBorder) m = std::max(m, down[x]);
                 row[x] = m;
             }
         } else {
@@ -37,13 +37,13 @@ void LeapBuffer::fillRows(int y0, int y1) {
             for (int x = 1; x < w - 1; ++x) {
                 // The lattice detector above when x + (y - 1) / 2 is even, else the one below.
                 uint16_t m = ((x + upShift) & 1) == 0 ? up[x] : down[x];
-                if (upBorder) m = std::min(m, up[x]);
-                if (downBorder) m = std::min(m, down[x]);
+                if (upBorder) m = std::max(m, up[x]);
+                if (downBorder) m = std::max(m, down[x]);
                 row[x] = m;
             }
             if (w > 2) {  // the side borders' detectors
-                row[1] = std::min(row[1], row[0]);
-                row[w - 2] = std::min(row[w - 2], row[w - 1]);
+                row[1] = std::max(row[1], row[0]);
+                row[w - 2] = std::max(row[w - 2], row[w - 1]);
             }
         }
     }

@@ -1,15 +1,18 @@
 // The leap buffer of Lakare & Kaufman (section 3.2): one saturating 16-bit sample count per pixel.
 //
 // Detector pixels (section 3.1, figure 2, and every border pixel, section 4.3) hold the lattice
-// index of the first sample their ray could not prove empty. filling (section 3.2, figure 3)
-// gives every other pixel the minimum over the detectors whose influence area contains it.
+// index of the first sample their ray could not prove empty. Filling (section 3.2, figure 3)
+// gives every other pixel a count from the detectors whose influence area contains it: the
+// paper takes their minimum; leapscope takes their maximum, which its guarantee allows.
 //
 // Influence area. The paper derives its influence area (figure 7b) from the shapes a cell
 // group's projection can take. leapscope's guarantee (raycaster.cpp, "Why leaping is exact")
 // instead bounds the distance between same-index samples of two rays, and is tightest for the
 // nearest detectors. In the zig-zag lattice every non-detector pixel has a detector among its
-// four edge neighbours, so the influence area of a detector is its four edge neighbours: every
-// leap pixel takes the minimum over the (one or two) detectors adjacent to it.
+// four edge neighbours, so the influence area of a detector is its four edge neighbours. Each
+// adjacent detector's count proves on its own that the pixel's samples before it are empty
+// (raycaster.cpp, point (3)), so every leap pixel takes the maximum over the (one to three)
+// detectors adjacent to it: the latest start any of them proves.
 #pragma once
 
 #include <cstddef>
@@ -41,7 +44,7 @@ class LeapBuffer {
     }
     uint16_t at(int x, int y) const { return counts_[index(x, y)]; }
 
-    // Fills the non-detector pixels of rows [y0, y1) from their influencing detectors (minimum).
+    // Fills the non-detector pixels of rows [y0, y1) from their influencing detectors (maximum).
     // Reads only detector pixels, so rows can be filled in parallel.
     void fillRows(int y0, int y1);
 

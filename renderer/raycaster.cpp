@@ -30,9 +30,10 @@
 //     detector's count c_d is its first index whose box is not empty: for every j < c_d, the
 //     samples p_r(t_j) of each 4-neighbour r lie in empty cells.
 //
-// (4) Leap rays start one sample before the minimum count of their adjacent detectors (the
-//     paper's rule; by (3) any one adjacent detector would do). By (3) every skipped sample is
-//     in an empty cell. No assumption about cell-group sizes, grazing rays or where samples fall
+// (4) Leap rays start one sample before the maximum count of their adjacent detectors (the
+//     paper takes the minimum; by (3) each adjacent detector's count alone proves every earlier
+//     sample of the pixel empty, so the largest does). By (3) every skipped sample is in an
+//     empty cell. No assumption about cell-group sizes, grazing rays or where samples fall
 //     inside a cell is needed; those are the gaps in the paper's argument (its section 4.1 needs
 //     each crossed cell group to be sampled, which a grazing ray does not do). The paper's
 //     backtracking (section 4.4) is kept as a run-time check (compositing.h): it tests the first
@@ -214,7 +215,8 @@ class FrameRenderer {
     }
 
   private:
-    // Section 3.2: every leap pixel takes the minimum of its adjacent detectors' counts.
+    // Section 3.2, with the maximum: every leap pixel takes the largest of its adjacent detectors'
+    // counts (point (4) above).
     void fill(LeapBuffer& lb) {
         const int rowsPerTask = std::max(1, s_.tileSize);
         tbb::parallel_for(

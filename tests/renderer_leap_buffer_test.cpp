@@ -52,7 +52,7 @@ TEST(LeapBuffer, EveryLeapPixelHasAnAdjacentDetector) {
     }
 }
 
-TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
+TEST(LeapBuffer, FillTakesTheMaximumOfAdjacentDetectors) {
     // Random counts (fixed seed) on images of every size class: odd and even sides, the
     // smallest with an interior, thin ones with none; each pixel against its definition.
     std::mt19937 rng(7);
@@ -74,14 +74,14 @@ TEST(LeapBuffer, FillTakesTheMinimumOfAdjacentDetectors) {
             lb.fillRows(h / 2, h);
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
-                    int m = 1 << 30;
+                    int m = -1;  // every non-detector has an adjacent detector
                     if (LeapBuffer::isDetector(x, y, w, h)) {
                         m = stored[size_t(y) * w + x];
                     } else {
                         const int nb[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
                         for (const auto& q : nb)
                             if (LeapBuffer::isDetector(q[0], q[1], w, h))
-                                m = std::min(m, stored[size_t(q[1]) * w + q[0]]);
+                                m = std::max(m, stored[size_t(q[1]) * w + q[0]]);
                     }
                     EXPECT_EQ(lb.at(x, y), m) << x << "," << y << " in " << w << "x" << h;
                 }
