@@ -89,8 +89,8 @@ glm::dvec3 cross(const glm::dvec3& a, const glm::dvec3& b) {
     return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 // The integral of the uniform cubic B-spline over [0, 1] (its four knot intervals scaled to
-// quarters): 0 below, 1 above, C2, a scanner-like edge whose spectrum falls as 1 / f^4 (a
-// smoothstep's falls as 1 / f^2, and aliases at the voxel pitch). Slope at most 8 / 3.
+// quarters): 0 below, 1 above, C3, a scanner-like edge whose slope's spectrum falls as 1 / f^4
+// (a smoothstep's slope's falls as 1 / f^2, and aliases at the voxel pitch). Slope at most 8 / 3.
 double bsplineEdge01(double t) {
     const auto lowerHalf = [](double u) {  // u = 4 t in [0, 2]
         if (u <= 1.0) return u * u * u * u / 24.0;
@@ -501,7 +501,7 @@ struct ColonModel {
         double g, dg;
         foldProfile(folds.at[sector], s, g, dg);
         const double r = r0 * (1.0 - kFoldDepth * w * a * g);
-        // Dividing by the slope of the fold keeps the blend about one voxel wide on its flanks.
+        // Dividing by the slope of the fold keeps the blend `blend` wide on its flanks too.
         const double drds = r0 * kFoldDepth * w * a * dg;
         return (foot.distance - r) / std::sqrt(1.0 + drds * drds);
     }
@@ -558,9 +558,11 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
     m->noiseSeed = rng.next();
     addAxis(*m);
     // A scanner's point-spread function blurs an edge: the B-spline edge over 2.8 mm has the
-    // spread (sigma) of a Gaussian of 0.4 mm, about 1 mm across at half height, like CT's. At
-    // most four voxels, so that finer volumes stay sharp; at least 1.5, so that the voxels hold
-    // the edge (below four the voxel grid shows as ripples on the walls).
+    // spread (sigma) of a Gaussian of 0.4 mm, about 1 mm across at half height, like CT's: four
+    // voxels at the default 0.7 mm, enough that the voxels show no grid on the walls. At most
+    // four voxels, so that finer volumes stay sharp; at least 1.5, so that coarse test volumes
+    // (2 to 3 mm voxels) keep an edge of their own, at the price of ripples and a wall (3 mm)
+    // no thicker than its blend, so that it peaks below kWallHu.
     const double voxel = std::max({params.spacing.x, params.spacing.y, params.spacing.z});
     m->blend = std::clamp(2.8, 1.5 * voxel, 4.0 * voxel);
     const double rMax = *std::max_element(m->course.radius.begin(), m->course.radius.end());

@@ -18,10 +18,11 @@ double ColonField::value(const glm::dvec3& worldMm) const {
 
 glm::dvec3 ColonField::gradient(const glm::dvec3& worldMm) const {
     // The step trades truncation, h^2 |f'''| / 6, against rounding, delta / h. f''' is largest
-    // in the blends, at most 128 x 1040 HU / blend^3 (6100 HU/mm^3 at the default 2.8 mm); delta,
-    // the error of one value, is dominated by positions of up to 1000 mm rounded to 1e-13 mm
-    // times slopes of about 1000 HU/mm: 1e-10 HU. h = 1e-4 mm gives 1e-5 HU/mm of error at
-    // most, a relative 1e-8 of the wall's slope, and straddles a kink only within 1e-4 mm.
+    // in the blends, about the edge's own 128 x 1040 HU / blend^3 (6100 HU/mm^3 at the default
+    // 2.8 mm); delta, the error of one value, is dominated by positions of up to 1000 mm
+    // rounded to 1e-13 mm times slopes of about 1000 HU/mm: 1e-10 HU. h = 1e-4 mm gives about
+    // 1e-5 HU/mm of error, a relative 1e-8 of the wall's slope, and straddles a kink only
+    // within 1e-4 mm.
     constexpr double h = 1e-4;
     glm::dvec3 g;
     for (int a = 0; a < 3; ++a) {

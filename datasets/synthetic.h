@@ -86,8 +86,9 @@ struct SyntheticColon {
 // A CT-like i16 volume: air (~-1000 HU) in a lumen of 10 to 30 mm radius along the course, with
 // haustral folds every 18 to 28 mm narrowing it by up to 30%, a wall of kColonWallMm (~+40 HU),
 // fat (~-100 HU) around it, 6 to 10 polyps on the wall, every boundary blurred as a scanner
-// would (over 2.8 mm, sigma 0.4 mm; 1.5 to 4 voxels of the largest spacing, so that the voxels
-// resolve it) and +-4 HU of deterministic noise. In boxes too small
+// would (over 2.8 mm, sigma 0.4 mm; kept between 1.5 and 4 voxels of the largest spacing: the
+// default 0.7 mm voxels resolve it, coarser ones alias it) and +-4 HU of deterministic noise. In
+// boxes too small
 // for the full radii (below about 180 x 180 x 180 mm), all radii, polyps included, shrink
 // together so that separate parts of the colon never touch.
 // Throws std::invalid_argument for non-positive dims or spacing or an extent below

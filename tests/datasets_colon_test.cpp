@@ -228,8 +228,10 @@ TEST(DatasetsColon, LumenRadiusVariesBetween10And30Mm) {
         EXPECT_GE(r, 10.0 - 1.25) << "sample " << i;
         EXPECT_LE(r, 30.0 + 1.25) << "sample " << i;
     }
+    // The widest lumen here is 24.0 mm (measured); 23 leaves a step of the fold-free direction
+    // search (7.5 degrees from a taenia, up to 0.3 mm at this radius) and a few 0.25 mm steps.
     EXPECT_LT(smallest, 14.0);
-    EXPECT_GE(largest, 24.0);
+    EXPECT_GT(largest, 23.0);
 }
 
 TEST(DatasetsColon, WallAndFatLieAroundTheLumen) {

@@ -155,8 +155,8 @@ TEST(DatasetsColonField, RejectsWhatGenerateColonRejects) {
 // The gradient's central differences (h = 1e-4 mm) against a step of 1e-5 mm, which has more
 // rounding (about 1e-10 HU over 1e-5 mm: 1e-5 HU/mm) and less truncation, so the two agree to
 // 1e-4 HU/mm plus a millionth. They do not where a kink or step of the field lies within
-// 1e-4 mm of the point: a knot of the radius every 1 mm, the blends' clamps, the steps
-// (colon.cpp); the probes find few of those.
+// 1e-4 mm of the point: a knot of the radius every 1 mm, the steps (colon.cpp); the probes
+// find few of those.
 TEST(DatasetsColonField, GradientIsTheFieldsSlope) {
     const ColonField f(smallColon());
     const std::vector<glm::dvec3> probes = colonProbes(f, glm::dvec3(127, 127, 95) * 2.0, 3000);

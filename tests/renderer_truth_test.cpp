@@ -299,9 +299,9 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
     // pixel) the B-spline's error must be at most half of central differences'. The tail (99th
     // percentile) is set by what no reconstruction of these voxels can know: the field's steps
     // (datasets/fields.h) and silhouettes, where one image sees a fold's edge and the other what
-    // lies behind it. The B-spline's wider support spreads a step over a few more pixels: within
-    // 10% of central differences'. (Measured: central median 2.99 p99 19.2, B-spline 1.11 and
-    // 20.3 degrees.)
+    // lies behind it. On these the B-spline has no advantage (its wider support spreads a step
+    // over a few more pixels): within 10% of central differences'. (Measured: central median
+    // 2.99 p99 19.2, B-spline 1.11 and 20.3 degrees.)
     const ColonParams p{1, {144, 144, 144}, glm::dvec3(0.7)};
     const SyntheticColon colon = generateColon(p);
     const ColonField field(p);
