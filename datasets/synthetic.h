@@ -88,9 +88,8 @@ struct SyntheticColon {
 // fat (~-100 HU) around it, 6 to 10 polyps on the wall, every boundary blurred as a scanner
 // would (over 2.8 mm, sigma 0.4 mm; kept between 1.5 and 4 voxels of the largest spacing: the
 // default 0.7 mm voxels resolve it, coarser ones alias it) and +-4 HU of deterministic noise. In
-// boxes too small
-// for the full radii (below about 180 x 180 x 180 mm), all radii, polyps included, shrink
-// together so that separate parts of the colon never touch.
+// boxes too small for the full radii (below about 180 x 180 x 180 mm), all radii, polyps
+// included, shrink together so that separate parts of the colon never touch.
 // Throws std::invalid_argument for non-positive dims or spacing or an extent below
 // kMinColonExtentMm. Multithreaded (TBB); the bytes do not depend on the thread count.
 SyntheticColon generateColon(const ColonParams& params,
