@@ -11,6 +11,9 @@ endif()
 
 option(LEAPSCOPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LEAPSCOPE_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Fuzzing (scripts/fuzz.sh; clang only): every library instrumented for libFuzzer, with ASan and
+# UBSan, and the fuzz targets of tests/fuzz/ built as libFuzzer binaries instead of the tests.
+option(LEAPSCOPE_FUZZ "Build the libFuzzer targets (clang) instead of the tests" OFF)
 option(LEAPSCOPE_NATIVE "Compile for the building machine's CPU (-march=native; 8-lane ray packets with AVX2)" ON)
 
 # Warnings and floating-point rules for every target of ours, as one INTERFACE target.
@@ -33,6 +36,12 @@ endif()
 if(LEAPSCOPE_SANITIZE)
   target_compile_options(leapscope_options INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(leapscope_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(LEAPSCOPE_FUZZ)
+  target_compile_options(leapscope_options INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
   target_link_options(leapscope_options INTERFACE -fsanitize=address,undefined)
 endif()
 target_include_directories(leapscope_options INTERFACE ${PROJECT_SOURCE_DIR})
@@ -73,7 +82,9 @@ add_subdirectory(datasets)
 add_subdirectory(navigation)
 add_subdirectory(app)
 
-if(LEAPSCOPE_BUILD_TESTS)
+if(LEAPSCOPE_FUZZ)
+  add_subdirectory(tests/fuzz)
+elseif(LEAPSCOPE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()

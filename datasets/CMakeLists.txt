@@ -1,6 +1,7 @@
 # Synthetic volumes and volume-file loaders.
 add_library(leapscope_datasets STATIC
   volume_io.cpp
+  detail/child_process.cpp
   detail/io_common.cpp
   detail/resample.cpp
   dicom.cpp

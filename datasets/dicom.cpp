@@ -379,10 +379,16 @@ LoadedVolume readDicom(const fs::path& input, const VolumeLoadOptions& options) 
     out.notes.push_back("series " + s.uid + " (" + s.modality + ", " + std::to_string(s.images) +
                         " images" + (s.description.empty() ? "" : ", \"" + s.description + "\"") +
                         "): " + why);
-    if (scanned.ignoredFiles > 0) {
-        out.notes.push_back(std::to_string(scanned.ignoredFiles) + " of " +
+    const int64_t broken = int64_t(scanned.brokenFiles.size());
+    if (scanned.ignoredFiles > broken) {
+        out.notes.push_back(std::to_string(scanned.ignoredFiles - broken) + " of " +
                             std::to_string(scanned.files) +
                             " files ignored: not DICOM, or DICOM without an image");
+    }
+    if (broken > 0) {
+        out.notes.push_back(std::to_string(broken) + " of " + std::to_string(scanned.files) +
+                            " files ignored: GDCM's reader stops on them (damaged or truncated "
+                            "DICOM files?), e.g. " + scanned.brokenFiles.front());
     }
     checkFilesCanHold(input, series);
     try {

@@ -3,6 +3,7 @@
 // each series checked and put in order along its slice normal.
 #include "datasets/detail/dicom_series.h"
 
+#include "datasets/detail/child_process.h"
 #include "datasets/detail/io_common.h"
 
 #include <glm/geometric.hpp>
@@ -15,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <span>
 #include <sstream>
 #include <system_error>
 
@@ -377,27 +379,75 @@ DicomSeries makeSeries(std::vector<ScannedImage> images) {
     return series;
 }
 
+// True when GDCM's reader gets through the headers of `files` (up to their pixel data, further
+// than the tag scan and readFrames() read) without aborting; tried in a child process.
+bool headersReadable(std::span<const std::string> files) {
+    return returnsInChild([files] {
+        for (const std::string& f : files) {
+            gdcm::Reader reader;
+            reader.SetFileName(f.c_str());
+            reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010));
+        }
+    });
+}
+
+// Moves the files GDCM aborts on from `files` to `broken`, halving the range each time: one
+// child process for a folder of good files, about 2 log2(n) for each broken one.
+void setAsideBrokenFiles(std::vector<std::string>& files, std::vector<std::string>& broken) {
+    if (files.empty() || headersReadable(files)) return;
+    std::vector<std::string> good;
+    const auto split = [&](auto&& self, std::span<const std::string> range) -> void {
+        if (range.size() == 1) {
+            broken.push_back(range.front());
+            return;
+        }
+        const size_t half = range.size() / 2;
+        for (std::span<const std::string> part : {range.first(half), range.subspan(half)}) {
+            if (headersReadable(part)) {
+                good.insert(good.end(), part.begin(), part.end());
+            } else {
+                self(self, part);
+            }
+        }
+    };
+    split(split, files);
+    files = std::move(good);
+}
+
 }  // namespace
 
 DicomInput scanDicomInput(const fs::path& input, const ProgressCallback& progress) {
     quietGdcm();
-    const std::vector<std::string> files = inputFiles(input);
+    std::vector<std::string> files = inputFiles(input);
+    const int64_t listed = int64_t(files.size());
+    std::vector<std::string> broken;
+    setAsideBrokenFiles(files, broken);
+    if (files.empty() && !broken.empty() && listed == 1) {
+        fail(input, "GDCM's reader stops on this file (a damaged or truncated DICOM file?)");
+    }
     gdcm::Scanner scanner;
     for (const gdcm::Tag& t :
          {kSeriesUid, kModality, kDescription, kPosition, kOrientation, kPixelSpacing, kRows,
           kColumns, kFrames, kSamples, kPhotometric, kIntercept, kSlope}) {
         scanner.AddTag(t);
     }
-    if (!scanner.Scan(files)) fail(input, "the DICOM tag scan failed");
+    if (!files.empty() && !scanner.Scan(files)) fail(input, "the DICOM tag scan failed");
     DicomInput out;
-    out.files = int64_t(files.size());
+    out.files = listed;
+    out.ignoredFiles = int64_t(broken.size());
+    out.brokenFiles = std::move(broken);
     std::map<std::string, std::vector<ScannedImage>> byUid;
     for (ScannedImage& im : scannedImages(scanner, files, out)) {
         byUid[im.key.uid].push_back(std::move(im));
     }
     if (byUid.empty()) {
-        fail(input, "no DICOM image found (" + std::to_string(out.files) + " files looked at" +
-                        (out.files > 0 ? ", none of them a DICOM file with pixel data)" : ")"));
+        std::string why = "no DICOM image found (" + std::to_string(out.files) + " files looked at";
+        if (out.files > 0) why += ", none of them a DICOM file with pixel data";
+        if (!out.brokenFiles.empty()) {
+            why += "; GDCM's reader stops on " + std::to_string(out.brokenFiles.size()) +
+                   " of them: damaged or truncated DICOM files?";
+        }
+        fail(input, why + ")");
     }
     for (auto& [uid, images] : byUid) out.series.push_back(makeSeries(std::move(images)));
     std::stable_sort(out.series.begin(), out.series.end(),

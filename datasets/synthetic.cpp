@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -138,7 +139,13 @@ void writeColonTruthJson(const ColonTruth& truth, StagedFile& out) {
         polyps.push_back({{"center_mm", pointJson(file, where + ".center_mm", p.centerMm)},
                           {"radius_mm", p.radiusMm}});
     }
-    const nlohmann::json j = {{"centerline_mm", centerline}, {"polyps", polyps}};
+    nlohmann::json j = {{"centerline_mm", centerline}, {"polyps", polyps}};
+    if (const auto& c = truth.cacheCheck) {
+        j["cache_check"] = {{"dims", {c->dims.x, c->dims.y, c->dims.z}},
+                            {"spacing", pointJson(file, "cache_check.spacing", c->spacing)},
+                            {"volume_crc32", c->volumeCrc32},
+                            {"truth_crc32", c->truthCrc32}};
+    }
     out.write(j.dump() + "\n");
 }
 
@@ -151,7 +158,9 @@ void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& f
 ColonTruth readColonTruthJson(const std::filesystem::path& file) {
     const JsonFile json(file);
     const JsonValue root = json.root();
-    root.expectKeys({"centerline_mm", "polyps"});
+    // "cache_check" is the colon cache's own key (truth files of `make-colon` have none).
+    root.expectKeys({"centerline_mm", "polyps", "cache_check"});
+    const bool checked = root.has("cache_check");
     const JsonValue centerline = root["centerline_mm"];
     const JsonValue polyps = root["polyps"];
     const size_t pointCount = centerline.size(), polypCount = polyps.size();  // both arrays
@@ -166,6 +175,21 @@ ColonTruth readColonTruthJson(const std::filesystem::path& file) {
         const double r = radius.number();
         if (!(r > 0.0)) radius.fail("must be finite and positive");
         truth.polyps.push_back({p["center_mm"].vec3(), r});
+    }
+    if (checked) {
+        const JsonValue c = root["cache_check"];
+        c.expectKeys({"dims", "spacing", "volume_crc32", "truth_crc32"});
+        ColonTruth::CacheCheck check;
+        const JsonValue dims = c["dims"];
+        if (dims.size() != 3) dims.fail("must be an array of 3 numbers");
+        for (size_t a = 0; a < 3; ++a) {
+            check.dims[int(a)] = dims[a].integer(1, std::numeric_limits<int64_t>::max());
+        }
+        check.spacing = c["spacing"].vec3();
+        constexpr int64_t kMaxCrc = 0xffffffff;
+        check.volumeCrc32 = uint32_t(c["volume_crc32"].integer(0, kMaxCrc));
+        check.truthCrc32 = uint32_t(c["truth_crc32"].integer(0, kMaxCrc));
+        truth.cacheCheck = check;
     }
     return truth;
 }

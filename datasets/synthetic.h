@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 namespace leapscope {
@@ -76,6 +77,15 @@ struct ColonTruth {
         double radiusMm;      // 3 to 10 mm where the lumen is wide enough
     };
     std::vector<Polyp> polyps;
+    // What the colon cache records in its truth file to tell that the pair is the one it wrote
+    // (datasets/colon_cache.h computes and verifies it); empty in a generated truth.
+    struct CacheCheck {
+        glm::i64vec3 dims{0};
+        glm::dvec3 spacing{0.0};
+        uint32_t volumeCrc32 = 0;  // of the voxel bytes
+        uint32_t truthCrc32 = 0;   // of centerlineMm and polyps
+    };
+    std::optional<CacheCheck> cacheCheck;
 };
 
 struct SyntheticColon {
@@ -95,7 +105,9 @@ struct SyntheticColon {
 SyntheticColon generateColon(const ColonParams& params,
                              const ProgressCallback& progress = ProgressCallback());
 
-// {"centerline_mm": [[x, y, z], ...], "polyps": [{"center_mm": [x, y, z], "radius_mm": r}, ...]}
+// {"centerline_mm": [[x, y, z], ...], "polyps": [{"center_mm": [x, y, z], "radius_mm": r}, ...]},
+// and with a cacheCheck, "cache_check": {"dims": [x, y, z], "spacing": [x, y, z],
+// "volume_crc32": n, "truth_crc32": n} (read when present; its numbers are checked for range only).
 // Writing is atomic (renderer/util/atomic_file.h); the StagedFile form writes for the caller to
 // publish. Both throw FileError.
 void writeColonTruthJson(const ColonTruth& truth, const std::filesystem::path& file);

@@ -52,6 +52,9 @@ if(LEAPSCOPE_HAVE_FLY)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()
 
+# The fuzz targets' kept inputs, replayed (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)
+
 # Loading time of a 512 x 512 x 500 DICOM series (a benchmark run by hand, not by CTest).
 add_executable(leapscope_dicom_bench bench/dicom_load_bench.cpp dicom_writer.cpp)
 target_link_libraries(leapscope_dicom_bench PRIVATE leapscope_datasets leapscope_gdcm TBB::tbb)

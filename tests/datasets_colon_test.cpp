@@ -371,7 +371,7 @@ TEST(DatasetsColonTruth, RejectsMalformedFilesNamingTheFileAndTheProblem) {
     // The one strict reader: no unknown key, no key given twice (JSON's last-wins would hide
     // the first).
     expectRejected(R"({"centerline_mm": [], "polyps": [], "seed": 1})",
-                   "unknown key \"seed\" (expected one of: centerline_mm, polyps)");
+                   "unknown key \"seed\" (expected one of: centerline_mm, polyps, cache_check)");
     expectRejected(R"({"centerline_mm": [[0, 0, 0]], "centerline_mm": [], "polyps": []})",
                    "key \"centerline_mm\" appears twice in one object");
     expectRejected(

@@ -316,6 +316,24 @@ TEST(DatasetsDicom, RejectsFoldersWithoutImagesSingleImagesAndTruncatedData) {
     expectLoadFails(dir / "truncated", files[4].filename().string() + ": truncated");
 }
 
+// A file GDCM's reader aborts on (Debian's GDCM keeps its assertions): the input the DICOM fuzz
+// target found, a header cut inside its file meta information. Beside a series it is left out
+// with a note; alone it is refused with a message; the process survives both.
+TEST(DatasetsDicom, AFileThatAbortsGdcmIsLeftOutOrRefused) {
+    const fs::path dir = test::testDir();
+    const Volume want = axialColon();
+    test::writeDicomSeries(want, dir / "series");
+    // The fuzz target's input is a variant byte, then the file.
+    const std::string input = test::readFile(fs::path(LEAPSCOPE_TEST_DATA_DIR) /
+                                             "../fuzz/corpus/dicom/crash-gdcm-assert-file-meta");
+    ASSERT_GT(input.size(), 1u);
+    test::writeFile(dir / "series" / "zz-broken.dcm", input.substr(1));
+    const LoadedVolume got = readVolume(dir / "series");
+    expectSameVolume(got.volume, want);
+    EXPECT_TRUE(hasNote(got, "1 of 31 files ignored: GDCM's reader stops on them"));
+    expectLoadFails(dir / "series" / "zz-broken.dcm", "GDCM's reader stops on this file");
+}
+
 TEST(DatasetsDicom, RejectsImagesOfDifferentSizesOrAtTheSamePosition) {
     const fs::path dir = test::testDir();
     test::writeDicomSeries(axialColon(), dir / "sizes" / "a");

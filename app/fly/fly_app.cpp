@@ -240,6 +240,21 @@ fs::path iniPath() {
     return {};
 }
 
+// The saved layout, or "" when there is none to read. Only a regular file of a sane size is
+// read: a FIFO in its place would block the window's start, /dev/zero would never end, and a
+// folder, a symbolic-link loop or a path through a file simply has no layout.
+std::string readLayout(const fs::path& ini) {
+    constexpr uintmax_t kMaxLayoutBytes = uintmax_t(1) << 20;  // ImGui's are a few KB
+    std::error_code ec;
+    if (ini.empty() || !fs::is_regular_file(ini, ec)) return "";
+    const uintmax_t size = fs::file_size(ini, ec);
+    if (ec || size > kMaxLayoutBytes) return "";
+    std::ifstream in(ini, std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    return in ? text.str() : "";
+}
+
 // The context with the layout file (`ini`, none when empty) and the GLFW and OpenGL 3 backends.
 class Gui {
   public:
@@ -248,11 +263,8 @@ class Gui {
         ImGui::CreateContext();
         ImGuiIO& io = ImGui::GetIO();
         io.IniFilename = nullptr;  // ImGui writes in place; we save atomically ourselves
-        if (!ini_.empty()) {
-            std::ifstream in(ini_);
-            std::stringstream text;
-            text << in.rdbuf();
-            if (in) ImGui::LoadIniSettingsFromMemory(text.str().c_str(), text.str().size());
+        if (const std::string text = readLayout(ini_); !text.empty()) {
+            ImGui::LoadIniSettingsFromMemory(text.c_str(), text.size());
         }
         ImGui::StyleColorsDark();
         ImGui_ImplGlfw_InitForOpenGL(window, true);
@@ -278,9 +290,17 @@ class Gui {
 
     void saveLayout(std::ostream& err) const {
         if (ini_.empty()) return;
+        // XDG_CONFIG_HOME may name a file, a read-only folder or a symbolic-link loop: the
+        // folder that cannot be made is named, not the temporary file that then cannot be.
+        const fs::path dir = ini_.parent_path();
+        std::error_code ec;
+        fs::create_directories(dir, ec);
+        if (ec) {
+            err << "leapscope fly: not saving the window layout: cannot create the folder '"
+                << dir.string() << "': " << ec.message() << "\n";
+            return;
+        }
         try {
-            std::error_code ec;
-            fs::create_directories(ini_.parent_path(), ec);
             writeFileAtomic(ini_.string(), ImGui::SaveIniSettingsToMemory());
         } catch (const std::exception& e) {
             err << "leapscope fly: not saving the window layout: " << e.what() << "\n";

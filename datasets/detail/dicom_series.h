@@ -34,6 +34,9 @@ struct DicomSeries {
 struct DicomInput {
     std::vector<DicomSeries> series;
     int64_t files = 0, ignoredFiles = 0;
+    // Files whose header GDCM's reader cannot get through without aborting (a damaged or
+    // truncated file): left out of the scan, and counted in ignoredFiles too.
+    std::vector<std::string> brokenFiles;
 };
 
 // Scans every file under `input` (see dicom.h for what an input is).
