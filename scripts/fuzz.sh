@@ -50,10 +50,16 @@ for t in "${targets[@]}"; do
   if [ -n "$runs" ]; then limit=(-runs="$runs"); fi
   dict=()
   if [ -f "$root/tests/fuzz/$t.dict" ]; then dict=(-dict="$root/tests/fuzz/$t.dict"); fi
+  # The DICOM target forks for every input (datasets/detail/child_process.h), and each fork of an
+  # ASan and libFuzzer process costs tens of milliseconds and grows the parent's resident memory
+  # (not the Release build's: 300 broken files load in 2.2 s at a flat 17 MB); its limit is
+  # raised so that only a real allocation stops it.
+  rss=2048
+  if [ "$t" = dicom ]; then rss=6144; fi
   echo "== fuzz_$t (${runs:+$runs runs}${runs:-$time s})" >&2
   log="$build/fuzz_$t.log"
-  if "$build/tests/fuzz/fuzz_$t" "${limit[@]}" "${dict[@]}" -max_len=65536 -rss_limit_mb=2048 \
-       -malloc_limit_mb=256 -timeout=10 -print_final_stats=1 -artifact_prefix="$artifacts/" \
+  if "$build/tests/fuzz/fuzz_$t" "${limit[@]}" "${dict[@]}" -max_len=65536 -rss_limit_mb="$rss" \
+       -malloc_limit_mb=256 -timeout=10 -seed=1 -print_final_stats=1 -artifact_prefix="$artifacts/" \
        "$work" >"$log" 2>&1; then
     grep -E "^stat::number_of_executed_units|^stat::peak_rss_mb|^#[0-9]+.*DONE" "$log" | tr '\n' ' ' >&2
     echo >&2

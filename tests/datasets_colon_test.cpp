@@ -7,7 +7,6 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <oneapi/tbb/global_control.h>
 
 #include <algorithm>
 #include <atomic>
@@ -135,17 +134,14 @@ TEST(DatasetsColon, SameSeedGivesIdenticalBytesAndOtherSeedsDiffer) {
 }
 
 TEST(DatasetsColon, BytesDoNotDependOnTheThreadCount) {
-    std::optional<SyntheticColon> one, two;
-    {
-        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
-        one = generateColon(smallColon());
+    std::vector<SyntheticColon> runs;
+    for (int threads : test::kThreadCounts) {
+        runs.push_back(test::withThreads(threads, [] { return generateColon(smallColon()); }));
     }
-    {
-        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
-        two = generateColon(smallColon());
+    for (size_t r = 1; r < runs.size(); ++r) {
+        EXPECT_TRUE(sameBytes(runs[r].volume, runs[0].volume)) << test::kThreadCounts[r];
+        EXPECT_EQ(runs[r].truth.centerlineMm, runs[0].truth.centerlineMm);
     }
-    EXPECT_TRUE(sameBytes(one->volume, two->volume));
-    EXPECT_EQ(one->truth.centerlineMm, two->truth.centerlineMm);
 }
 
 TEST(DatasetsColon, ReportsProgressSeriallyUpToOneAndCanBeCancelled) {

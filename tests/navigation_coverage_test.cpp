@@ -5,10 +5,10 @@
 #include "navigation/wall_surface.h"
 #include "datasets/synthetic.h"
 #include "renderer/raycaster.h"
+#include "tests/test_util.h"
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
-#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -207,13 +207,14 @@ TEST(Coverage, DoesNotDependOnTheLeapModeOrTheThreads) {
     const Tube t(true);
     std::vector<std::vector<bool>> masks;
     for (LeapMode leap : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
-        for (int threads : {1, 2}) {
-            tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-            CoverageMap map(t.surface);
-            fly(map, t.volume, 16.0, 84.0, 4.0, 120.0, 0, leap);
-            std::vector<bool> m(t.surface->size());
-            for (size_t e = 0; e < m.size(); ++e) m[e] = map.seen(e);
-            masks.push_back(std::move(m));
+        for (int threads : test::kThreadCounts) {
+            masks.push_back(test::withThreads(threads, [&] {
+                CoverageMap map(t.surface);
+                fly(map, t.volume, 16.0, 84.0, 4.0, 120.0, 0, leap);
+                std::vector<bool> m(t.surface->size());
+                for (size_t e = 0; e < m.size(); ++e) m[e] = map.seen(e);
+                return m;
+            }));
         }
     }
     for (size_t i = 1; i < masks.size(); ++i) EXPECT_EQ(masks[i], masks[0]) << "run " << i;

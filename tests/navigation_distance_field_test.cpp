@@ -2,9 +2,9 @@
 
 #include "datasets/synthetic.h"
 #include "navigation/distance_field.h"
+#include "tests/test_util.h"
 
 #include <gtest/gtest.h>
-#include <oneapi/tbb/global_control.h>
 
 #include <cmath>
 #include <cstring>
@@ -91,14 +91,16 @@ TEST(NavigationDistanceField, ResultDoesNotDependOnTheThreadCount) {
     SplitMix64 rng(7);
     const glm::i64vec3 n(70, 45, 38);
     const std::vector<uint8_t> mask = randomMask(rng, n, 0.995);
-    std::vector<float> one, many;
-    {
-        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
-        one = euclideanDistanceMm(mask, n, {0.7, 0.9, 1.6});
+    std::vector<std::vector<float>> runs;
+    for (int threads : test::kThreadCounts) {
+        runs.push_back(
+            test::withThreads(threads, [&] { return euclideanDistanceMm(mask, n, {0.7, 0.9, 1.6}); }));
     }
-    many = euclideanDistanceMm(mask, n, {0.7, 0.9, 1.6});
-    ASSERT_EQ(one.size(), many.size());
-    EXPECT_EQ(std::memcmp(one.data(), many.data(), one.size() * sizeof(float)), 0);
+    for (size_t r = 1; r < runs.size(); ++r) {
+        ASSERT_EQ(runs[r].size(), runs[0].size());
+        EXPECT_EQ(std::memcmp(runs[r].data(), runs[0].data(), runs[0].size() * sizeof(float)), 0)
+            << test::kThreadCounts[r] << " threads";
+    }
 }
 
 TEST(NavigationDistanceField, RejectsMismatchedArguments) {

@@ -4,7 +4,6 @@
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
-#include <tbb/global_control.h>
 
 #include <cmath>
 #include <cstring>
@@ -48,6 +47,8 @@ TEST(CameraFrame, RejectsDegenerateCameras) {
     EXPECT_THROW(CameraFrame(c, 0, 8), std::invalid_argument);
 }
 
+// Image, depth and every count are bit-identical for 1, 2 and 7 threads and any tile size, in
+// every leap mode, both projections, with shading by either gradient filter.
 TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
     Volume v(VoxelType::I16, {20, 18, 16}, {0.8, 0.9, 1.1});
     test::Rng rng(3);
@@ -56,26 +57,54 @@ TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
             for (int64_t i = 0; i < 20; ++i) v.setValue(i, j, k, rng.chance(0.05) ? 500 : -1000);
     const TransferFunction tf(
         {{-1000, {0, 0, 0, 0}}, {0, {0, 0, 0, 0}}, {500, {1, 0.6f, 0.4f, 0.7f}}});
-    Camera c;
-    c.eye = {8, 7, -15};
-    c.lookAt = {8, 8, 8};
-    for (LeapMode mode : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
-        RenderSettings s;
-        s.leap = mode;
-        Image one, many;
-        RenderStats a, b;
-        {
-            tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
-            s.tileSize = 7;
-            a = render(v, tf, c, 64, 48, s, one);
+    struct Frame {
+        Image image;
+        DepthImage depth;
+        RenderStats stats;
+    };
+    for (Projection projection : {Projection::Perspective, Projection::Orthographic}) {
+        Camera c;
+        c.projection = projection;
+        c.eye = {8, 7, -15};
+        c.lookAt = {8, 8, 8};
+        c.orthoHeightMm = 20.0;
+        for (LeapMode mode : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
+            for (GradientFilter gradient : {GradientFilter::Central, GradientFilter::BSpline}) {
+                std::vector<Frame> frames;
+                for (int threads : test::kThreadCounts) {
+                    RenderSettings s;
+                    s.leap = mode;
+                    s.shading = true;
+                    s.gradient = gradient;
+                    s.tileSize = threads == 1 ? 7 : 16;
+                    Frame f;
+                    f.stats = test::withThreads(
+                        threads, [&] { return render(v, tf, c, 64, 48, s, f.image, &f.depth); });
+                    frames.push_back(std::move(f));
+                }
+                for (size_t r = 1; r < frames.size(); ++r) {
+                    const Frame &a = frames[0], &b = frames[r];
+                    const std::string what = std::string(leapModeName(mode)) + ", " +
+                                             std::to_string(test::kThreadCounts[r]) + " threads";
+                    ASSERT_EQ(0, std::memcmp(a.image.pixels.data(), b.image.pixels.data(),
+                                             a.image.pixels.size() * sizeof(glm::vec4)))
+                        << what;
+                    ASSERT_EQ(0, std::memcmp(a.depth.t.data(), b.depth.t.data(),
+                                             a.depth.t.size() * sizeof(float)))
+                        << what;
+                    EXPECT_EQ(a.stats.samplesInterpolated, b.stats.samplesInterpolated) << what;
+                    EXPECT_EQ(a.stats.shadedSamples, b.stats.shadedSamples) << what;
+                    EXPECT_EQ(a.stats.emptyCellTests, b.stats.emptyCellTests) << what;
+                    EXPECT_EQ(a.stats.samplesLeaped, b.stats.samplesLeaped) << what;
+                    EXPECT_EQ(a.stats.samplesSkippedByDetectors, b.stats.samplesSkippedByDetectors)
+                        << what;
+                    EXPECT_EQ(a.stats.raysLimited, b.stats.raysLimited) << what;
+                    EXPECT_EQ(a.stats.backtrackSteps, b.stats.backtrackSteps) << what;
+                    EXPECT_EQ(a.stats.raysInVolume, b.stats.raysInVolume) << what;
+                    EXPECT_EQ(a.stats.leapNote, b.stats.leapNote) << what;
+                }
+            }
         }
-        s.tileSize = 16;
-        b = render(v, tf, c, 64, 48, s, many);
-        ASSERT_EQ(0, std::memcmp(one.pixels.data(), many.pixels.data(),
-                                 one.pixels.size() * sizeof(glm::vec4)))
-            << leapModeName(mode);
-        EXPECT_EQ(a.samplesInterpolated, b.samplesInterpolated);
-        EXPECT_EQ(a.emptyCellTests, b.emptyCellTests);
     }
 }
 

@@ -7,6 +7,7 @@
 #include "renderer/volume.h"
 
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <sys/resource.h>
 
@@ -41,6 +42,17 @@ class Rng {
   private:
     uint64_t s_;
 };
+
+// The thread counts results must not depend on: one, this machine's two cores, and more
+// threads than cores (TBB runs them all; a 16-core workstation's tiles interleave as these do).
+constexpr int kThreadCounts[] = {1, 2, 7};
+
+// Runs `work` in a TBB arena of exactly `threads` threads and returns what it returns.
+template <class Work>
+auto withThreads(int threads, Work&& work) {
+    tbb::task_arena arena(threads);
+    return arena.execute(std::forward<Work>(work));
+}
 
 // A new, empty folder for the running test: <gtest TempDir>/leapscope_tests/<suite>_<test>.
 inline std::filesystem::path testDir() {
