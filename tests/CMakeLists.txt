@@ -52,6 +52,14 @@ if(LEAPSCOPE_HAVE_FLY)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
 endif()
 
+# The process tests/util_save_kill_test.cpp kills while it saves (tests/save_loop_main.cpp).
+add_executable(leapscope_save_loop save_loop_main.cpp)
+target_link_libraries(leapscope_save_loop PRIVATE leapscope_app_core leapscope_navigation
+                      leapscope_datasets leapscope_renderer)
+add_dependencies(leapscope_tests leapscope_save_loop)
+target_compile_definitions(leapscope_tests PRIVATE
+  LEAPSCOPE_SAVE_LOOP="$<TARGET_FILE:leapscope_save_loop>")
+
 # The fuzz targets' kept inputs, replayed (tests/fuzz/CMakeLists.txt).
 add_subdirectory(fuzz)
 

@@ -1,0 +1,156 @@
+// SIGKILL at random moments while a process saves one kind of output over and over
+// (tests/save_loop_main.cpp, with leapscope's own writers): the file on disk is always the old
+// version or the new one, whole, as renderer/util/atomic_file.h promises, for every kind of
+// file a user keeps (paths, findings, centrelines, screenshots, the window's layout, movies,
+// attached volumes). Half the kills come at a random moment of the first three saves, half the
+// moment a save's temporary file appears; a temporary a kill leaves behind shows that it landed
+// inside a save, and the test requires that some did. A last run, killed once the new version
+// is on disk, shows that saves complete at all.
+#include "tests/test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace leapscope {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Starts the save loop with its stdout on a pipe; returns its pid and the pipe's read end.
+pid_t startLoop(const std::vector<std::string>& args, int& out) {
+    int fds[2];
+    if (::pipe(fds) != 0) return -1;
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, fds[0]);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    if (posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid = -1;
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(fds[1]);
+    out = fds[0];
+    return pid;
+}
+
+// The first line the process prints (waiting at most 60 s: a sanitizer build starts slowly).
+std::string firstLine(int fd) {
+    std::string line;
+    char c;
+    pollfd p{fd, POLLIN, 0};
+    while (::poll(&p, 1, 60000) == 1 && ::read(fd, &c, 1) == 1 && c != '\n') line += c;
+    return line;
+}
+
+// Waits until `done` holds, checking as fast as it can, for at most 60 s; false on timeout.
+template <class Done>
+bool waitFor(Done&& done) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (!done()) {
+        if (std::chrono::steady_clock::now() > end) return false;
+    }
+    return true;
+}
+
+// Anything in `dir` but `keep`: a save's temporary file.
+bool holdsATemporary(const fs::path& dir, const fs::path& keep) {
+    std::error_code ec;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+        if (e.path() != keep) return true;
+    }
+    return false;
+}
+
+class SaveKill : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SaveKill, TheFileIsAlwaysTheOldOrTheNewOneWhole) {
+    const std::string kind = GetParam();
+    const fs::path dir = test::testDir(), ref = dir / "ref", work = dir / "work";
+    fs::create_directories(ref);
+    fs::create_directories(work);
+
+    // The two versions, written by the same writers, and the time one save takes.
+    int out = -1;
+    pid_t pid = startLoop({LEAPSCOPE_SAVE_LOOP, kind, ref.string(), "prepare"}, out);
+    ASSERT_GT(pid, 0);
+    const std::string prepared = firstLine(out);
+    ::close(out);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << prepared;
+    const size_t space = prepared.find(' ');
+    ASSERT_NE(space, std::string::npos) << prepared;
+    const std::string extension = prepared.substr(0, space);
+    const double saveUs = std::max(200.0, std::stod(prepared.substr(space + 1)));
+    const std::string a = test::readFile(ref / ("a" + extension));
+    const std::string b = test::readFile(ref / ("b" + extension));
+    ASSERT_FALSE(a.empty());
+    ASSERT_NE(a, b);
+
+    const fs::path target = work / ("out" + extension);
+    fs::copy_file(ref / ("a" + extension), target);
+    test::Rng rng(std::hash<std::string>()(kind) & 0xffff);
+    int insideASave = 0;
+    constexpr int kKills = 10;
+    for (int i = 0; i < kKills; ++i) {
+        pid = startLoop({LEAPSCOPE_SAVE_LOOP, kind, target.string(), "loop"}, out);
+        ASSERT_GT(pid, 0);
+        ASSERT_EQ(firstLine(out), "saving");
+        if (i % 2 == 0) {  // anywhere in the first three saves
+            std::this_thread::sleep_for(
+                std::chrono::microseconds(int64_t(rng.uniform(0.0, 3.0) * saveUs)));
+        } else {  // as a save's temporary appears
+            ASSERT_TRUE(waitFor([&] { return holdsATemporary(work, target); }));
+        }
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, &status, 0);
+        ::close(out);
+        ASSERT_TRUE(WIFSIGNALED(status)) << "the save loop ended by itself";
+        const std::string now = test::readFile(target);
+        ASSERT_TRUE(now == a || now == b)
+            << kind << ", kill " << i << ": " << now.size() << " bytes, neither version";
+        bool leftOver = false;
+        for (const fs::directory_entry& e : fs::directory_iterator(work)) {
+            if (e.path() != target) {
+                leftOver = true;
+                fs::remove_all(e.path());
+            }
+        }
+        insideASave += leftOver;
+        fs::copy_file(ref / ("a" + extension), target, fs::copy_options::overwrite_existing);
+    }
+    EXPECT_GT(insideASave, 0) << "no kill landed inside a save; the test proved nothing";
+    // Saves do complete: the new version appears.
+    pid = startLoop({LEAPSCOPE_SAVE_LOOP, kind, target.string(), "loop"}, out);
+    ASSERT_GT(pid, 0);
+    EXPECT_TRUE(waitFor([&] { return test::readFile(target) == b; }));
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+    ::close(out);
+    std::printf("%s: %d kills, %d of them inside a save\n", kind.c_str(), kKills, insideASave);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryKindOfOutput, SaveKill,
+                         ::testing::Values("path", "findings", "centerline", "screenshot", "ini",
+                                           "movie", "nrrd", "metaimage", "nifti"));
+
+}  // namespace
+}  // namespace leapscope
