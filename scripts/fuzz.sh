@@ -56,7 +56,8 @@ for t in "${targets[@]}"; do
   # raised so that only a real allocation stops it.
   rss=2048
   if [ "$t" = dicom ]; then rss=6144; fi
-  echo "== fuzz_$t (${runs:+$runs runs}${runs:-$time s})" >&2
+  if [ -n "$runs" ]; then budget="$runs runs"; else budget="$time s"; fi
+  echo "== fuzz_$t ($budget)" >&2
   log="$build/fuzz_$t.log"
   if "$build/tests/fuzz/fuzz_$t" "${limit[@]}" "${dict[@]}" -max_len=65536 -rss_limit_mb="$rss" \
        -malloc_limit_mb=256 -timeout=10 -seed=1 -print_final_stats=1 -artifact_prefix="$artifacts/" \

@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs the whole test suite under CTest.
 #   scripts/test.sh             Release build in build/
-#   scripts/test.sh --sanitize  Debug build with AddressSanitizer + UBSan in build-asan/
+#   scripts/test.sh --sanitize  Debug build (asserts and debug checks on, optimised with -O1, as
+#                               ASan's authors advise: several times faster than -O0) with
+#                               AddressSanitizer + UBSan in build-asan/
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install-deps.sh"
 if [ "${1:-}" = "--sanitize" ]; then
-  BUILD_TYPE=Debug "$root/scripts/build.sh" "$root/build-asan" -DLEAPSCOPE_SANITIZE=ON
+  BUILD_TYPE=Debug "$root/scripts/build.sh" "$root/build-asan" -DLEAPSCOPE_SANITIZE=ON \
+    -DCMAKE_CXX_FLAGS_DEBUG="-g -O1"
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   ctest --test-dir "$root/build-asan" --output-on-failure -j 2
 else
