@@ -387,8 +387,9 @@ LoadedVolume readDicom(const fs::path& input, const VolumeLoadOptions& options) 
     }
     if (broken > 0) {
         out.notes.push_back(std::to_string(broken) + " of " + std::to_string(scanned.files) +
-                            " files ignored: GDCM's reader stops on them (damaged or truncated "
-                            "DICOM files?), e.g. " + scanned.brokenFiles.front());
+                            " files ignored: GDCM's reader stops on them (it aborts, or asks for "
+                            "far more memory than they could need: damaged or truncated DICOM "
+                            "files?), e.g. " + scanned.brokenFiles.front());
     }
     checkFilesCanHold(input, series);
     try {

@@ -380,18 +380,31 @@ DicomSeries makeSeries(std::vector<ScannedImage> images) {
 }
 
 // True when GDCM's reader gets through the headers of `files` (up to their pixel data, further
-// than the tag scan and readFrames() read) without aborting; tried in a child process.
+// than the tag scan and readFrames() read) without aborting, within 512 MB plus 8 times the
+// largest file (headers need far less; a lying length makes GDCM fill whatever it says) and a
+// minute of CPU; tried in a child process.
 bool headersReadable(std::span<const std::string> files) {
-    return returnsInChild([files] {
-        for (const std::string& f : files) {
-            gdcm::Reader reader;
-            reader.SetFileName(f.c_str());
-            reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010));
-        }
-    });
+    uint64_t largest = 0;
+    for (const std::string& f : files) {
+        std::error_code ec;
+        const uintmax_t n = fs::file_size(f, ec);
+        if (!ec) largest = std::max<uint64_t>(largest, n);
+    }
+    ChildLimits limits;
+    limits.memoryBytes = (uint64_t(512) << 20) + 8 * largest;
+    limits.cpuSeconds = 60;
+    return returnsInChild(
+        [files] {
+            for (const std::string& f : files) {
+                gdcm::Reader reader;
+                reader.SetFileName(f.c_str());
+                reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010));
+            }
+        },
+        limits);
 }
 
-// Moves the files GDCM aborts on from `files` to `broken`, halving the range each time: one
+// Moves the files GDCM aborts on (or exceeds the limits on) from `files` to `broken`, halving the range each time: one
 // child process for a folder of good files, about 2 log2(n) for each broken one.
 void setAsideBrokenFiles(std::vector<std::string>& files, std::vector<std::string>& broken) {
     if (files.empty() || headersReadable(files)) return;
@@ -423,7 +436,8 @@ DicomInput scanDicomInput(const fs::path& input, const ProgressCallback& progres
     std::vector<std::string> broken;
     setAsideBrokenFiles(files, broken);
     if (files.empty() && !broken.empty() && listed == 1) {
-        fail(input, "GDCM's reader stops on this file (a damaged or truncated DICOM file?)");
+        fail(input, "GDCM's reader stops on this file (it aborts, or asks for far more memory "
+                    "than the file could need: a damaged or truncated DICOM file?)");
     }
     gdcm::Scanner scanner;
     for (const gdcm::Tag& t :

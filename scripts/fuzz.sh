@@ -53,7 +53,9 @@ for t in "${targets[@]}"; do
   # The DICOM target forks for every input (datasets/detail/child_process.h), and each fork of an
   # ASan and libFuzzer process costs tens of milliseconds and grows the parent's resident memory
   # (not the Release build's: 300 broken files load in 2.2 s at a flat 17 MB); its limit is
-  # raised so that only a real allocation stops it.
+  # raised so that only a real allocation stops it. Its children inherit libFuzzer's handlers:
+  # one that runs out may leave an oom- or crash- file in the artifacts folder although the
+  # target itself went on; only the exit code says that a promise was broken.
   rss=2048
   if [ "$t" = dicom ]; then rss=6144; fi
   if [ -n "$runs" ]; then budget="$runs runs"; else budget="$time s"; fi

@@ -316,22 +316,27 @@ TEST(DatasetsDicom, RejectsFoldersWithoutImagesSingleImagesAndTruncatedData) {
     expectLoadFails(dir / "truncated", files[4].filename().string() + ": truncated");
 }
 
-// A file GDCM's reader aborts on (Debian's GDCM keeps its assertions): the input the DICOM fuzz
-// target found, a header cut inside its file meta information. Beside a series it is left out
-// with a note; alone it is refused with a message; the process survives both.
-TEST(DatasetsDicom, AFileThatAbortsGdcmIsLeftOutOrRefused) {
+// Files GDCM's reader cannot get through, as the DICOM fuzz target found them: one cut inside its
+// file meta information, on which Debian's GDCM (assertions on) aborts the process, and one of
+// 636 bytes with a lying length, for which it allocates and fills 870 MB for 9 s. Beside a
+// series both are left out with a note (without the check, the second would count as merely
+// not an image, after those 9 s); alone each is refused with a message.
+TEST(DatasetsDicom, FilesThatAbortGdcmOrBlowItUpAreLeftOutOrRefused) {
     const fs::path dir = test::testDir();
     const Volume want = axialColon();
     test::writeDicomSeries(want, dir / "series");
-    // The fuzz target's input is a variant byte, then the file.
-    const std::string input = test::readFile(fs::path(LEAPSCOPE_TEST_DATA_DIR) /
-                                             "../fuzz/corpus/dicom/crash-gdcm-assert-file-meta");
-    ASSERT_GT(input.size(), 1u);
-    test::writeFile(dir / "series" / "zz-broken.dcm", input.substr(1));
+    const fs::path corpus = fs::path(LEAPSCOPE_TEST_DATA_DIR) / "../fuzz/corpus/dicom";
+    for (const char* name : {"crash-gdcm-assert-file-meta", "crash-gdcm-lying-length-fills-870mb"}) {
+        // The fuzz target's input is a variant byte, then the file.
+        const std::string input = test::readFile(corpus / name);
+        ASSERT_GT(input.size(), 1u);
+        test::writeFile(dir / "series" / (std::string("zz-") + name + ".dcm"), input.substr(1));
+        test::writeFile(dir / (std::string(name) + ".dcm"), input.substr(1));
+        expectLoadFails(dir / (std::string(name) + ".dcm"), "GDCM's reader stops on this file");
+    }
     const LoadedVolume got = readVolume(dir / "series");
     expectSameVolume(got.volume, want);
-    EXPECT_TRUE(hasNote(got, "1 of 31 files ignored: GDCM's reader stops on them"));
-    expectLoadFails(dir / "series" / "zz-broken.dcm", "GDCM's reader stops on this file");
+    EXPECT_TRUE(hasNote(got, "2 of 32 files ignored: GDCM's reader stops on them"));
 }
 
 TEST(DatasetsDicom, RejectsImagesOfDifferentSizesOrAtTheSamePosition) {
