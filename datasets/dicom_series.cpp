@@ -404,8 +404,9 @@ bool headersReadable(std::span<const std::string> files) {
         limits);
 }
 
-// Moves the files GDCM aborts on (or exceeds the limits on) from `files` to `broken`, halving the range each time: one
-// child process for a folder of good files, about 2 log2(n) for each broken one.
+// Moves the files GDCM aborts on, or exceeds the limits on, from `files` to `broken`, halving the
+// range each time: one child process for a folder of good files, about 2 log2(n) for each broken
+// one.
 void setAsideBrokenFiles(std::vector<std::string>& files, std::vector<std::string>& broken) {
     if (files.empty() || headersReadable(files)) return;
     std::vector<std::string> good;

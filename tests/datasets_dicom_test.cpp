@@ -326,7 +326,8 @@ TEST(DatasetsDicom, FilesThatAbortGdcmOrBlowItUpAreLeftOutOrRefused) {
     const Volume want = axialColon();
     test::writeDicomSeries(want, dir / "series");
     const fs::path corpus = fs::path(LEAPSCOPE_TEST_DATA_DIR) / "../fuzz/corpus/dicom";
-    for (const char* name : {"crash-gdcm-assert-file-meta", "crash-gdcm-lying-length-fills-870mb"}) {
+    for (const char* name :
+         {"crash-gdcm-assert-file-meta", "crash-gdcm-lying-length-fills-870mb"}) {
         // The fuzz target's input is a variant byte, then the file.
         const std::string input = test::readFile(corpus / name);
         ASSERT_GT(input.size(), 1u);

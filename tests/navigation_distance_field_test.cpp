@@ -93,8 +93,8 @@ TEST(NavigationDistanceField, ResultDoesNotDependOnTheThreadCount) {
     const std::vector<uint8_t> mask = randomMask(rng, n, 0.995);
     std::vector<std::vector<float>> runs;
     for (int threads : test::kThreadCounts) {
-        runs.push_back(
-            test::withThreads(threads, [&] { return euclideanDistanceMm(mask, n, {0.7, 0.9, 1.6}); }));
+        runs.push_back(test::withThreads(
+            threads, [&] { return euclideanDistanceMm(mask, n, {0.7, 0.9, 1.6}); }));
     }
     for (size_t r = 1; r < runs.size(); ++r) {
         ASSERT_EQ(runs[r].size(), runs[0].size());

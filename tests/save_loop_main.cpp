@@ -57,63 +57,76 @@ Image imageOf(int version, int w, int h, int frame = 0) {
 
 const std::map<std::string, Kind>& kinds() {
     static const std::map<std::string, Kind> k = {
-        {"path", {".json", [](int v, const fs::path& f) {
-             RecordedPath p;
-             for (int i = 0; i < 400 + v; ++i) {
-                 PathPose pose;
-                 pose.t = 0.04 * i;
-                 pose.position = {10.0 + 0.3 * i, 20.0 + v, 30.0};
-                 pose.orientation = glm::angleAxis(0.001 * i, glm::dvec3(0, 0, 1));
-                 appendPose(p, pose);
-             }
-             writeRecordedPath(p, f);
-         }}},
-        {"findings", {".json", [](int v, const fs::path& f) {
-             Findings fs;
-             fs.volume = v ? "b.nrrd" : "a.nrrd";
-             for (int i = 1; i <= 60; ++i) {
-                 Finding x;
-                 x.number = i;
-                 x.positionMm = {double(i), 2.0 * i, 3.0 + v};
-                 x.note = std::string(40, char('a' + (i + v) % 26));
-                 fs.findings.push_back(x);
-             }
-             writeFindings(fs, f);
-         }}},
-        {"centerline", {".json", [](int v, const fs::path& f) {
-             std::vector<glm::dvec3> line;
-             for (int i = 0; i < 3000; ++i) line.push_back({0.5 * i, std::sin(0.01 * i) + v, 1.0});
-             writeCenterlineJson(line, f);
-         }}},
-        {"screenshot", {".png", [](int v, const fs::path& f) {
-             writeImage(imageOf(v, 320, 240), f);
-         }}},
-        {"ini", {".ini", [](int v, const fs::path& f) {
-             std::string text;
-             for (int i = 0; i < 2000; ++i) {
-                 text += "[Window][w" + std::to_string(i) + "]\nPos=" + std::to_string(i + v) +
-                         ",10\n\n";
-             }
-             writeFileAtomic(f, text);
-         }}},
-        {"movie", {".mp4", [](int v, const fs::path& f) {
-             MovieSettings s;
-             s.width = 64;
-             s.height = 48;
-             MovieWriter w(f.string(), s);
-             for (int frame = 0; frame < 6; ++frame) w.add(imageOf(v, 64, 48, frame));
-             w.finish();
-         }}},
-        {"nrrd", {".nrrd", [](int v, const fs::path& f) {
-             VolumeSaveOptions o;
-             o.compress = true;
-             saveNrrd(volumeOf(v), f, o);
-         }}},
-        {"metaimage", {".mha", [](int v, const fs::path& f) {
-             VolumeSaveOptions o;
-             o.compress = true;
-             saveMetaImage(volumeOf(v), f, o);
-         }}},
+        {"path",
+         {".json",
+          [](int v, const fs::path& f) {
+              RecordedPath p;
+              for (int i = 0; i < 400 + v; ++i) {
+                  PathPose pose;
+                  pose.t = 0.04 * i;
+                  pose.position = {10.0 + 0.3 * i, 20.0 + v, 30.0};
+                  pose.orientation = glm::angleAxis(0.001 * i, glm::dvec3(0, 0, 1));
+                  appendPose(p, pose);
+              }
+              writeRecordedPath(p, f);
+          }}},
+        {"findings",
+         {".json",
+          [](int v, const fs::path& f) {
+              Findings fs;
+              fs.volume = v ? "b.nrrd" : "a.nrrd";
+              for (int i = 1; i <= 60; ++i) {
+                  Finding x;
+                  x.number = i;
+                  x.positionMm = {double(i), 2.0 * i, 3.0 + v};
+                  x.note = std::string(40, char('a' + (i + v) % 26));
+                  fs.findings.push_back(x);
+              }
+              writeFindings(fs, f);
+          }}},
+        {"centerline",
+         {".json",
+          [](int v, const fs::path& f) {
+              std::vector<glm::dvec3> line;
+              for (int i = 0; i < 3000; ++i) line.push_back({0.5 * i, std::sin(0.01 * i) + v, 1.0});
+              writeCenterlineJson(line, f);
+          }}},
+        {"screenshot",
+         {".png", [](int v, const fs::path& f) { writeImage(imageOf(v, 320, 240), f); }}},
+        {"ini",
+         {".ini",
+          [](int v, const fs::path& f) {
+              std::string text;
+              for (int i = 0; i < 2000; ++i) {
+                  text += "[Window][w" + std::to_string(i) + "]\nPos=" + std::to_string(i + v) +
+                          ",10\n\n";
+              }
+              writeFileAtomic(f, text);
+          }}},
+        {"movie",
+         {".mp4",
+          [](int v, const fs::path& f) {
+              MovieSettings s;
+              s.width = 64;
+              s.height = 48;
+              MovieWriter w(f.string(), s);
+              for (int frame = 0; frame < 6; ++frame) w.add(imageOf(v, 64, 48, frame));
+              w.finish();
+          }}},
+        {"nrrd",
+         {".nrrd",
+          [](int v, const fs::path& f) {
+              VolumeSaveOptions o;
+              o.compress = true;
+              saveNrrd(volumeOf(v), f, o);
+          }}},
+        {"metaimage",
+         {".mha",
+          [](int v, const fs::path& f) {
+              VolumeSaveOptions o;
+              o.compress = true;
+              saveMetaImage(volumeOf(v), f, o);
+          }}},
         {"nifti", {".nii.gz", [](int v, const fs::path& f) { saveNifti(volumeOf(v), f); }}},
     };
     return k;

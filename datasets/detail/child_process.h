@@ -21,11 +21,11 @@ struct ChildLimits {
 
 // Runs `work` in a child process (fork) and tells whether it returned or threw within `limits`,
 // rather than ending the child with a signal (an abort, a segmentation fault, the CPU limit) or
-// running out of its memory (operator new failing, even where the library would catch it). Nothing `work` does reaches this process: the
-// child's memory is its own, its stderr goes to /dev/null (GDCM's assertion messages), and it
-// ends with _exit. `work` must not use threads. When the system refuses to fork (out of
-// processes), returns true without running `work`: the caller then runs the call itself,
-// unprotected, as it would without this check.
+// running out of its memory (operator new failing, even where the library would catch it).
+// Nothing `work` does reaches this process: the child's memory is its own, its stderr goes to
+// /dev/null (GDCM's assertion messages), and it ends with _exit. `work` must not use threads.
+// When the system refuses to fork (out of processes), returns true without running `work`: the
+// caller then runs the call itself, unprotected, as it would without this check.
 bool returnsInChild(const std::function<void()>& work, const ChildLimits& limits = {});
 
 }  // namespace leapscope::detail

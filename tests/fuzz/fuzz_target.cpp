@@ -3,10 +3,11 @@
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <fstream>
 #include <system_error>
-#include <unistd.h>
 
 namespace leapscope::fuzz {
 

@@ -59,7 +59,8 @@ Volume smallVolume(VoxelType type, glm::i64vec3 dims, bool rotated) {
     Volume v(type, dims, {0.7, 0.8, 1.25}, {-10.0, 5.0, 2.5}, dir);
     for (int64_t k = 0; k < dims.z; ++k)
         for (int64_t j = 0; j < dims.y; ++j)
-            for (int64_t i = 0; i < dims.x; ++i) v.setValue(i, j, k, double(i * 7 + j * 3 + k * 11));
+            for (int64_t i = 0; i < dims.x; ++i)
+                v.setValue(i, j, k, double(i * 7 + j * 3 + k * 11));
     return v;
 }
 
@@ -89,17 +90,22 @@ void volumeSeeds() {
     // What the writer never writes: a slice pattern, a list, skips, axis mins and spacings.
     const std::string slice(6, '\x05');
     seed("nrrd", "pattern",
-         variant(1, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 3 2 3\nspacings: 1 1 2\n"
-                    "encoding: raw\ndata file: s%d.raw 0 2 1 2\n\n" + slice));
+         variant(1,
+                 "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 3 2 3\nspacings: 1 1 2\n"
+                 "encoding: raw\ndata file: s%d.raw 0 2 1 2\n\n" +
+                     slice));
     seed("nrrd", "list",
-         variant(1, "NRRD0005\ntype: uint8\ndimension: 3\nsizes: 3 2 3\n"
-                    "space: right-anterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
-                    "space origin: (1,2,3)\nencoding: raw\ndata file: LIST 2\ns0.raw\ns1.raw\n"
-                    "s2.raw\n\n" + slice));
+         variant(1,
+                 "NRRD0005\ntype: uint8\ndimension: 3\nsizes: 3 2 3\n"
+                 "space: right-anterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
+                 "space origin: (1,2,3)\nencoding: raw\ndata file: LIST 2\ns0.raw\ns1.raw\n"
+                 "s2.raw\n\n" +
+                     slice));
     seed("nrrd", "skips",
-         variant(0, "NRRD0004\ntype: short\ndimension: 3\nsizes: 2 1 1\nendian: big\n"
-                    "axis mins: 0 0 0\nspacings: 0.5 0.5 0.5\nencoding: raw\nline skip: 1\n"
-                    "byte skip: -1\n\nskipped line\n\x01\x02\x03\x04"));
+         variant(0,
+                 "NRRD0004\ntype: short\ndimension: 3\nsizes: 2 1 1\nendian: big\n"
+                 "axis mins: 0 0 0\nspacings: 0.5 0.5 0.5\nencoding: raw\nline skip: 1\n"
+                 "byte skip: -1\n\nskipped line\n\x01\x02\x03\x04"));
 
     // MetaImage: attached raw and compressed, detached raw and compressed, a slice list.
     saveMetaImage(u8, gTmp / "a.mha");
@@ -116,10 +122,12 @@ void volumeSeeds() {
     saveMetaImage(i16, gTmp / "data.mhd", gz);
     seed("metaimage", "i16-detached-compressed", detached(gTmp / "data.mhd", gTmp / "data.zraw"));
     seed("metaimage", "list",
-         variant(1, "ObjectType = Image\nNDims = 3\nDimSize = 3 2 3\nElementType = MET_UCHAR\n"
-                    "ElementSpacing = 1 1 2\nOffset = 0 0 0\nTransformMatrix = 1 0 0 0 1 0 0 0 1\n"
-                    "AnatomicalOrientation = RAI\nHeaderSize = 0\nElementDataFile = LIST 2D\n"
-                    "s0.raw\ns1.raw\ns2.raw\n\n" + slice));
+         variant(1,
+                 "ObjectType = Image\nNDims = 3\nDimSize = 3 2 3\nElementType = MET_UCHAR\n"
+                 "ElementSpacing = 1 1 2\nOffset = 0 0 0\nTransformMatrix = 1 0 0 0 1 0 0 0 1\n"
+                 "AnatomicalOrientation = RAI\nHeaderSize = 0\nElementDataFile = LIST 2D\n"
+                 "s0.raw\ns1.raw\ns2.raw\n\n" +
+                     slice));
 
     // NIfTI: raw, the content the target compresses, a real .nii.gz; NIfTI-1 and NIfTI-2.
     saveNifti(i16, gTmp / "a.nii");
