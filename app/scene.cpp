@@ -156,10 +156,18 @@ void readVolume(const JsonValue& v, const std::filesystem::path& sceneFile, Scen
     scene.volumeDescription = "generator " + g;
     if (g == "colon") {
         readColonGenerator(v, scene, options.progress);
-    } else if (!readAnalyticGenerator(v, g, scene)) {
-        v["generator"].fail("unknown generator '" + g +
-                            "' (choose colon, sphere, single_voxel, thin_sheet, ramp, "
-                            "marschner_lobb)");
+    } else {
+        bool known = false;
+        try {
+            known = readAnalyticGenerator(v, g, scene);
+        } catch (const std::invalid_argument& e) {  // e.g. Marschner-Lobb on 1 voxel an axis
+            v.fail(e.what());
+        }
+        if (!known) {
+            v["generator"].fail("unknown generator '" + g +
+                                "' (choose colon, sphere, single_voxel, thin_sheet, ramp, "
+                                "marschner_lobb)");
+        }
     }
 }
 

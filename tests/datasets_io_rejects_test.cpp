@@ -235,6 +235,21 @@ const std::string kMetaU8 =
     "ObjectType = Image\nNDims = 3\nDimSize = 2 2 2\n"
     "ElementType = MET_UCHAR\n";
 
+// A data file name with a NUL byte: the system would read it only up to the NUL, so every name
+// of a numbered pattern would be the one file before it (as a fuzzed header once made 444,444
+// names of one 12-byte file, for 12 s). Refused at once, in both formats.
+TEST(DatasetsMetaImage, RejectsADataFileNameWithANulByte) {
+    const fs::path dir = testDir();
+    writeFile(dir / "data.raw", std::string(12, '\x01'));
+    writeFile(dir / "v.mhd", std::string("ObjectType = Image\nNDims = 3\nDimSize = 2 2 3\n"
+                                         "ElementType = MET_UCHAR\nElementDataFile = data.raw") +
+                                 std::string(1, '\0') + "%d\n");
+    expectRejected(dir / "v.mhd", "holds a NUL byte");
+    writeFile(dir / "v.nhdr", "NRRD0004\n" + kU8 + "data file: data.raw" + std::string(1, '\0') +
+                                  "x\n");
+    expectRejected(dir / "v.nhdr", "holds a NUL byte");
+}
+
 TEST(DatasetsMetaImage, RejectsUnsupportedTypesAndDimensions) {
     expectMetaRejected(
         "NDims = 3\nDimSize = 1 1 1\nElementType = MET_DOUBLE\n"

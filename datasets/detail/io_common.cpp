@@ -520,6 +520,11 @@ bool LineCursor::next(std::string_view& line, bool atEnd) {
 
 fs::path resolveDataFile(const fs::path& header, const std::string& name) {
     if (name.empty()) fail(header, "data file name is empty");
+    // The system would read the name only up to a NUL byte: every name of a numbered pattern
+    // could then be the one file before it (a fuzzed header made 444,444 such names).
+    if (name.find('\0') != std::string::npos) {
+        fail(header, "data file name " + quoteForMessage(name) + " holds a NUL byte");
+    }
     const std::string quoted = "data file '" + name + "'";
     std::error_code ec;
     const fs::path dir = fs::absolute(header, ec).parent_path();

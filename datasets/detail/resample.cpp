@@ -93,6 +93,18 @@ OutputGrid outputGrid(const Volume& slices, const SliceStack& st, const std::vec
     if (g.dims.x > kMaxAxisVoxels || g.dims.y > kMaxAxisVoxels || g.dims.z > kMaxAxisVoxels) {
         throw std::invalid_argument("the resampled grid would be too large");
     }
+    // A scanner's tilt (up to 30 degrees) or uneven steps grow the grid by a small factor; a
+    // header whose shear grows it 64 times (a fuzzed NIfTI of a few hundred bytes asked for
+    // 121 GB) describes no scan, and must not make leapscope allocate what its file cannot hold.
+    const double voxels = double(g.dims.x) * double(g.dims.y) * double(g.dims.z);
+    const double limit = 64.0 * double(slices.voxelCount()) + double(1 << 20);
+    if (voxels > limit) {
+        throw std::invalid_argument(
+            "the resampled grid (" + std::to_string(g.dims.x) + " x " + std::to_string(g.dims.y) +
+            " x " + std::to_string(g.dims.z) + ") would be over 64 times the " +
+            std::to_string(slices.voxelCount()) + " voxels of the slices: a shear this strong "
+            "is not a scan");
+    }
     g.u0 = uMin;
     g.v0 = vMin;
     g.s0 = p.front().s;
