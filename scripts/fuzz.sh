@@ -5,10 +5,10 @@
 # --time: seconds per target (default 60); --runs: executions per target instead (a campaign:
 # --runs 1000000). TARGETs: nrrd metaimage nifti dicom scene recorded_path centerline
 # colon_truth findings imgui_ini (default: all). Limits: inputs up to 64 KB, 2 GB of resident
-# memory, no single allocation over 256 MB (the inputs cannot honestly need one: deflate expands
-# at most 1032:1, and a header's sizes must match the data it brings), 10 s per input.
-# An input that breaks a promise is kept in build-fuzz/artifacts/TARGET/; the script stops with
-# exit code 1 and says how to keep it as a regression test.
+# memory (6 GB for dicom), no single allocation over 256 MB (the inputs cannot honestly need one:
+# deflate expands at most 1032:1, and a header's sizes must match the data it brings), 10 s per
+# input. An input that breaks a promise is kept in build-fuzz/artifacts/TARGET/; the script says
+# how to keep it as a regression test, goes on with the other targets and exits with code 1.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build="$root/build-fuzz"
@@ -19,7 +19,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --time) time="$2"; shift 2 ;;
     --runs) runs="$2"; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "scripts/fuzz.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
   esac
