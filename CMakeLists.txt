@@ -14,6 +14,10 @@ option(LEAPSCOPE_BUILD_TESTS "Build the GoogleTest suite" ON)
 # Fuzzing (scripts/fuzz.sh; clang only): every library instrumented for libFuzzer, with ASan and
 # UBSan, and the fuzz targets of tests/fuzz/ built as libFuzzer binaries instead of the tests.
 option(LEAPSCOPE_FUZZ "Build the libFuzzer targets (clang) instead of the tests" OFF)
+# ThreadSanitizer (scripts/tsan.sh): every library of ours instrumented, TBB too (built from
+# Debian's source with TBB_SANITIZE=thread: found through TBB_DIR), and only the tests of the
+# code that runs threads built (tests/CMakeLists.txt).
+option(LEAPSCOPE_TSAN "Build with ThreadSanitizer (the threaded part of the tests only)" OFF)
 option(LEAPSCOPE_NATIVE "Compile for the building machine's CPU (-march=native; 8-lane ray packets with AVX2)" ON)
 
 # Warnings and floating-point rules for every target of ours, as one INTERFACE target.
@@ -37,6 +41,10 @@ if(LEAPSCOPE_SANITIZE)
   target_compile_options(leapscope_options INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(leapscope_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(LEAPSCOPE_TSAN)
+  target_compile_options(leapscope_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(leapscope_options INTERFACE -fsanitize=thread)
 endif()
 if(LEAPSCOPE_FUZZ)
   target_compile_options(leapscope_options INTERFACE

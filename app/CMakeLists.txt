@@ -15,6 +15,7 @@ add_library(leapscope_app_core STATIC
   scene.cpp
   tradeoff.cpp
   slice_command.cpp
+  soak.cpp
   text.cpp
   volume_info.cpp
 )

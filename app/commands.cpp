@@ -9,6 +9,7 @@
 #include "app/movie_command.h"
 #include "app/scene.h"
 #include "app/slice_command.h"
+#include "app/soak.h"
 #include "app/tradeoff.h"
 #include "app/volume_info.h"
 #include "datasets/colon_cache.h"
@@ -153,8 +154,8 @@ struct RenderCommand : Command {
                                                       "volumes have a continuous field to render");
         }
         if (scene.step <= 0.0) s.settings.stepMm = truthStepMm(s.volume);
-        err << "rendering the truth of " << s.volumeDescription << " at step "
-            << s.settings.stepMm << " mm..." << std::flush;
+        err << "rendering the truth of " << s.volumeDescription << " at step " << s.settings.stepMm
+            << " mm..." << std::flush;
         const std::unique_ptr<ScalarField> field = s.makeField();
         Image img;
         DepthImage depth;
@@ -290,7 +291,7 @@ struct MakeColonCommand : Command {
 
 struct BenchCommand : Command {
     SceneOptions scene;
-    int frames = 24, repeat = 3;
+    int frames = 24, repeat = 3, soak = 0;
     bool coverage = false;
     std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile, versusGradient;
 
@@ -299,13 +300,17 @@ struct BenchCommand : Command {
             "bench",
             "Time every leap mode over views along the colon (interleaved), check exactness");
         scene.add(app);
-        app->add_option("--frames", frames, "Number of views (default 24)")
-            ->check(CLI::Range(1, 100000));
-        app->add_option("--repeat", repeat,
-                        "Renders of each view per mode; the median time is kept (default 3)")
-            ->check(CLI::Range(1, 100));
-        app->add_option("--modes", modes, "Comma-separated leap modes (default none,buffer,oracle)")
-            ->check(checkModes);
+        CLI::Option* framesOption =
+            app->add_option("--frames", frames, "Number of views (default 24)")
+                ->check(CLI::Range(1, 100000));
+        CLI::Option* repeatOption =
+            app->add_option("--repeat", repeat,
+                            "Renders of each view per mode; the median time is kept (default 3)")
+                ->check(CLI::Range(1, 100));
+        CLI::Option* modesOption =
+            app->add_option("--modes", modes,
+                            "Comma-separated leap modes (default none,buffer,oracle)")
+                ->check(checkModes);
         app->add_option("--json", jsonPath, "Write the results as JSON here");
         app->add_option("--plot", plotPath,
                         "Write a chart of every view's time per mode here (.png, .jpg, ...)");
@@ -314,17 +319,53 @@ struct BenchCommand : Command {
         app->add_flag("--coverage", coverage,
                       "Also time the coverage accounting of each view (marking what it shows of "
                       "the wall)");
-        app->add_option("--versus-gradient", versusGradient,
-                        "Also time every mode with this gradient filter (central or bspline), "
-                        "interleaved, and print the time ratio to the scene's")
-            ->check(CLI::IsMember({"central", "bspline"}));
+        CLI::Option* versusOption =
+            app->add_option("--versus-gradient", versusGradient,
+                            "Also time every mode with this gradient filter (central or bspline), "
+                            "interleaved, and print the time ratio to the scene's")
+                ->check(CLI::IsMember({"central", "bspline"}));
+        app->add_option("--soak", soak,
+                        "Instead: a soak of N frames in the scene's leap mode (1,000 views "
+                        "along the path, or N/10 for a shorter soak, over and over), every 100th "
+                        "checked against plain ray casting: frame times and resident memory of "
+                        "the first and last 1,000 (or N/10) frames (--coverage marks the wall "
+                        "too; --json, --plot)")
+            ->check(CLI::Range(10, 10000000))
+            ->excludes(framesOption)
+            ->excludes(repeatOption)
+            ->excludes(modesOption)
+            ->excludes(versusOption);
         return app;
     }
     int threads() const override { return scene.threads; }
 
+    // bench --soak: the views repeat every window (1,000 frames, or a tenth of a shorter
+    // soak), so the first and the last window compare (app/soak.h).
+    int runSoak(std::ostream& out, std::ostream& err) {
+        const Scene s = scene.load(err);
+        const int period = soakWindow(soak);  // the window's views, every window
+        const std::vector<Camera> views = pathFile.empty()
+                                              ? defaultViews(scene, s, period)
+                                              : benchCameras(readRecordedPath(pathFile), period);
+        SoakOptions opt;
+        opt.frames = soak;
+        opt.coverage = coverage;
+        SoakReport r = runBenchSoak(s, views, opt, err);
+        r.what =
+            "bench, " + (scene.scene.empty() ? std::string("the built-in colon") : scene.scene);
+        printSoak(r, out);
+        OutputSet outputs;
+        if (!jsonPath.empty()) outputs.stage(jsonPath).write(soakJson(r));
+        if (!plotPath.empty()) writeSoakPlot(r, stageImage(outputs, plotPath));
+        outputs.publish();
+        if (!plotPath.empty()) out << "wrote " << plotPath << "\n";
+        return r.differingPixels == 0 ? kExitOk : kExitVerifyFailed;
+    }
+
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(jsonPath, false);
         checkOutput(plotPath, true);
+        if (soak) return runSoak(out, err);
         const Scene s = scene.load(err);
         std::vector<Camera> cameras;
         std::string views;

@@ -2,6 +2,7 @@
 # Installs the Debian 12 packages leapscope builds with (only those missing). Needs root or sudo.
 #   scripts/install-deps.sh          what the build and the tests need
 #   scripts/install-deps.sh --fuzz   and clang with libFuzzer (scripts/fuzz.sh)
+#   scripts/install-deps.sh --tsan   and what fetches TBB's source (scripts/tsan.sh)
 set -euo pipefail
 packages=(
   cmake g++ make pkg-config
@@ -13,6 +14,9 @@ packages=(
 )
 if [ "${1:-}" = "--fuzz" ]; then
   packages+=(clang libclang-rt-14-dev llvm)
+fi
+if [ "${1:-}" = "--tsan" ]; then
+  packages+=(dpkg-dev xz-utils debian-archive-keyring)
 fi
 missing=()
 for p in "${packages[@]}"; do

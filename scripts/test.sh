@@ -11,7 +11,8 @@ if [ "${1:-}" = "--sanitize" ]; then
   BUILD_TYPE=Debug "$root/scripts/build.sh" "$root/build-asan" -DLEAPSCOPE_SANITIZE=ON \
     -DCMAKE_CXX_FLAGS_DEBUG="-g -O1"
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  ctest --test-dir "$root/build-asan" --output-on-failure -j 2
+  # The soaks (label soak) measure memory and time: meaningless under the sanitizers.
+  ctest --test-dir "$root/build-asan" --output-on-failure -j 2 -LE soak
 else
   "$root/scripts/build.sh" "$root/build"
   ctest --test-dir "$root/build" --output-on-failure -j 2

@@ -5,6 +5,24 @@ find_package(GTest REQUIRED)
 add_library(leapscope_shot_rule STATIC fly/screenshot_check.cpp)
 target_link_libraries(leapscope_shot_rule PUBLIC leapscope_options)
 
+# ThreadSanitizer (scripts/tsan.sh): only the tests of what runs threads (the renderer's tiles,
+# the colon generator, the distance field and the lumen, coverage, the window's render worker),
+# in a binary of their own; none of the rest below.
+if(LEAPSCOPE_TSAN)
+  file(GLOB thread_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/renderer_*_test.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/navigation_*_test.cpp)
+  add_executable(leapscope_thread_tests ${thread_test_sources} datasets_colon_test.cpp
+                 app_fly_test.cpp)
+  target_link_libraries(leapscope_thread_tests PRIVATE leapscope_fly_core leapscope_app_core
+    leapscope_navigation leapscope_datasets leapscope_renderer leapscope_renderer_test_seams
+    leapscope_shot_rule nlohmann_json::nlohmann_json PkgConfig::OIIO GTest::gtest_main)
+  target_compile_definitions(leapscope_thread_tests PRIVATE
+    LEAPSCOPE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  include(GoogleTest)
+  gtest_discover_tests(leapscope_thread_tests DISCOVERY_TIMEOUT 120)
+  return()
+endif()
+
 # Every tests/<module>_<topic>_test.cpp is part of the one test binary.
 file(GLOB LEAPSCOPE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(leapscope_tests ${LEAPSCOPE_TEST_SOURCES} dicom_writer.cpp movie_decoder.cpp)
@@ -50,6 +68,22 @@ if(LEAPSCOPE_HAVE_FLY)
                        fly_coverage_headless fly_findings_headless fly_movie_headless PROPERTIES
                        TIMEOUT 400 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
+  # The soaks' CI versions (app/soak.h): 1,000 frames of the built-in colon in the window and in
+  # bench, every 100th verified, coverage marked, memory after warm-up within 1%. The 10,000-frame
+  # runs of the README are the same commands. Not under the sanitizers (label soak): their
+  # allocators keep freed memory in quarantine, and the frames would take an hour.
+  add_test(NAME soak_window
+           COMMAND sh ${fly_test_script} soak $<TARGET_FILE:leapscope> ${fly_test_dir} 1000
+                   --size 640x400)
+  add_test(NAME soak_bench
+           COMMAND $<TARGET_FILE:leapscope> bench --soak 1000 --size 256x256 --coverage
+                   --json ${fly_test_dir}/soak-bench.json --plot ${fly_test_dir}/soak-bench.png)
+  set_tests_properties(soak_bench PROPERTIES
+                       ENVIRONMENT LEAPSCOPE_CACHE_DIR=${fly_test_dir}/cache
+                       FAIL_REGULAR_EXPRESSION "resident memory: [^\n]*bound 1%: OUTSIDE")
+  set_tests_properties(soak_window soak_bench PROPERTIES
+                       TIMEOUT 900 SKIP_RETURN_CODE 77 LABELS soak
+                       RESOURCE_LOCK leapscope_colon_cache)
 endif()
 
 # The process tests/util_save_kill_test.cpp kills while it saves (tests/save_loop_main.cpp).

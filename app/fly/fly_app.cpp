@@ -4,7 +4,9 @@
 // runFly() in the example's order, so they are torn down in reverse however runFly() ends.
 #include "app/fly/fly_app.h"
 
+#include "app/bench.h"
 #include "app/command_line.h"
+#include "app/command_options.h"
 #include "app/fly/coverage_panel.h"
 #include "app/fly/findings_panel.h"
 #include "app/fly/findings_session.h"
@@ -17,6 +19,7 @@
 #include "app/fly/render_worker.h"
 #include "app/fly/slice_panel.h"
 #include "app/fly/slice_views.h"
+#include "app/soak.h"
 #include "navigation/camera_path.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
@@ -36,6 +39,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -528,6 +532,7 @@ class FlyLoop {
           panels_{slices_, coverage_, findings_} {
         glfwGetCursorPos(window_.glfw(), &mouseX_, &mouseY_);
         slices_.settings().show = opt.slices;
+        if (opt.soak) startSoak();
     }
 
     // Until Esc or the window closes, or the last frame of a batch; returns the exit code.
@@ -535,6 +540,7 @@ class FlyLoop {
         for (int frame = 0; !s_.quit && !window_.shouldClose(); ++frame) {
             glfwPollEvents();
             const Clock::time_point now = Clock::now();
+            if (soak_) steerSoak(frame);
             const double dt = timeStep(now);
             const Camera before = nav_.flight->camera();
             int fbw = 0, fbh = 0, ww = 0, wh = 0;
@@ -575,6 +581,11 @@ class FlyLoop {
             const bool lastBatchFrame = batch_ && frame + 1 >= opt_.frames;
             screenshotWhenAsked(lastBatchFrame, fbw, fbh);
             glfwSwapBuffers(window_.glfw());
+            if (soak_) {
+                soak_->frame(std::chrono::duration<double, std::milli>(Clock::now() - now).count(),
+                             !s_.view.verify);
+                soak_->showProgress(err_);
+            }
             if (lastBatchFrame) break;
             pace(now);
             ++fpsFrames_;
@@ -583,10 +594,69 @@ class FlyLoop {
         }
         if (movie_.recording()) stopMovie();  // a movie still recording at the end is kept
         if (batch_) reportBatch();
+        if (soak_) reportSoak();
         return exitCode_;
     }
 
   private:
+    // --soak: the autopilot at the speed that flies the centreline there and back in a period
+    // (batch frames are 1/30 s each), so the first and the last window show the same views.
+    void startSoak() {
+        soak_.emplace(opt_.frames);
+        if (!nav_.autopilotAvailable) {
+            say(s_, out_, "soak: no autopilot here (no centreline): the camera stays", true);
+            return;
+        }
+        double lengthMm = 0.0;
+        for (size_t i = 1; i < nav_.centerline.size(); ++i) {
+            lengthMm += glm::length(nav_.centerline[i] - nav_.centerline[i - 1]);
+        }
+        const double periodS = double(kSoakPeriodFrames) / kMovieFps;
+        s_.pilot.autopilot = true;
+        s_.pilot.speedScale = float(std::clamp(
+            2.0 * lengthMm / periodS / nav_.flight->settings().speedMmPerS, 0.05, 100.0));
+        char text[160];
+        std::snprintf(text, sizeof text,
+                      "soak: the autopilot at %.0f mm/s, the %.0f mm centreline there and back "
+                      "every %d frames",
+                      nav_.flight->settings().speedMmPerS * s_.pilot.speedScale, lengthMm,
+                      kSoakPeriodFrames);
+        say(s_, out_, text);
+    }
+
+    // Every frame of a soak: verification every 100th, and the autopilot turned back at each
+    // end of the centreline (it stops there otherwise, and a still camera renders nothing).
+    void steerSoak(int frame) {
+        s_.view.verify = (frame + 1) % kSoakVerifyEvery == 0;
+        if (!s_.pilot.autopilot || nav_.centerline.size() < 2) return;
+        // The autopilot clamps its arc length to the centreline: standing still is the end.
+        const double arc = nav_.flight->arcMm();
+        if (frame > 0 && arc == soakLastArcMm_) s_.pilot.reverse = !s_.pilot.reverse;
+        soakLastArcMm_ = arc;
+    }
+
+    void reportSoak() {
+        SoakReport& r = soak_->report();
+        r.what = "window";
+        r.machine = machineDescription();
+        r.threads = threadsInUse();
+        r.width = last_.width;
+        r.height = last_.height;
+        r.verifyEvery = kSoakVerifyEvery;
+        if (const FlyCoverage* cov = coverage_.coverage()) r.coverageShare = cov->figures().total;
+        printSoak(r, out_);
+        try {
+            OutputSet outputs;
+            if (!opt_.soakJson.empty()) outputs.stage(opt_.soakJson).write(soakJson(r));
+            if (!opt_.soakPlot.empty()) writeSoakPlot(r, stageImage(outputs, opt_.soakPlot));
+            outputs.publish();
+        } catch (const FileError& e) {
+            err_ << "leapscope fly: " << e.what() << "\n";
+            exitCode_ = kExitBadInput;
+        }
+        if (r.differingPixels != 0) exitCode_ = kExitVerifyFailed;
+    }
+
     // Seconds since the last frame. Batch frames advance a fixed 1/30 s, so the flight does not
     // depend on the machine; so do the frames of a movie, one movie frame each.
     double timeStep(Clock::time_point now) {
@@ -717,6 +787,7 @@ class FlyLoop {
         if (s_.pilot.autopilot) s_.reviewing = false;
         coverage_.mark(shown_, coveragePass(s_.pilot, s_.reviewing));
         if (batch_ && shown_.verified && shown_.differingPixels != 0) exitCode_ = kExitVerifyFailed;
+        if (soak_ && shown_.verified) soak_->verified(shown_.differingPixels);
     }
 
     // The statistics come after the frame is taken, so they describe the image on screen.
@@ -1018,6 +1089,10 @@ class FlyLoop {
     FindingsPanel findingsPanel_;
     FlyPanels panels_;
     MovieRecorder movie_;  // F7
+    // --soak: the meter, and the autopilot's arc length on the frame before.
+    static constexpr int kSoakPeriodFrames = 1000, kSoakVerifyEvery = 100;
+    std::optional<SoakMeter> soak_;
+    double soakLastArcMm_ = -1.0;
 };
 
 }  // namespace

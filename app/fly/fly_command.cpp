@@ -97,6 +97,16 @@ CLI::App* FlyCommand::add(CLI::App& root) {
     app->add_option("--movie-out", movieOut,
                     "Batch mode: the movie's file instead (implies --movie; an .mp4 or a frame "
                     "pattern such as frames/%04d.png)");
+    app->add_flag("--soak", soak,
+                  "Batch mode: a soak. The autopilot flies the colon there and back every 1,000 "
+                  "frames, coverage is marked on every frame and every 100th is verified; at "
+                  "the end, the frame times and resident memory of the first and last 1,000 "
+                  "frames (see --soak-json, --soak-plot)");
+    app->add_option("--soak-json", soakJson,
+                    "Batch mode: write the soak's report as JSON here (implies --soak)");
+    app->add_option("--soak-plot", soakPlot,
+                    "Batch mode: write a chart of the soak's frame times and memory here (.png, "
+                    "...; implies --soak)");
     app->footer(flyKeysFooter());
     return app;
 }
@@ -125,6 +135,15 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
         throw CLI::ValidationError(movie ? "--movie" : "--movie-out",
                                    "needs --frames N (batch mode); in the window F7 records");
     }
+    const bool soaking = soak || !soakJson.empty() || !soakPlot.empty();
+    if (!frames && soaking) {
+        throw CLI::ValidationError(soak                ? "--soak"
+                                   : !soakJson.empty() ? "--soak-json"
+                                                       : "--soak-plot",
+                                   "needs --frames N (batch mode)");
+    }
+    checkOutput(soakJson, false);
+    checkOutput(soakPlot, true);
     if (!movieOut.empty()) checkMovieOutput(movieOut, 2, 2);  // the view's size comes later
     if (!mark.empty() && (!frames || mark.size() % 2 != 0)) {
         throw CLI::ValidationError("--mark", "needs --frames N and X,Y pairs (1 to 3)");
@@ -146,6 +165,9 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     f.slices = !noSlices;
     f.movie = movie || !movieOut.empty();
     f.movieOut = movieOut;
+    f.soak = soaking;
+    f.soakJson = soakJson;
+    f.soakPlot = soakPlot;
     if (!click.empty()) {
         f.click = true;
         f.clickX = click[0];

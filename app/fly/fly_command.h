@@ -16,10 +16,11 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, series, path, size, shading, leap, screenshot, findings, movieOut;
+    std::string scene, volume, series, path, size, shading, leap, screenshot, findings, movieOut,
+        soakJson, soakPlot;
     int threadCount = 0, frames = 0;
     double step = 0.0;
-    bool verify = false, noAdaptive = false, noSlices = false, movie = false;
+    bool verify = false, noAdaptive = false, noSlices = false, movie = false, soak = false;
     std::vector<double> click, mark;
 
     CLI::App* add(CLI::App& root) override;

@@ -35,6 +35,11 @@ struct FlyOptions {
     // it is empty, at the next leapscope-movie-NNN.mp4 in the current folder.
     bool movie = false;
     std::string movieOut;
+    // Batch mode: a soak (app/soak.h). The autopilot flies the centreline there and back every
+    // 1,000 frames, every 100th frame is verified, coverage is marked; the report is printed at
+    // the end and written as JSON and a chart where asked.
+    bool soak = false;
+    std::string soakJson, soakPlot;
 };
 
 // Runs the window with the options; returns the exit code (command_line.h).

@@ -16,6 +16,11 @@
 #       a batch flight of 12 frames with --movie, in OUTDIR/movie: it writes the next numbered
 #       leapscope-movie-NNN.mp4 there, which must decode (CHECKER) to 12 frames, and leave no
 #       temporary file; a second run takes the next number, the first movie untouched.
+#   fly_headless_test.sh soak LEAPSCOPE OUTDIR FRAMES [fly options...]
+#       a soak of the built-in colon (fly --soak): FRAMES frames of autopilot there and back,
+#       every 100th verified (no pixel may differ), coverage marked; the report and its JSON and
+#       chart in OUTDIR/soak-window.*. The times are printed, not judged (a shared machine); the
+#       resident memory after warm-up must stay within the soak's bound (1%).
 #   fly_headless_test.sh nodisplay LEAPSCOPE
 #       with DISPLAY and WAYLAND_DISPLAY unset: exit 2 and a message naming the headless commands.
 set -u
@@ -144,6 +149,28 @@ findings)
         echo "FAIL: the second start rewrote $file without a change"
         exit 1
     fi
+    echo "PASS"
+    ;;
+soak)
+    outdir=$3 frames=$4
+    shift 4
+    rm -f "$outdir/soak-window.json" "$outdir/soak-window.png"
+    fly_under_xvfb "$outdir" --frames "$frames" --soak --soak-json "$outdir/soak-window.json" \
+        --soak-plot "$outdir/soak-window.png" "$@"
+    if ! printf '%s' "$out" | grep -q "verification: [1-9][0-9]* frames (every 100), 0 pixels differ"; then
+        echo "FAIL: no verification line with 0 differing pixels"
+        exit 1
+    fi
+    if ! printf '%s' "$out" | grep -q "resident memory: .*\[bound 1%: within\]"; then
+        echo "FAIL: the resident memory grew more than 1% after warm-up"
+        exit 1
+    fi
+    for f in "$outdir/soak-window.json" "$outdir/soak-window.png"; do
+        if [ ! -s "$f" ]; then
+            echo "FAIL: $f was not written"
+            exit 1
+        fi
+    done
     echo "PASS"
     ;;
 movie)
