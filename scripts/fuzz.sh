@@ -35,7 +35,9 @@ for t in "${targets[@]}"; do
 done
 
 "$root/scripts/install-deps.sh" --fuzz
+# Line tables only: what the sanitizers' reports need (scripts/test.sh).
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" \
   -DLEAPSCOPE_FUZZ=ON -DLEAPSCOPE_BUILD_TESTS=OFF >/dev/null
 cmake --build "$build" -j "$(nproc)" --target leapscope_fuzz_targets
 

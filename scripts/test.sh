@@ -8,8 +8,10 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install-deps.sh"
 if [ "${1:-}" = "--sanitize" ]; then
+  # -g1: the line tables the sanitizers' stack traces need, without the rest of the debug
+  # information (the renderer's largest file compiles in 68 s instead of 97).
   BUILD_TYPE=Debug "$root/scripts/build.sh" "$root/build-asan" -DLEAPSCOPE_SANITIZE=ON \
-    -DCMAKE_CXX_FLAGS_DEBUG="-g -O1"
+    -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1"
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # The soaks (label soak) measure memory and time: meaningless under the sanitizers.
   ctest --test-dir "$root/build-asan" --output-on-failure -j 2 -LE soak

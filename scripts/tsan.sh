@@ -45,9 +45,10 @@ if [ ! -f "$tbb/install/lib/cmake/TBB/TBBConfig.cmake" ]; then
   cmake --install "$tbb/build" >/dev/null
 fi
 
-# -O1 -g: ThreadSanitizer's advice (-O2 at most; -O0 several times slower).
+# -O1: ThreadSanitizer's advice (-O2 at most; -O0 several times slower); -g1: the line tables
+# its reports need, and no more (scripts/test.sh).
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DLEAPSCOPE_TSAN=ON \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DLEAPSCOPE_TSAN=ON \
   -DTBB_DIR="$tbb/install/lib/cmake/TBB" >/dev/null
 cmake --build "$build" -j "$jobs" --target leapscope_thread_tests
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/tests/tsan.supp"
