@@ -69,8 +69,9 @@ double SoakReport::endMb() const { return memory.empty() ? kNaN : memory.back().
 
 double SoakReport::peakMb() const {
     double peak = kNaN;
-    for (const SoakSample& s : memory)
+    for (const SoakSample& s : memory) {
         peak = std::isnan(peak) ? s.residentMb : std::max(peak, s.residentMb);
+    }
     return peak;
 }
 

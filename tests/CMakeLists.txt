@@ -69,9 +69,9 @@ if(LEAPSCOPE_HAVE_FLY)
                        TIMEOUT 400 SKIP_RETURN_CODE 77 RESOURCE_LOCK leapscope_colon_cache)
   set_tests_properties(fly_without_display PROPERTIES TIMEOUT 30)
   # The soaks' CI versions (app/soak.h): 1,000 frames of the built-in colon in the window and in
-  # bench, every 100th verified, coverage marked, memory after warm-up within 1%. The 10,000-frame
-  # runs of the README are the same commands. Not under the sanitizers (label soak): their
-  # allocators keep freed memory in quarantine, and the frames would take an hour.
+  # bench, every 100th verified, coverage marked, memory after warm-up within 1%. The README's
+  # 10,000-frame runs are the same commands with more frames at the default sizes. Not under the
+  # sanitizers (label soak): their allocators keep freed memory in quarantine.
   add_test(NAME soak_window
            COMMAND sh ${fly_test_script} soak $<TARGET_FILE:leapscope> ${fly_test_dir} 1000
                    --size 640x400)

@@ -101,7 +101,7 @@ CLI::App* FlyCommand::add(CLI::App& root) {
                   "Batch mode: a soak. The autopilot flies the colon there and back every 1,000 "
                   "frames, coverage is marked on every frame and every 100th is verified; at "
                   "the end, the frame times and resident memory of the first and last 1,000 "
-                  "frames (see --soak-json, --soak-plot)");
+                  "frames, or of a tenth of a shorter soak (see --soak-json, --soak-plot)");
     app->add_option("--soak-json", soakJson,
                     "Batch mode: write the soak's report as JSON here (implies --soak)");
     app->add_option("--soak-plot", soakPlot,
