@@ -71,6 +71,9 @@ TEST(Soak, ReportComparesTheFirstAndLastWindowsWithoutVerificationFrames) {
 TEST(Soak, MeterSamplesMemoryEveryHundredFramesAndAtTheEnd) {
     SoakMeter m(250);
     for (int i = 0; i < 250; ++i) m.frame(1.0, i % 100 != 99);
+    // The meter only adds up the counts it is given (no image is rendered here): a soak that
+    // renders fails on any count above 0 (BenchSoakReportsTimesMemoryAndVerification, and the
+    // exit code 1 of bench and fly).
     m.verified(0);
     m.verified(3);
     const SoakReport& r = m.report();
