@@ -4,6 +4,9 @@
 #include "datasets/dicom.h"
 #include "datasets/nifti.h"
 
+#include <fstream>
+#include <string_view>
+
 namespace leapscope {
 
 namespace {
@@ -90,23 +93,119 @@ void saveVolume(const Volume& volume, const std::filesystem::path& file,
     outputs.publish();
 }
 
-std::filesystem::path detachedDataFile(const std::filesystem::path& file,
-                                       const VolumeSaveOptions& options) {
+namespace {
+
+namespace fs = std::filesystem;
+
+// What a detached data file's name ends in, for the header `file` (empty: not a detached kind).
+std::string dataSuffix(const fs::path& file, bool compress) {
     const std::string ext = detail::toLower(file.extension().string());
-    const std::string stem = file.stem().string();
-    const std::filesystem::path dir = file.parent_path();
-    if (ext == ".nhdr") return dir / (stem + (options.compress ? ".raw.gz" : ".raw"));
-    if (ext == ".mhd") return dir / (stem + (options.compress ? ".zraw" : ".raw"));
+    if (ext == ".nhdr") return compress ? ".raw.gz" : ".raw";
+    if (ext == ".mhd") return compress ? ".zraw" : ".raw";
     return {};
 }
 
+// The two names a save of `file` chooses between: NAME + suffix and NAME.1 + suffix.
+fs::path dataName(const fs::path& file, const std::string& suffix, bool alternate) {
+    return file.parent_path() / (file.stem().string() + (alternate ? ".1" : "") + suffix);
+}
+
+bool samePath(const fs::path& a, const fs::path& b) {
+    return !a.empty() && a.lexically_normal() == b.lexically_normal();
+}
+
+// The one data file the header at `file` names now, as a path beside it; empty when there is no
+// such header, it names none (attached data) or several (a list or a pattern), or it cannot be
+// read. Reads the fields (at most 64 KB) line by line, as the loaders find them.
+fs::path namedDataFile(const fs::path& file) {
+    const bool nrrd = detail::toLower(file.extension().string()) == ".nhdr";
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    for (size_t read = 0; read < 65536 && std::getline(in, line); read += line.size() + 1) {
+        std::string_view l = line;
+        if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
+        std::string_view value;
+        bool found = false;
+        if (nrrd) {
+            if (l.empty()) break;  // the end of the header
+            for (const std::string_view key : {"data file:", "datafile:"}) {
+                if (l.substr(0, key.size()) == key) {
+                    value = l.substr(key.size());
+                    found = true;
+                }
+            }
+        } else if (const size_t eq = l.find('='); eq != std::string_view::npos) {
+            found = detail::trim(l.substr(0, eq)) == "ElementDataFile";
+            value = l.substr(eq + 1);
+        }
+        if (!found) continue;
+        value = detail::trim(value);
+        if (value.empty() || value == "LOCAL" || value.substr(0, 4) == "LIST" ||
+            value.find('%') != std::string_view::npos) {
+            return {};
+        }
+        return file.parent_path() / std::string(value);
+    }
+    return {};
+}
+
+// A header other than `file` that names `data`: one of the names leapscope would pair with it
+// (the same stem as `file`, or as `data`, in either detached format). Empty when none does.
+fs::path otherHeaderNaming(const fs::path& file, const fs::path& data, const std::string& suffix) {
+    std::string dataStem = data.filename().string();
+    dataStem.resize(dataStem.size() - suffix.size());
+    for (const std::string& stem : {file.stem().string(), dataStem}) {
+        for (const char* ext : {".nhdr", ".mhd"}) {
+            const fs::path header = file.parent_path() / (stem + ext);
+            if (!samePath(header, file) && samePath(namedDataFile(header), data)) return header;
+        }
+    }
+    return {};
+}
+
+}  // namespace
+
+std::filesystem::path detachedDataFile(const std::filesystem::path& file,
+                                       const VolumeSaveOptions& options) {
+    const std::string suffix = dataSuffix(file, options.compress);
+    if (suffix.empty()) return {};
+    const fs::path first = dataName(file, suffix, false);
+    return samePath(namedDataFile(file), first) ? dataName(file, suffix, true) : first;
+}
+
+std::filesystem::path replacedDataFile(const std::filesystem::path& file,
+                                       const VolumeSaveOptions& options) {
+    const fs::path written = detachedDataFile(file, options);
+    if (written.empty()) return {};
+    const fs::path named = namedDataFile(file);
+    for (const bool compress : {false, true}) {
+        const std::string suffix = dataSuffix(file, compress);
+        for (const bool alternate : {false, true}) {
+            const fs::path own = dataName(file, suffix, alternate);
+            if (samePath(named, own) && !samePath(named, written) &&
+                otherHeaderNaming(file, own, suffix).empty()) {
+                return own;
+            }
+        }
+    }
+    return {};  // none, the one being written, not a name leapscope gives, or shared
+}
+
 void checkVolumeSave(const std::filesystem::path& file, const VolumeSaveOptions& options) {
-    const std::filesystem::path data = detachedDataFile(file, options);
+    const fs::path data = detachedDataFile(file, options);
     std::error_code ec;
-    if (!data.empty() && std::filesystem::exists(data, ec) && !std::filesystem::exists(file, ec)) {
+    if (data.empty() || !fs::exists(data, ec)) return;
+    if (!fs::exists(file, ec)) {
         detail::fail(file, "its data file '" + data.string() +
                                "' exists already and may belong to another volume: not replacing "
                                "it (remove it, or choose another name)");
+    }
+    // The header is there and does not name this file: it is left over from a save that was
+    // interrupted, unless another header names it.
+    const fs::path other = otherHeaderNaming(file, data, dataSuffix(file, options.compress));
+    if (!other.empty()) {
+        detail::fail(file, "its data file '" + data.string() + "' belongs to '" + other.string() +
+                               "': not replacing it (remove it, or choose another name)");
     }
 }
 

@@ -42,9 +42,11 @@
 // the result tells how many voxels changed.
 //
 // Saving is atomic (renderer/util/atomic_file.h): a failed or interrupted save never leaves a
-// partial file under the target name; for detached formats the data file is renamed first, then
-// the header. The savers taking an OutputSet stage their files into it for the caller to publish
-// with the command's other outputs.
+// partial file under the target name; for detached formats the new data file, under a name the
+// old header does not use (detachedDataFile), is renamed first, then the header, and the old
+// data file is removed last: a kill at any moment leaves the old pair or the new one. The savers
+// taking an OutputSet stage their files into it for the caller to publish with the command's other
+// outputs.
 //
 // Every failure throws FileError naming the file and the problem: VolumeFileError for what is
 // wrong with a volume file or its name (a header, data, a detached data file that must not be
@@ -114,26 +116,38 @@ void saveVolume(const Volume& volume, const std::filesystem::path& file,
                 const VolumeSaveOptions& options, OutputSet& outputs);
 
 // The data file a save of `file` writes beside its header (see saveNrrd and saveMetaImage), or
-// an empty path when the data go into the header's own file.
+// an empty path when the data go into the header's own file. A detached header and its data are
+// two files, renamed one after the other; so that a save interrupted between the two never
+// leaves the old header naming new data, a save writes the name the header there does not name:
+// NAME.raw, or NAME.1.raw when the header names NAME.raw (NAME.raw.gz and NAME.1.raw.gz
+// compressed, NAME.zraw and NAME.1.zraw for MetaImage).
 std::filesystem::path detachedDataFile(const std::filesystem::path& file,
+                                       const VolumeSaveOptions& options);
+
+// The data file the header at `file` names now, which a save of `file` makes obsolete and
+// removes once the new header is in place; empty when there is none, it is the file the save
+// writes, it is not one of the names above, or another header names it too.
+std::filesystem::path replacedDataFile(const std::filesystem::path& file,
                                        const VolumeSaveOptions& options);
 
 // Throws the VolumeFileError a save would throw for a file it must not replace: a detached data
 // file that exists while its header does not belongs to something else (another format's
-// header, the user's own data). Re-saving a header over itself replaces its data file. Saves
-// check this themselves; commands that work long before they save call it first.
+// header, the user's own data), as does one another header names. Re-saving a header over
+// itself writes its other data name and then removes the old data file. Saves check this
+// themselves; commands that work long before they save call it first.
 void checkVolumeSave(const std::filesystem::path& file, const VolumeSaveOptions& options);
 
-// A .nhdr target gets a detached data file beside it, NAME.raw (NAME.raw.gz when compressed);
-// any other extension gets an attached header.
+// A .nhdr target gets a detached data file beside it, NAME.raw or NAME.1.raw (NAME.raw.gz or
+// NAME.1.raw.gz when compressed; detachedDataFile); any other extension gets an attached header.
 void saveNrrd(const Volume& volume, const std::filesystem::path& file, bool gzip);
 void saveNrrd(const Volume& volume, const std::filesystem::path& file,
               const VolumeSaveOptions& options = VolumeSaveOptions());
 void saveNrrd(const Volume& volume, const std::filesystem::path& file,
               const VolumeSaveOptions& options, OutputSet& outputs);
 
-// A .mhd target gets a detached data file beside it, NAME.raw (NAME.zraw when compressed); any
-// other extension (.mha) gets the data after the header (ElementDataFile = LOCAL).
+// A .mhd target gets a detached data file beside it, NAME.raw or NAME.1.raw (NAME.zraw or
+// NAME.1.zraw when compressed; detachedDataFile); any other extension (.mha) gets the data after
+// the header (ElementDataFile = LOCAL).
 void saveMetaImage(const Volume& volume, const std::filesystem::path& file,
                    const VolumeSaveOptions& options = VolumeSaveOptions());
 void saveMetaImage(const Volume& volume, const std::filesystem::path& file,

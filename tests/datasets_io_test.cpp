@@ -400,6 +400,94 @@ TEST(DatasetsSave, AFailedSaveLeavesNothingBehind) {
     EXPECT_TRUE(fs::is_empty(dir / "busy.nrrd"));
 }
 
+// A detached header and its data file are two renames: each save writes the data name the old
+// header does not use, renames it, then the header, then removes the old data file, so that a
+// kill between the two renames leaves the old header with its own data (tests/
+// util_save_kill_test.cpp kills such saves).
+TEST(DatasetsSave, ADetachedVolumeAlternatesItsDataFileAndRemovesTheOldOne) {
+    const fs::path dir = testDir();
+    const struct {
+        const char* header;
+        bool compress;
+        std::set<std::string> files;
+    } saves[] = {{"v.nhdr", false, {"v.nhdr", "v.raw"}},
+                 {"v.nhdr", false, {"v.nhdr", "v.1.raw"}},
+                 {"v.nhdr", false, {"v.nhdr", "v.raw"}},
+                 {"v.nhdr", true, {"v.nhdr", "v.raw.gz"}},
+                 {"v.nhdr", true, {"v.nhdr", "v.1.raw.gz"}},
+                 {"v.nhdr", false, {"v.nhdr", "v.raw"}},
+                 {"w.mhd", true, {"v.nhdr", "v.raw", "w.mhd", "w.zraw"}},
+                 {"w.mhd", true, {"v.nhdr", "v.raw", "w.mhd", "w.1.zraw"}},
+                 {"w.mhd", false, {"v.nhdr", "v.raw", "w.mhd", "w.raw"}}};
+    int n = 0;
+    for (const auto& save : saves) {
+        SCOPED_TRACE("save " + std::to_string(n));
+        VolumeSaveOptions options;
+        options.compress = save.compress;
+        const Volume v = patternVolume(n++ % 2 ? VoxelType::I16 : VoxelType::F32);
+        saveVolume(v, dir / save.header, options);
+        expectSameVolume(loadVolume(dir / save.header), v);
+        EXPECT_EQ(listing(dir), save.files);
+    }
+}
+
+TEST(DatasetsSave, ADetachedSaveReplacesWhatAnInterruptedSaveLeftButNoOtherVolumesData) {
+    const fs::path dir = testDir();
+    const Volume v = patternVolume(VoxelType::U16);
+    saveVolume(v, dir / "v.nhdr");
+    // A save killed after its data rename: v.1.raw, which no header names, is overwritten.
+    test::writeFile(dir / "v.1.raw", "left over");
+    saveVolume(v, dir / "v.nhdr");
+    expectSameVolume(loadVolume(dir / "v.nhdr"), v);
+    EXPECT_EQ(listing(dir), (std::set<std::string>{"v.nhdr", "v.1.raw"}));
+
+    // A new header's data name that exists belongs to another volume: v.1.nhdr's would be
+    // v.1.raw, v.nhdr's data now. Refused, nothing written.
+    EXPECT_THROW(saveVolume(patternVolume(VoxelType::U8), dir / "v.1.nhdr"), VolumeFileError);
+    EXPECT_EQ(listing(dir), (std::set<std::string>{"v.nhdr", "v.1.raw"}));
+    expectSameVolume(loadVolume(dir / "v.nhdr"), v);
+}
+
+TEST(DatasetsSave, ADetachedSaveNeverReplacesOrRemovesDataAnotherHeaderNames) {
+    const fs::path dir = testDir();
+    const Volume first = patternVolume(VoxelType::U8), second = patternVolume(VoxelType::I16);
+    // v.1.nhdr names v.1.raw, the name a second save of v.nhdr would write: refused.
+    saveVolume(first, dir / "v.1.nhdr");
+    saveVolume(first, dir / "v.nhdr");
+    const std::set<std::string> four = {"v.1.nhdr", "v.1.raw", "v.nhdr", "v.raw"};
+    ASSERT_EQ(listing(dir), four);
+    try {
+        saveVolume(second, dir / "v.nhdr");
+        FAIL() << "no exception";
+    } catch (const VolumeFileError& e) {
+        EXPECT_NE(
+            std::string(e.what()).find("v.1.raw' belongs to '" + (dir / "v.1.nhdr").string() + "'"),
+            std::string::npos)
+            << e.what();
+    }
+    EXPECT_EQ(listing(dir), four);
+    expectSameVolume(loadVolume(dir / "v.nhdr"), first);
+    expectSameVolume(loadVolume(dir / "v.1.nhdr"), first);
+
+    // w.mhd names w.nhdr's data file w.raw too: a save of w.nhdr writes w.1.raw and keeps w.raw.
+    saveVolume(first, dir / "w.nhdr");
+    test::writeFile(dir / "w.mhd",
+                    "ObjectType = Image\nNDims = 3\nDimSize = 5 4 3\nElementType = MET_UCHAR\n"
+                    "ElementDataFile = w.raw\n");
+    saveVolume(second, dir / "w.nhdr");
+    expectSameVolume(loadVolume(dir / "w.nhdr"), second);
+    EXPECT_EQ(test::readFile(dir / "w.raw"), bytesOf(first));
+    // A header naming a file of the user's own (not NAME.raw or NAME.1.raw) keeps it too.
+    test::writeFile(dir / "x.nhdr",
+                    "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 5 4 3\n"
+                    "encoding: raw\ndata file: mine.raw\n\n");
+    test::writeFile(dir / "mine.raw", bytesOf(first));
+    saveVolume(second, dir / "x.nhdr");
+    expectSameVolume(loadVolume(dir / "x.nhdr"), second);
+    EXPECT_EQ(test::readFile(dir / "mine.raw"), bytesOf(first));
+    EXPECT_TRUE(fs::exists(dir / "x.raw"));
+}
+
 TEST(DatasetsSave, ErrorsNameTheFile) {
     const fs::path dir = testDir();
     try {

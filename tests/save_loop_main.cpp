@@ -2,9 +2,12 @@
 // own writers, two versions in turn, as fast as it can, until it is killed.
 //   leapscope_save_loop KIND REF_DIR prepare   writes REF_DIR/a.EXT and REF_DIR/b.EXT, prints
 //                                              ".EXT MICROSECONDS" (the time of one save)
-//   leapscope_save_loop KIND TARGET loop       prints "saving", then saves b, a, b, ... over
-//                                              TARGET, forever
-// KIND: path, findings, centerline, screenshot, ini, movie, nrrd, metaimage, nifti.
+//   leapscope_save_loop KIND TARGET loop [b]   prints "saving", then saves b, a, b, ... over
+//                                              TARGET, forever (a, b, a, ... with "b": the
+//                                              version on disk, so that the first save changes it)
+//   leapscope_save_loop KIND TARGET once       saves a over TARGET
+// KIND: path, findings, centerline, screenshot, ini, movie, nrrd, metaimage, nifti, and the
+// detached volumes nhdr (compressed) and mhd (raw), a header and a data file each.
 #include "app/findings.h"
 #include "app/movie_writer.h"
 #include "datasets/nifti.h"
@@ -15,6 +18,9 @@
 #include "renderer/util/atomic_file.h"
 
 #include <glm/gtc/quaternion.hpp>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -27,6 +33,23 @@
 
 namespace fs = std::filesystem;
 using namespace leapscope;
+
+namespace {
+
+// For the detached volumes every rename takes 50 ms more, so that a kill at a random moment
+// lands between the data file's rename and the header's about half the time: the moment at
+// which a save that renamed its data over the old header's would show the old header with the
+// new data. The definition below replaces the C library's for this program (the atomic save
+// calls std::rename); renameat is the same system call under another name.
+bool slowRenames = false;
+
+}  // namespace
+
+extern "C" int rename(const char* from, const char* to) noexcept {
+    const int r = ::renameat(AT_FDCWD, from, AT_FDCWD, to);
+    if (slowRenames) ::usleep(50000);
+    return r;
+}
 
 namespace {
 
@@ -128,6 +151,14 @@ const std::map<std::string, Kind>& kinds() {
               saveMetaImage(volumeOf(v), f, o);
           }}},
         {"nifti", {".nii.gz", [](int v, const fs::path& f) { saveNifti(volumeOf(v), f); }}},
+        {"nhdr",
+         {".nhdr",
+          [](int v, const fs::path& f) {
+              VolumeSaveOptions o;
+              o.compress = true;
+              saveNrrd(volumeOf(v), f, o);
+          }}},
+        {"mhd", {".mhd", [](int v, const fs::path& f) { saveMetaImage(volumeOf(v), f); }}},
     };
     return k;
 }
@@ -135,14 +166,18 @@ const std::map<std::string, Kind>& kinds() {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc != 4 || !kinds().count(argv[1]) ||
-        (std::strcmp(argv[3], "prepare") != 0 && std::strcmp(argv[3], "loop") != 0)) {
-        std::fprintf(stderr, "usage: %s KIND REF_DIR prepare | KIND TARGET loop\n", argv[0]);
+    const auto mode = [&](const char* m) { return std::strcmp(argv[3], m) == 0; };
+    const bool fromB = argc == 5 && std::strcmp(argv[4], "b") == 0;
+    if ((argc != 4 && !fromB) || !kinds().count(argv[1]) ||
+        !(mode("prepare") || mode("loop") || mode("once")) || (fromB && !mode("loop"))) {
+        std::fprintf(stderr, "usage: %s KIND REF_DIR prepare | KIND TARGET loop [b] | once\n",
+                     argv[0]);
         return 2;
     }
     const Kind& kind = kinds().at(argv[1]);
+    slowRenames = std::strcmp(argv[1], "nhdr") == 0 || std::strcmp(argv[1], "mhd") == 0;
     try {
-        if (std::strcmp(argv[3], "prepare") == 0) {
+        if (mode("prepare")) {
             const fs::path dir = argv[2];
             kind.save(0, dir / (std::string("a") + kind.extension));
             const auto t0 = std::chrono::steady_clock::now();
@@ -152,9 +187,13 @@ int main(int argc, char** argv) {
             std::printf("%s %lld\n", kind.extension, static_cast<long long>(us.count()));
             return 0;
         }
+        if (mode("once")) {
+            kind.save(0, argv[2]);
+            return 0;
+        }
         std::printf("saving\n");
         std::fflush(stdout);
-        for (int version = 1;; version ^= 1) kind.save(version, argv[2]);
+        for (int version = fromB ? 0 : 1;; version ^= 1) kind.save(version, argv[2]);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "leapscope_save_loop: %s\n", e.what());
         return 1;

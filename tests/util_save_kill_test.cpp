@@ -2,10 +2,14 @@
 // (tests/save_loop_main.cpp, with leapscope's own writers): the file on disk is always the old
 // version or the new one, whole, as renderer/util/atomic_file.h promises, for every kind of
 // file a user keeps (paths, findings, centrelines, screenshots, the window's layout, movies,
-// attached volumes). Half the kills come at a random moment of the first three saves, half the
-// moment a save's temporary file appears; a temporary a kill leaves behind shows that it landed
-// inside a save, and the test requires that some did. A last run, killed once the new version
-// is on disk, shows that saves complete at all.
+// volumes attached and detached). For a detached volume (a header and its data file) "whole" is
+// the pair: the header must load, as the old volume or the new one, voxels and geometry. Half
+// the kills come at a random moment of the first three saves, half the moment a save's
+// temporary file appears (for a detached volume, every other one of those the moment its data
+// file is renamed and its header not yet); a temporary a kill leaves behind shows that it
+// landed inside a save, and the test requires that some did. A last run, killed once the new
+// version is on disk, shows that saves complete at all.
+#include "datasets/volume_io.h"
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
@@ -20,6 +24,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -70,13 +75,58 @@ bool waitFor(Done&& done) {
     return true;
 }
 
-// Anything in `dir` but `keep`: a save's temporary file.
-bool holdsATemporary(const fs::path& dir, const fs::path& keep) {
+// A save's temporary file in `dir`: anything but `keep`, or with `detached`, a hidden file (every
+// temporary is: temporaryBeside), as the target's data files are there too.
+bool isTemporary(const fs::path& file, const fs::path& keep, bool detached) {
+    return detached ? file.filename().string()[0] == '.' : file != keep;
+}
+bool holdsATemporary(const fs::path& dir, const fs::path& keep, bool detached) {
     std::error_code ec;
     for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
-        if (e.path() != keep) return true;
+        if (isTemporary(e.path(), keep, detached)) return true;
     }
     return false;
+}
+
+// A detached save has renamed its data file and not yet its header: the header's temporary
+// (staged after the data's) is the only one left.
+bool betweenTheRenames(const fs::path& dir, const fs::path& header) {
+    const std::string headerTemporary = "." + header.filename().string() + ".tmp";
+    int temporaries = 0;
+    bool headers = false;
+    std::error_code ec;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+        const std::string name = e.path().filename().string();
+        if (name[0] != '.') continue;
+        ++temporaries;
+        headers = headers || name.rfind(headerTemporary, 0) == 0;
+    }
+    return temporaries == 1 && headers;
+}
+
+bool sameVolume(const Volume& a, const Volume& b) {
+    return a.type() == b.type() && a.dims() == b.dims() && a.spacing() == b.spacing() &&
+           a.origin() == b.origin() &&
+           std::memcmp(a.rawData(), b.rawData(), size_t(a.byteCount())) == 0;
+}
+
+// Which version `target` holds: "a", "b", or what else it is. An attached file is compared byte
+// for byte; a detached header is loaded with the data file it names.
+std::string versionAt(const fs::path& target, const fs::path& ref, const std::string& extension) {
+    if (extension != ".nhdr" && extension != ".mhd") {
+        const std::string now = test::readFile(target);
+        if (now == test::readFile(ref / ("a" + extension))) return "a";
+        if (now == test::readFile(ref / ("b" + extension))) return "b";
+        return std::to_string(now.size()) + " bytes, neither version";
+    }
+    try {
+        const Volume now = loadVolume(target);
+        if (sameVolume(now, loadVolume(ref / ("a" + extension)))) return "a";
+        if (sameVolume(now, loadVolume(ref / ("b" + extension)))) return "b";
+        return "a volume that is neither version";
+    } catch (const std::exception& e) {
+        return e.what();
+    }
 }
 
 class SaveKill : public ::testing::TestWithParam<const char*> {};
@@ -100,48 +150,70 @@ TEST_P(SaveKill, TheFileIsAlwaysTheOldOrTheNewOneWhole) {
     ASSERT_NE(space, std::string::npos) << prepared;
     const std::string extension = prepared.substr(0, space);
     const double saveUs = std::max(200.0, std::stod(prepared.substr(space + 1)));
-    const std::string a = test::readFile(ref / ("a" + extension));
-    const std::string b = test::readFile(ref / ("b" + extension));
-    ASSERT_FALSE(a.empty());
-    ASSERT_NE(a, b);
+    const bool detached = extension == ".nhdr" || extension == ".mhd";
+    ASSERT_EQ(versionAt(ref / ("a" + extension), ref, extension), "a");
+    ASSERT_EQ(versionAt(ref / ("b" + extension), ref, extension), "b");
 
+    // Version a at the target: copied, or for a detached volume saved (its data file's name is
+    // the target's).
     const fs::path target = work / ("out" + extension);
-    fs::copy_file(ref / ("a" + extension), target);
+    const auto restore = [&] {
+        if (detached) {
+            int ignored = -1;
+            const pid_t once =
+                startLoop({LEAPSCOPE_SAVE_LOOP, kind, target.string(), "once"}, ignored);
+            int st = 0;
+            ::waitpid(once, &st, 0);
+            ::close(ignored);
+            ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+        } else {
+            fs::copy_file(ref / ("a" + extension), target, fs::copy_options::overwrite_existing);
+        }
+    };
+    restore();
+    ASSERT_EQ(versionAt(target, ref, extension), "a");
     test::Rng rng(std::hash<std::string>()(kind) & 0xffff);
     int insideASave = 0;
     constexpr int kKills = 10;
     for (int i = 0; i < kKills; ++i) {
-        pid = startLoop({LEAPSCOPE_SAVE_LOOP, kind, target.string(), "loop"}, out);
+        // The loop's first save replaces the version on disk by the other one.
+        std::vector<std::string> loop = {LEAPSCOPE_SAVE_LOOP, kind, target.string(), "loop"};
+        if (versionAt(target, ref, extension) == "b") loop.push_back("b");
+        pid = startLoop(loop, out);
         ASSERT_GT(pid, 0);
         ASSERT_EQ(firstLine(out), "saving");
         if (i % 2 == 0) {  // anywhere in the first three saves
             std::this_thread::sleep_for(
                 std::chrono::microseconds(int64_t(rng.uniform(0.0, 3.0) * saveUs)));
+        } else if (detached && i % 4 == 3) {  // between the data file's rename and the header's
+            ASSERT_TRUE(waitFor([&] { return betweenTheRenames(work, target); }));
         } else {  // as a save's temporary appears
-            ASSERT_TRUE(waitFor([&] { return holdsATemporary(work, target); }));
+            ASSERT_TRUE(waitFor([&] { return holdsATemporary(work, target, detached); }));
         }
         ::kill(pid, SIGKILL);
         ::waitpid(pid, &status, 0);
         ::close(out);
         ASSERT_TRUE(WIFSIGNALED(status)) << "the save loop ended by itself";
-        const std::string now = test::readFile(target);
-        ASSERT_TRUE(now == a || now == b)
-            << kind << ", kill " << i << ": " << now.size() << " bytes, neither version";
+        const std::string now = versionAt(target, ref, extension);
+        ASSERT_TRUE(now == "a" || now == "b") << kind << ", kill " << i << ": " << now;
         bool leftOver = false;
         for (const fs::directory_entry& e : fs::directory_iterator(work)) {
-            if (e.path() != target) {
+            if (isTemporary(e.path(), target, detached)) {
                 leftOver = true;
                 fs::remove_all(e.path());
             }
         }
         insideASave += leftOver;
-        fs::copy_file(ref / ("a" + extension), target, fs::copy_options::overwrite_existing);
+        // A detached volume goes on from the pair the kill left (an old data file that no
+        // header names among them): the next save must cope with it.
+        if (!detached) restore();
     }
     EXPECT_GT(insideASave, 0) << "no kill landed inside a save; the test proved nothing";
     // Saves do complete: the new version appears.
+    restore();
     pid = startLoop({LEAPSCOPE_SAVE_LOOP, kind, target.string(), "loop"}, out);
     ASSERT_GT(pid, 0);
-    EXPECT_TRUE(waitFor([&] { return test::readFile(target) == b; }));
+    EXPECT_TRUE(waitFor([&] { return versionAt(target, ref, extension) == "b"; }));
     ::kill(pid, SIGKILL);
     ::waitpid(pid, &status, 0);
     ::close(out);
@@ -150,7 +222,7 @@ TEST_P(SaveKill, TheFileIsAlwaysTheOldOrTheNewOneWhole) {
 
 INSTANTIATE_TEST_SUITE_P(EveryKindOfOutput, SaveKill,
                          ::testing::Values("path", "findings", "centerline", "screenshot", "ini",
-                                           "movie", "nrrd", "metaimage", "nifti"));
+                                           "movie", "nrrd", "metaimage", "nifti", "nhdr", "mhd"));
 
 }  // namespace
 }  // namespace leapscope

@@ -775,9 +775,11 @@ void stageVolume(OutputSet& outputs, const Volume& volume, const fs::path& file,
                  const VolumeSaveOptions& options) {
     if (!dataFile.empty()) {
         checkVolumeSave(file, options);
+        const fs::path old = replacedDataFile(file, options);
         writeVolumeData(outputs.stage(dataFile), volume, options.byteOrder, stream,
                         options.compressionLevel);
         outputs.stage(file).write(header);
+        if (!old.empty()) outputs.retire(old);
         return;
     }
     StagedFile& out = outputs.stage(file);

@@ -176,8 +176,9 @@ void writeVolumeData(StagedFile& out, const Volume& volume, ByteOrder order, Str
 
 // Stages a volume's files into `outputs`: with a detached data file (dataFile not empty), the data
 // file first, then `header`, so that published in staging order a header never names missing
-// data; else `header` with the data after it in one file. `header` is the whole header text.
-// Refuses (checkVolumeSave) a detached data file that belongs to something else.
+// data, and the data file the old header named (replacedDataFile) is removed last; else `header`
+// with the data after it in one file. `header` is the whole header text. Refuses
+// (checkVolumeSave) a detached data file that belongs to something else.
 void stageVolume(OutputSet& outputs, const Volume& volume, const fs::path& file,
                  const fs::path& dataFile, const std::string& header, Stream stream,
                  const VolumeSaveOptions& options);

@@ -158,6 +158,7 @@ void OutputSet::publish() {
         for (const fs::path& p : created) fs::remove(p, ec);
         throw;
     }
+    for (const fs::path& p : retired_) fs::remove(p, ec);
 }
 
 }  // namespace leapscope

@@ -77,10 +77,14 @@ void writeFileAtomic(const std::filesystem::path& file, std::string_view content
 class OutputSet {
   public:
     StagedFile& stage(const std::filesystem::path& target, const std::string& suffix = ".tmp");
+    // A file the outputs make obsolete (a detached volume's old data file), removed after every
+    // output is published. Should that fail, or a crash come first, it stays: nothing names it.
+    void retire(const std::filesystem::path& file) { retired_.push_back(file); }
     void publish();
 
   private:
     std::vector<std::unique_ptr<StagedFile>> files_;
+    std::vector<std::filesystem::path> retired_;
 };
 
 }  // namespace leapscope
