@@ -91,7 +91,9 @@ bool holdsATemporary(const fs::path& dir, const fs::path& keep, bool detached) {
 // A detached save has renamed its data file and not yet its header: the header's temporary
 // (staged after the data's) is the only one left.
 bool betweenTheRenames(const fs::path& dir, const fs::path& header) {
-    const std::string headerTemporary = "." + header.filename().string() + ".tmp";
+    std::string headerTemporary = ".";  // appended, not "." + name: GCC 12's -Wrestrict misfires
+    headerTemporary += header.filename().string();
+    headerTemporary += ".tmp";
     int temporaries = 0;
     bool headers = false;
     std::error_code ec;
