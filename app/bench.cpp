@@ -6,6 +6,7 @@
 #include "navigation/coverage.h"
 #include "navigation/default_path.h"
 #include "navigation/lumen.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
@@ -118,6 +119,12 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
             if (m != LeapMode::None) r.modes.push_back(BenchModeResult{m, g, {}, {}, 0.0, 0, 0});
         }
     }
+    // Built before the timed frames when a filter timed needs it (and the scene has none).
+    const std::shared_ptr<const GradientVolume> gradientVolume =
+        gradientVolumeFor(scene,
+                          scene.settings.shading && std::count(gradients.begin(), gradients.end(),
+                                                               GradientFilter::Precomputed) > 0,
+                          progress);
     Image plain, img;
     const int repeat = std::max(1, options.repeat);
     r.repeat = repeat;
@@ -130,6 +137,7 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                 RenderSettings s = scene.settings;
                 s.leap = out.mode;
                 s.gradient = out.gradient;
+                s.gradientVolume = gradientVolume;
                 Image& target = out.mode == LeapMode::None ? plain : img;
                 const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width,
                                               scene.height, s, target);

@@ -2,6 +2,7 @@
 
 #include "navigation/centerline.h"
 #include "navigation/default_path.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/image.h"
 #include "renderer/util/atomic_file.h"
 
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <ostream>
 #include <sstream>
 
@@ -92,7 +94,26 @@ Scene loadSceneOrColon(const std::string& file, const std::string& series, std::
         return loadScene(file, VolumeLoadOptions{series, progress.callback()});
     }();
     printLoadingNotes(s, err);
+    prepareGradients(s, err);
     return s;
+}
+
+std::shared_ptr<const GradientVolume> gradientVolumeFor(const Scene& scene, bool needed,
+                                                        std::ostream& err) {
+    if (!needed) return nullptr;
+    const std::shared_ptr<const GradientVolume>& own = scene.settings.gradientVolume;
+    if (own && own->fits(scene.volume)) return own;
+    const double mb = double(GradientVolume::bytesFor(scene.volume.dims())) / (1024.0 * 1024.0);
+    std::ostringstream what;
+    what << "computing the gradient volume (" << std::fixed << std::setprecision(0) << mb << " MB)";
+    Progress progress(err, what.str());
+    return GradientVolume::build(scene.volume, progress.callback());
+}
+
+void prepareGradients(Scene& scene, std::ostream& err) {
+    RenderSettings& s = scene.settings;
+    s.gradientVolume =
+        gradientVolumeFor(scene, s.shading && s.gradient == GradientFilter::Precomputed, err);
 }
 
 void printLoadingNotes(const Scene& scene, std::ostream& err) {
@@ -122,8 +143,10 @@ void SceneOptions::add(CLI::App* app) {
         ->check(CLI::IsMember({"on", "off"}));
     app->add_option("--gradient", gradient,
                     "Shading's gradient filter, overriding the scene: central (central "
-                    "differences) or bspline (cubic B-spline, smooth walls)")
-        ->check(CLI::IsMember({"central", "bspline"}));
+                    "differences), bspline (cubic B-spline, smooth walls) or precomputed (the "
+                    "B-spline's gradient at every voxel, built once at 12 bytes per voxel, "
+                    "interpolated trilinearly)")
+        ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
 }
 
 int threadsInUse() {
@@ -143,6 +166,7 @@ Scene SceneOptions::load(std::ostream& err) const {
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     if (!gradient.empty()) s.settings.gradient = parseGradientFilter(gradient);
+    prepareGradients(s, err);  // after the overrides: --gradient precomputed, --shading on
     return s;
 }
 

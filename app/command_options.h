@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <iosfwd>
+#include <memory>
 #include <mutex>
 #include <string>
 
@@ -62,6 +63,14 @@ Scene loadSceneOrColon(const std::string& file, const std::string& series, std::
 // each ("leapscope: note: <input>: <note>").
 void printLoadingNotes(const Scene& scene, std::ostream& err);
 
+// The gradient volume the Precomputed filter interpolates (renderer/gradient_volume.h): the
+// scene's own when it has one, else built now from its volume with progress on `err` when
+// `needed`; null when not needed. Its memory is said on `err` as it is built.
+std::shared_ptr<const GradientVolume> gradientVolumeFor(const Scene& scene, bool needed,
+                                                        std::ostream& err);
+// Gives the scene its gradient volume when its settings shade with the Precomputed filter.
+void prepareGradients(Scene& scene, std::ostream& err);
+
 // The worker threads rendering uses: the task arena's size, cut to --threads (a
 // tbb::global_control limit the arena does not show).
 int threadsInUse();
@@ -77,7 +86,7 @@ struct SceneOptions {
     std::string size;  // "WxH" override
     double step = 0.0;
     std::string shading;   // "", "on", "off"
-    std::string gradient;  // "", "central", "bspline"
+    std::string gradient;  // "", "central", "bspline", "precomputed"
 
     void add(CLI::App* app);
     // The scene with the overrides applied.

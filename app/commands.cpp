@@ -321,9 +321,9 @@ struct BenchCommand : Command {
                       "the wall)");
         CLI::Option* versusOption =
             app->add_option("--versus-gradient", versusGradient,
-                            "Also time every mode with this gradient filter (central or bspline), "
-                            "interleaved, and print the time ratio to the scene's")
-                ->check(CLI::IsMember({"central", "bspline"}));
+                            "Also time every mode with this gradient filter (central, bspline or "
+                            "precomputed), interleaved, and print the time ratio to the scene's")
+                ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
         app->add_option("--soak", soak,
                         "Instead: a soak of N frames in the scene's leap mode (1,000 views "
                         "along the path, or N/10 for a shorter soak, over and over), every 100th "
@@ -500,7 +500,8 @@ struct TradeoffCommand : Command {
             ->check(CLI::Range(1e-3, 1.0))
             ->needs("--truth");
         app->add_option("--gradients", gradients,
-                        "With --truth: gradient filters to compare (default central,bspline)")
+                        "With --truth: gradient filters to compare, of central, bspline and "
+                        "precomputed (default central,bspline)")
             ->needs("--truth");
         app->add_option("--csv", csvPath,
                         "CSV to write (default tradeoff.csv; with --truth tradeoff-truth.csv)");

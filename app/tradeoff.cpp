@@ -1,7 +1,9 @@
 #include "app/tradeoff.h"
 
+#include "app/command_options.h"
 #include "app/plot.h"
 #include "app/statistics.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/truth.h"
 #include "renderer/verify.h"
 
@@ -157,8 +159,8 @@ struct HitErrors {
 };
 
 void addHitErrors(const Scene& scene, const ScalarField& field, const Camera& camera,
-                  GradientFilter gradient, const DepthImage& depth, const DepthImage& truth,
-                  HitErrors& e) {
+                  GradientFilter gradient, const GradientVolume* gradients, const DepthImage& depth,
+                  const DepthImage& truth, HitErrors& e) {
     const CameraFrame frame(camera, depth.width, depth.height);
     const GridPlacement& grid = scene.volume.placement();
     for (int y = 0; y < depth.height; ++y) {
@@ -169,8 +171,8 @@ void addHitErrors(const Scene& scene, const ScalarField& field, const Camera& ca
             if (!std::isfinite(t) || !std::isfinite(tt)) continue;
             e.depthMm.push_back(std::abs(double(t) - double(tt)));
             const glm::dvec3 p = frame.pointOnRay(x, y, t);
-            const glm::dvec3 g =
-                grid.toWorldAxes(shadingGradient(scene.volume, gradient, grid.worldToIndex(p)));
+            const glm::dvec3 g = grid.toWorldAxes(
+                shadingGradient(scene.volume, gradient, grid.worldToIndex(p), gradients));
             const glm::dvec3 gt = field.gradient(p);
             const double lg = glm::length(g), lt = glm::length(gt);
             if (!(lg > 0.0 && lt > 0.0)) continue;  // no direction to compare
@@ -206,6 +208,10 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                  << int(std::lround(s / double(done) * double(total - done))) << " s left   "
                  << std::flush;
     };
+    // Built before any frame is timed, when a filter compared needs it.
+    const std::shared_ptr<const GradientVolume> gradientVolume = gradientVolumeFor(
+        scene, std::count(o.gradients.begin(), o.gradients.end(), GradientFilter::Precomputed) > 0,
+        progress);
     for (int size : o.sizes) {
         std::vector<TruthRow> block;
         for (GradientFilter g : o.gradients) {
@@ -225,6 +231,7 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
         std::vector<HitErrors> hits(block.size());
         for (const Camera& cam : cameras) {
             RenderSettings s = scene.settings;
+            s.gradientVolume = gradientVolume;
             s.stepMm = o.truthStepVoxels * voxel;
             Image truth, img, plain;
             DepthImage truthDepth, depth;
@@ -242,7 +249,8 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                     plain = img;
                     // Depth and normals are the same in every leap mode (raycaster.h).
                     render(scene.volume, scene.tf, cam, size, size, s, img, &depth);
-                    addHitErrors(scene, field, cam, r.gradient, depth, truthDepth, hits[i]);
+                    addHitErrors(scene, field, cam, r.gradient, s.gradientVolume.get(), depth,
+                                 truthDepth, hits[i]);
                 } else if (!plain.pixels.empty()) {
                     r.diffPixelsVsNone += compareImages(img, plain).differingPixels;
                 }

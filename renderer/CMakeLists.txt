@@ -14,6 +14,7 @@ add_library(leapscope_renderer STATIC
   classified_table.cpp
   compositing.cpp
   gradient.cpp
+  gradient_volume.cpp
   image.cpp
   leap_buffer.cpp
   leap_search.cpp

@@ -16,8 +16,14 @@ simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p
     using namespace simd;
     // The gradient in index units, scaled per axis to world units (up to a common factor,
     // which the normalisation removes).
-    const V3 cd = S == ShadeKernel::BSpline ? vol.bsplineGradientPacket(p)
-                                            : vol.centralDifferencePacket(p);
+    V3 cd;
+    if constexpr (S == ShadeKernel::BSpline) {
+        cd = vol.bsplineGradientPacket(p);
+    } else if constexpr (S == ShadeKernel::Precomputed) {
+        cd = vol.precomputedGradientPacket(p);
+    } else {
+        cd = vol.centralDifferencePacket(p);
+    }
     const V3 g{cd.x * f.gradScale.x, cd.y * f.gradScale.y, cd.z * f.gradScale.z};
     const Vf len2 = (g.x * g.x + g.y * g.y) + g.z * g.z;  // glm::dot's order
     const Vi ok = (len2 > 0.0f) & (len2 <= std::numeric_limits<float>::max());
@@ -175,17 +181,19 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
 
 // march() for every voxel type, shade kernel and with and without depth (raycaster.cpp
 // dispatches to them).
-#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                         \
-    template void march<T, ShadeKernel::SHADE, DEPTH>(                                           \
+#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                          \
+    template void march<T, ShadeKernel::SHADE, DEPTH>(                                            \
         const VolumeView<T>&, const ClassifiedTable&, const Frame&, const Ray[], const int32_t[], \
         const bool[], int, glm::vec4[], float[], Counters&);
-#define LEAPSCOPE_MARCH_ALL(T)         \
-    LEAPSCOPE_MARCH(T, Off, false)     \
-    LEAPSCOPE_MARCH(T, Off, true)      \
-    LEAPSCOPE_MARCH(T, Central, false) \
-    LEAPSCOPE_MARCH(T, Central, true)  \
-    LEAPSCOPE_MARCH(T, BSpline, false) \
-    LEAPSCOPE_MARCH(T, BSpline, true)
+#define LEAPSCOPE_MARCH_ALL(T)             \
+    LEAPSCOPE_MARCH(T, Off, false)         \
+    LEAPSCOPE_MARCH(T, Off, true)          \
+    LEAPSCOPE_MARCH(T, Central, false)     \
+    LEAPSCOPE_MARCH(T, Central, true)      \
+    LEAPSCOPE_MARCH(T, BSpline, false)     \
+    LEAPSCOPE_MARCH(T, BSpline, true)      \
+    LEAPSCOPE_MARCH(T, Precomputed, false) \
+    LEAPSCOPE_MARCH(T, Precomputed, true)
 LEAPSCOPE_MARCH_ALL(uint8_t)
 LEAPSCOPE_MARCH_ALL(uint16_t)
 LEAPSCOPE_MARCH_ALL(int16_t)

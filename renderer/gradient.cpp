@@ -1,5 +1,6 @@
 // The gradient filters' names and the shading gradient at a point (raycaster.h).
 #include "renderer/detail/sampler.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 
 #include <stdexcept>
@@ -13,6 +14,8 @@ const char* gradientFilterName(GradientFilter filter) {
             return "central";
         case GradientFilter::BSpline:
             return "bspline";
+        case GradientFilter::Precomputed:
+            return "precomputed";
     }
     return "?";
 }
@@ -20,19 +23,36 @@ const char* gradientFilterName(GradientFilter filter) {
 GradientFilter parseGradientFilter(const std::string& name) {
     if (name == "central") return GradientFilter::Central;
     if (name == "bspline") return GradientFilter::BSpline;
+    if (name == "precomputed") return GradientFilter::Precomputed;
     throw std::invalid_argument("unknown gradient filter '" + name +
-                                "' (choose central or bspline)");
+                                "' (choose central, bspline or precomputed)");
 }
 
-glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p) {
+glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p,
+                           const GradientVolume* gradients) {
+    if (filter == GradientFilter::Precomputed && !(gradients && gradients->fits(volume))) {
+        throw std::invalid_argument(
+            "the precomputed gradient filter needs a gradient volume "
+            "built from this volume");
+    }
     return dispatchVoxelType(volume.type(), [&](auto* tag) {
         using T = std::remove_pointer_t<decltype(tag)>;
-        const detail::VolumeView<T> view(volume);
+        detail::VolumeView<T> view(volume);
         const glm::vec3 q(p);
         // Index units to value per mm: central differences span two voxels.
-        const glm::dvec3 g = filter == GradientFilter::BSpline
-                                 ? glm::dvec3(view.bsplineGradient(q))
-                                 : 0.5 * glm::dvec3(view.centralDifference(q));
+        glm::dvec3 g;
+        switch (filter) {
+            case GradientFilter::Central:
+                g = 0.5 * glm::dvec3(view.centralDifference(q));
+                break;
+            case GradientFilter::BSpline:
+                g = glm::dvec3(view.bsplineGradient(q));
+                break;
+            case GradientFilter::Precomputed:
+                view.useGradients(gradients->data());
+                g = glm::dvec3(view.precomputedGradient(q));
+                break;
+        }
         return g / volume.spacing();
     });
 }

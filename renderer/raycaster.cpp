@@ -75,6 +75,7 @@
 #include "renderer/detail/ray_setup.h"
 #include "renderer/detail/sampler.h"
 #include "renderer/detail/simd.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/leap_buffer.h"
 #ifdef LEAPSCOPE_TEST_SEAMS
 #include "renderer/detail/testing.h"
@@ -153,7 +154,9 @@ class FrameRenderer {
   public:
     FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
                   const RenderSettings& s, Image& img, DepthImage* depth)
-        : vol_(v), tf_(tf), f_(f), s_(s), img_(img), depth_(depth) {}
+        : vol_(v), tf_(tf), f_(f), s_(s), img_(img), depth_(depth) {
+        if constexpr (S == ShadeKernel::Precomputed) vol_.useGradients(s.gradientVolume->data());
+    }
 
     // None: every ray from where it enters the volume.
     void plain(RenderStats& st) {
@@ -327,6 +330,8 @@ void withShadeKernel(const RenderSettings& s, F&& f) {
         f(std::integral_constant<K, K::Off>{});
     } else if (s.gradient == GradientFilter::BSpline) {
         f(std::integral_constant<K, K::BSpline>{});
+    } else if (s.gradient == GradientFilter::Precomputed) {
+        f(std::integral_constant<K, K::Precomputed>{});
     } else {
         f(std::integral_constant<K, K::Central>{});
     }
@@ -339,6 +344,12 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
                         DepthImage* depth, Edit&& edit) {
     checkRenderSettings(settings, width, height);
     if (volume.voxelCount() <= 0) throw std::invalid_argument("volume is empty");
+    if (settings.shading && settings.gradient == GradientFilter::Precomputed &&
+        !(settings.gradientVolume && settings.gradientVolume->fits(volume))) {
+        throw std::invalid_argument(
+            "the precomputed gradient filter needs a gradient volume built from this volume "
+            "(RenderSettings::gradientVolume, GradientVolume::build)");
+    }
     const Frame f(camera, width, height, volume, settings);
     const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm);
     image.resize(width, height);

@@ -23,10 +23,13 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace leapscope {
+
+class GradientVolume;  // gradient_volume.h
 
 enum class LeapMode { None, Buffer, Oracle };
 
@@ -41,10 +44,13 @@ LeapMode parseLeapMode(const std::string& name);
 //            differences; it kinks at every voxel plane, which shows on walls as a ripple.
 //   BSpline  the gradient of the cubic B-spline through the voxels (4 x 4 x 4 voxels): smooth,
 //            and smoothing (docs: README, "Reconstruction").
-enum class GradientFilter { Central, BSpline };
+//   Precomputed  the B-spline gradient at every voxel, built once (GradientVolume, 12 bytes per
+//            voxel, RenderSettings::gradientVolume), interpolated trilinearly (8 voxels): the
+//            B-spline's smoothing across the axes, central differences' kinks at voxel planes.
+enum class GradientFilter { Central, BSpline, Precomputed };
 
 const char* gradientFilterName(GradientFilter filter);
-// Parses "central" or "bspline"; throws std::invalid_argument naming the valid choices.
+// Parses "central", "bspline" or "precomputed"; throws std::invalid_argument naming the choices.
 GradientFilter parseGradientFilter(const std::string& name);
 
 struct Shading {
@@ -62,6 +68,9 @@ struct RenderSettings {
     // The B-spline: no voxel-grid ripple on the plain wall, a third of central differences'
     // normal error there, for 1.17x the time of a leaped frame (README, "Reconstruction").
     GradientFilter gradient = GradientFilter::BSpline;
+    // The Precomputed filter's gradient volume, built from the volume rendered (render() throws
+    // std::invalid_argument without one that fits it); unused by the other filters.
+    std::shared_ptr<const GradientVolume> gradientVolume;
     Shading shade;
     float earlyTermination = 0.99f;  // stop a ray once its opacity reaches this (1: never)
     // Largest dilation (in voxels of the finest axis) of a detector's empty-space test. With
@@ -74,17 +83,17 @@ struct RenderSettings {
 
 // Everything a frame did. Counts are exact and do not depend on the thread count.
 struct RenderStats {
-    LeapMode leap = LeapMode::None;   // the mode that actually ran
-    int64_t rays = 0;                 // pixels
-    int64_t detectorRays = 0;         // Buffer: rays cast from detector pixels
-    int64_t leapRays = 0;             // Buffer: rays cast from leap-buffer pixels
-    int64_t blockRays = 0;            // Buffer: coarse detectors, one per 8x8, 16x16 and
-                                      // 32x32 pixels (the levels that are on)
-    int64_t raysInVolume = 0;         // rays that have at least one sample in the volume
-    int64_t samplesInterpolated = 0;  // trilinear samples classified (not counting gradients)
-    int64_t shadedSamples = 0;        // samples shaded (one gradient estimate each)
-    int64_t emptyCellTests = 0;       // empty-cell / empty-box tests
-    int64_t samplesLeaped = 0;        // samples leap (or oracle) rays started past
+    LeapMode leap = LeapMode::None;         // the mode that actually ran
+    int64_t rays = 0;                       // pixels
+    int64_t detectorRays = 0;               // Buffer: rays cast from detector pixels
+    int64_t leapRays = 0;                   // Buffer: rays cast from leap-buffer pixels
+    int64_t blockRays = 0;                  // Buffer: coarse detectors, one per 8x8, 16x16 and
+                                            // 32x32 pixels (the levels that are on)
+    int64_t raysInVolume = 0;               // rays that have at least one sample in the volume
+    int64_t samplesInterpolated = 0;        // trilinear samples classified (not counting gradients)
+    int64_t shadedSamples = 0;              // samples shaded (one gradient estimate each)
+    int64_t emptyCellTests = 0;             // empty-cell / empty-box tests
+    int64_t samplesLeaped = 0;              // samples leap (or oracle) rays started past
     int64_t samplesSkippedByDetectors = 0;  // samples detector rays proved empty by tests
     int64_t raysLimited = 0;                // leap rays whose leap was cut by the depth bound or
                                             // by the 16-bit saturation
@@ -125,7 +134,9 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
 
 // The gradient shading estimates at index-space position p of `volume` with `filter`, in value
 // per mm along the grid axes (volume.h): the shading normal is its direction. The renderer's
-// own arithmetic, in float; for measurements and tests.
-glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p);
+// own arithmetic, in float; for measurements and tests. Precomputed needs `gradients`, built
+// from `volume` (std::invalid_argument otherwise).
+glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p,
+                           const GradientVolume* gradients = nullptr);
 
 }  // namespace leapscope

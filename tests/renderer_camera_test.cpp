@@ -1,4 +1,5 @@
 #include "renderer/camera.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 #include "tests/test_util.h"
 
@@ -48,7 +49,7 @@ TEST(CameraFrame, RejectsDegenerateCameras) {
 }
 
 // Image, depth and every count are bit-identical for 1, 2 and 7 threads and any tile size, in
-// every leap mode, both projections, with shading by either gradient filter.
+// every leap mode, both projections, with shading by every gradient filter.
 TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
     Volume v(VoxelType::I16, {20, 18, 16}, {0.8, 0.9, 1.1});
     test::Rng rng(3);
@@ -62,6 +63,7 @@ TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
         DepthImage depth;
         RenderStats stats;
     };
+    const std::shared_ptr<const GradientVolume> gradients = GradientVolume::build(v);
     for (Projection projection : {Projection::Perspective, Projection::Orthographic}) {
         Camera c;
         c.projection = projection;
@@ -69,13 +71,15 @@ TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
         c.lookAt = {8, 8, 8};
         c.orthoHeightMm = 20.0;
         for (LeapMode mode : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
-            for (GradientFilter gradient : {GradientFilter::Central, GradientFilter::BSpline}) {
+            for (GradientFilter gradient :
+                 {GradientFilter::Central, GradientFilter::BSpline, GradientFilter::Precomputed}) {
                 std::vector<Frame> frames;
                 for (int threads : test::kThreadCounts) {
                     RenderSettings s;
                     s.leap = mode;
                     s.shading = true;
                     s.gradient = gradient;
+                    s.gradientVolume = gradients;
                     s.tileSize = threads == 1 ? 7 : 16;
                     Frame f;
                     f.stats = test::withThreads(

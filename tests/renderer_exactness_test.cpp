@@ -1,6 +1,7 @@
 // Property tests of the central promise: with the leap buffer on (and with the oracle) the image
 // equals the plain image bit for bit, over many adversarial random scenes. No tolerance.
 #include "renderer/detail/testing.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 #include "renderer/verify.h"
 #include "tests/test_util.h"
@@ -278,7 +279,14 @@ Scene randomScene(uint64_t seed, bool realistic = false) {
     s.settings.maxDilationVoxels = rng.chance(0.5) ? 1.0 : rng.uniform(0.3, 4.0);
     // Shading reads voxels beyond a sample's cell (4 x 4 x 4 for the B-spline), but only at
     // visible samples, which every mode composites alike: leaping is exact for every filter.
-    s.settings.gradient = rng.chance(0.5) ? GradientFilter::BSpline : GradientFilter::Central;
+    // (The precomputed filter takes every other scene of central differences, by the tile size
+    // already drawn: no draw more, so the scenes stay the ones the suite has always drawn.)
+    s.settings.gradient = rng.chance(0.5)           ? GradientFilter::BSpline
+                          : s.settings.tileSize % 2 ? GradientFilter::Precomputed
+                                                    : GradientFilter::Central;
+    if (s.settings.gradient == GradientFilter::Precomputed) {
+        s.settings.gradientVolume = GradientVolume::build(s.volume);
+    }
     s.what =
         vwhat + ", " + twhat + " tf, " + test::describe(s.camera, s.width, s.height, s.settings);
     return s;

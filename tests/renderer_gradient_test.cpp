@@ -7,9 +7,13 @@
 //   BSpline  the derivative of sum_i B(x - i) v[i] with the cubic B-spline B. Its moments are
 //            sum_i B(x - i) (i - x)^k = 1, 0, 1/3, 0 for k = 0..3, so v = x^2 gives x^2 + 1/3
 //            (gradient 2x, exact) and v = x^3 gives x^3 + x (gradient 3x^2 + 1).
+//   Precomputed  the B-spline gradient at the voxels, interpolated trilinearly: exact where
+//            the B-spline's is linear (polynomials to degree 2); for v = x^3 the voxels hold
+//            3i^2 + 1, interpolated linearly, as central differences: 3x^2 + 1 + 3f(1 - f).
 // The volumes are float and the values small, so float rounding (relative 2^-24 per operation,
 // a few dozen operations) is far below the tolerances used.
 #include "datasets/synthetic.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 #include "tests/test_util.h"
 
@@ -21,7 +25,8 @@
 namespace leapscope {
 namespace {
 
-constexpr GradientFilter kFilters[] = {GradientFilter::Central, GradientFilter::BSpline};
+constexpr GradientFilter kFilters[] = {GradientFilter::Central, GradientFilter::BSpline,
+                                       GradientFilter::Precomputed};
 
 // A float volume of f at the voxel positions (index units), with the given spacing.
 Volume sampled(glm::i64vec3 dims, glm::dvec3 spacing,
@@ -49,11 +54,12 @@ TEST(Gradient, BothFiltersAreExactOnALinearRampWithAnisotropicSpacing) {
     const Volume v = sampled({12, 11, 10}, spacing, [&](const glm::dvec3& i) {
         return 20.0 + glm::dot(slope, i * spacing);
     });
+    const std::shared_ptr<const GradientVolume> gv = GradientVolume::build(v);
     test::Rng rng(5);
     for (GradientFilter f : kFilters) {
         for (int t = 0; t < 200; ++t) {
             const glm::dvec3 p = interiorPoint(rng, v.dims());
-            const glm::dvec3 g = shadingGradient(v, f, p);
+            const glm::dvec3 g = shadingGradient(v, f, p, gv.get());
             for (int a = 0; a < 3; ++a) {
                 // Values up to ~150 in float: rounding well under 1e-3 of the slope.
                 EXPECT_NEAR(g[a], slope[a], 2e-3 * std::abs(slope[a]))
@@ -69,11 +75,13 @@ TEST(Gradient, BothFiltersAreExactOnAQuadratic) {
     const Volume v = sampled({14, 14, 14}, glm::dvec3(1.0), [](const glm::dvec3& i) {
         return i.x * i.x + i.x * i.y - 2.0 * i.z * i.z;
     });
+    const std::shared_ptr<const GradientVolume> gv = GradientVolume::build(v);
     test::Rng rng(6);
     for (GradientFilter f : kFilters) {
         for (int t = 0; t < 200; ++t) {
             const glm::dvec3 p = interiorPoint(rng, v.dims());
-            const glm::dvec3 g = shadingGradient(v, f, p), want(2 * p.x + p.y, p.x, -4 * p.z);
+            const glm::dvec3 g = shadingGradient(v, f, p, gv.get()),
+                             want(2 * p.x + p.y, p.x, -4 * p.z);
             for (int a = 0; a < 3; ++a) EXPECT_NEAR(g[a], want[a], 1e-3) << gradientFilterName(f);
         }
     }
@@ -82,6 +90,7 @@ TEST(Gradient, BothFiltersAreExactOnAQuadratic) {
 TEST(Gradient, CubicTruncationErrorsAreTheKnownOnes) {
     const Volume v =
         sampled({16, 6, 6}, glm::dvec3(1.0), [](const glm::dvec3& i) { return i.x * i.x * i.x; });
+    const std::shared_ptr<const GradientVolume> gv = GradientVolume::build(v);
     test::Rng rng(7);
     for (int t = 0; t < 200; ++t) {
         const glm::dvec3 p = interiorPoint(rng, v.dims());
@@ -91,7 +100,73 @@ TEST(Gradient, CubicTruncationErrorsAreTheKnownOnes) {
                     exact + 1.0 + 3.0 * f * (1.0 - f), 0.01);
         EXPECT_NEAR(shadingGradient(v, GradientFilter::BSpline, p).x, exact + 1.0, 0.01);
         EXPECT_NEAR(shadingGradient(v, GradientFilter::BSpline, p).y, 0.0, 1e-3);
+        EXPECT_NEAR(shadingGradient(v, GradientFilter::Precomputed, p, gv.get()).x,
+                    exact + 1.0 + 3.0 * f * (1.0 - f), 0.01);
     }
+}
+
+TEST(Gradient, PrecomputedIsTheBSplineAtEveryVoxelAndNeedsItsVolume) {
+    test::Rng rng(10);
+    const Volume v = sampled({7, 6, 5}, glm::dvec3(0.5, 1.0, 2.0),
+                             [&](const glm::dvec3&) { return rng.uniform(-100.0, 100.0); });
+    const std::shared_ptr<const GradientVolume> gv = GradientVolume::build(v);
+    EXPECT_EQ(gv->byteCount(), size_t(7 * 6 * 5 * 12));
+    EXPECT_EQ(GradientVolume::bytesFor({512, 512, 700}), uint64_t(512) * 512 * 700 * 12);
+    for (int64_t k = 0; k < 5; ++k)
+        for (int64_t j = 0; j < 6; ++j)
+            for (int64_t i = 0; i < 7; ++i) {  // the border voxels too: both clamp alike
+                const glm::dvec3 p(i, j, k);
+                const glm::dvec3 pre = shadingGradient(v, GradientFilter::Precomputed, p, gv.get()),
+                                 bs = shadingGradient(v, GradientFilter::BSpline, p);
+                // Bit for bit, but on the last voxel of an axis: it is the far corner of the
+                // last cell, whose weight 1 leaves a rounding of a + 1 * (b - a) (values ~100).
+                if (i < 6 && j < 5 && k < 4) {
+                    EXPECT_EQ(pre, bs) << i << " " << j << " " << k;
+                } else {
+                    for (int a = 0; a < 3; ++a) EXPECT_NEAR(pre[a], bs[a], 1e-4);
+                }
+            }
+    EXPECT_THROW(shadingGradient(v, GradientFilter::Precomputed, glm::dvec3(1.0)),
+                 std::invalid_argument);
+    const Volume other = sampled({7, 6, 6}, glm::dvec3(1.0), [](const glm::dvec3&) { return 0.0; });
+    EXPECT_THROW(shadingGradient(other, GradientFilter::Precomputed, glm::dvec3(1.0), gv.get()),
+                 std::invalid_argument);
+}
+
+TEST(Gradient, RenderingWithThePrecomputedFilterNeedsAGradientVolumeThatFits) {
+    const Volume v = makeSphere({16, 16, 16}, glm::dvec3(7.5), 5.0);
+    const TransferFunction tf(
+        {{0.0, {0, 0, 0, 0}}, {0.3, {0, 0, 0, 0}}, {1.0, {1, 0.8f, 0.6f, 0.9f}}});
+    Camera c;
+    c.eye = {7.5, 7.5, -20.0};
+    c.lookAt = {7.5, 7.5, 7.5};
+    RenderSettings s;
+    s.shading = true;
+    s.gradient = GradientFilter::Precomputed;
+    Image img;
+    EXPECT_THROW(render(v, tf, c, 16, 16, s, img), std::invalid_argument);
+    s.gradientVolume = GradientVolume::build(makeSphere({16, 16, 17}, glm::dvec3(7.5), 5.0));
+    EXPECT_THROW(render(v, tf, c, 16, 16, s, img), std::invalid_argument);
+    s.gradientVolume = GradientVolume::build(v);
+    EXPECT_NO_THROW(render(v, tf, c, 16, 16, s, img));
+    s.shading = false;  // unshaded frames need no gradient at all
+    s.gradientVolume.reset();
+    EXPECT_NO_THROW(render(v, tf, c, 16, 16, s, img));
+}
+
+// The build's values are the same for any thread count (each voxel its own computation).
+TEST(Gradient, TheGradientVolumeIsTheSameForAnyThreadCount) {
+    test::Rng rng(12);
+    const Volume v = sampled({23, 19, 17}, glm::dvec3(1.0),
+                             [&](const glm::dvec3&) { return rng.uniform(-100.0, 100.0); });
+    std::vector<std::vector<float>> built;
+    for (int threads : test::kThreadCounts) {
+        test::withThreads(threads, [&] {
+            const auto gv = GradientVolume::build(v);
+            built.emplace_back(gv->data(), gv->data() + gv->byteCount() / sizeof(float));
+        });
+    }
+    for (size_t r = 1; r < built.size(); ++r) EXPECT_EQ(built[r], built[0]);
 }
 
 TEST(Gradient, CentralIsTheTrilinearInterpolationOfTheGridsCentralDifferences) {
@@ -137,6 +212,7 @@ TEST(Gradient, BSplineIsContinuousAcrossVoxelPlanesWhereCentralKinks) {
     for (int t = 0; t < 50; ++t) {
         const glm::dvec3 p(4.0, rng.uniform(2.0, 6.0), rng.uniform(2.0, 6.0));
         for (GradientFilter f : kFilters) {
+            if (f == GradientFilter::Precomputed) continue;  // trilinear: kinks like central
             auto gy = [&](double dx) { return shadingGradient(v, f, p + glm::dvec3(dx, 0, 0)).y; };
             const double before = (gy(-h) - gy(-2 * h)) / h, after = (gy(2 * h) - gy(h)) / h;
             (f == GradientFilter::Central ? kinkCentral : kinkBSpline) += std::abs(after - before);

@@ -1,4 +1,5 @@
 #include "renderer/detail/sampler.h"
+#include "renderer/gradient_volume.h"
 #include "tests/test_util.h"
 
 #include <gtest/gtest.h>
@@ -97,7 +98,9 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
     // position: inside, on the border, outside (clamped) and NaN; with voxel loads by gathers
     // (AVX2 builds, 16-bit voxels), by per-lane loads at 32-bit indices (the default on
     // processors other than Intel's) and by per-lane pointers (what volumes past 2^31 voxels use).
-    const VolumeView<T> s(vol, gather, pairGathers);
+    VolumeView<T> s(vol, gather, pairGathers);
+    const std::shared_ptr<const GradientVolume> gradients = GradientVolume::build(vol);
+    s.useGradients(gradients->data());
     const glm::dvec3 n(vol.dims());
     auto coordinate = [&](int a) -> float {
         switch (rng.integer(0, 9)) {
@@ -126,6 +129,7 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
         const simd::Vf v = s.samplePacket(p);
         const simd::V3 g = s.centralDifferencePacket(p);
         const simd::V3 gb = s.bsplineGradientPacket(p);
+        const simd::V3 gp = s.precomputedGradientPacket(p);
         simd::Vf lo, hi;
         const simd::Vf vr = s.samplePacket(p, lo, hi);  // the backtracking check's sample
         for (int l = 0; l < simd::kLanes; ++l) {
@@ -149,6 +153,11 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 << "B-spline gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(gb.y[l]), bits(b1.y));
             ASSERT_EQ(bits(gb.z[l]), bits(b1.z));
+            const glm::vec3 p1 = s.precomputedGradient(q);
+            ASSERT_EQ(bits(gp.x[l]), bits(p1.x))
+                << "precomputed gradient at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(gp.y[l]), bits(p1.y));
+            ASSERT_EQ(bits(gp.z[l]), bits(p1.z));
             float lo1, hi1;  // equal as values: a min of +0 and -0 may keep either sign
             s.cellRange(s.cellAt(q), lo1, hi1);
             ASSERT_EQ(lo[l], lo1) << "cell range at " << q.x << " " << q.y << " " << q.z;

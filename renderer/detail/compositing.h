@@ -26,7 +26,7 @@ bool cellIsEmpty(const VolumeView<T>& vol, const ClassifiedTable& tf, const glm:
 
 // What march() does at a visible sample: composite its classified colour (Off) or shade it
 // first with the gradient filter named (RenderSettings::gradient).
-enum class ShadeKernel { Off, Central, BSpline };
+enum class ShadeKernel { Off, Central, BSpline, Precomputed };
 
 // The packet kernel: kLanes rays side by side (simd.h). Lane l composites samples [start[l],
 // rays[l].jEnd) of its ray; lanes from `lanes` on idle. Transparent samples (opacity 0) are

@@ -162,6 +162,31 @@ class VolumeView {
         return {gx, gy, gz};
     }
 
+    // The precomputed gradient volume (GradientVolume: three floats per voxel, the B-spline
+    // gradient there) to interpolate in precomputedGradient(); null until given.
+    void useGradients(const float* g) { grad_ = g; }
+
+    // The gradient volume's trilinear interpolation at p, in index units: per component the
+    // arithmetic of sample() on the 8 corners of p's cell. Equals bsplineGradient() at every
+    // voxel; between voxels it is linear where the B-spline's is cubic.
+    glm::vec3 precomputedGradient(const glm::vec3& p) const {
+        float fx, fy, fz;
+        const int cx = cellOf(0, p.x, fx), cy = cellOf(1, p.y, fy), cz = cellOf(2, p.z, fz);
+        const float* c = grad_ + 3 * (cx + stride_[1] * cy + stride_[2] * cz);
+        const int64_t ox = 3 * next_[0], oy = 3 * next_[1], oz = 3 * next_[2];
+        glm::vec3 g;
+        for (int a = 0; a < 3; ++a) {
+            const float* q = c + a;
+            const float c000 = q[0], c100 = q[ox], c010 = q[oy], c110 = q[ox + oy];
+            const float c001 = q[oz], c101 = q[ox + oz], c011 = q[oy + oz], c111 = q[ox + oy + oz];
+            const float x00 = c000 + fx * (c100 - c000), x10 = c010 + fx * (c110 - c010);
+            const float x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
+            const float y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
+            g[a] = y0 + fz * (y1 - y0);
+        }
+        return g;
+    }
+
     // ---- kLanes-wide versions (simd.h): lane l equals the scalar function at
     // (x[l], y[l], z[l]) bit for bit. Every lane must hold a real position (any float: cellOf
     // clamps it), since every lane reads voxels.
@@ -265,6 +290,28 @@ class VolumeView {
         const Vf q0m = lx(-sz), q0p = lx(-sz + sy), q2m = lx(2 * sz), q2p = lx(2 * sz + sy);
         const Vf gz = yz(r10, r11, q2m, q2p) - yz(q0m, q0p, r00, r01);
         return {gx, gy, gz};
+    }
+
+    // precomputedGradient() for kLanes positions: each lane's 24 floats loaded on their own,
+    // interpolated side by side.
+    simd::V3 precomputedGradientPacket(const simd::V3& p) const {
+        using namespace simd;
+        V3 frac;
+        const Vi cx = cellOfPacket(0, p.x, frac.x), cy = cellOfPacket(1, p.y, frac.y),
+                 cz = cellOfPacket(2, p.z, frac.z);
+        const int64_t ox = 3 * next_[0], oy = 3 * next_[1], oz = 3 * next_[2];
+        const int64_t corner[8] = {0, ox, oy, ox + oy, oz, ox + oz, oy + oz, ox + oy + oz};
+        Vf v[3][8];
+        for (int l = 0; l < kLanes; ++l) {
+            const float* c = grad_ + 3 * (cx[l] + stride_[1] * cy[l] + stride_[2] * cz[l]);
+            for (int k = 0; k < 8; ++k) {
+                v[0][k][l] = c[corner[k]];
+                v[1][k][l] = c[corner[k] + 1];
+                v[2][k][l] = c[corner[k] + 2];
+            }
+        }
+        return {trilinearPacket(v[0], frac), trilinearPacket(v[1], frac),
+                trilinearPacket(v[2], frac)};
     }
 
     // The gradient of the uniform cubic B-spline through the voxels (the derivative of the
@@ -725,6 +772,7 @@ class VolumeView {
 #endif
 
     const T* data_;
+    const float* grad_ = nullptr;  // useGradients()
     int64_t count_;
     bool gather_ = false;
     bool pairGathers_ = false;
