@@ -63,6 +63,11 @@ CLI::App* FlyCommand::add(CLI::App& root) {
         ->check(numberIn(1e-4, 1e4));
     app->add_option("--shading", shading, "Gradient shading on or off, overriding the scene")
         ->check(CLI::IsMember({"on", "off"}));
+    app->add_option("--gradient", gradient,
+                    "Shading's gradient filter, overriding the scene: bspline, central or "
+                    "precomputed (the fastest of the smooth ones: built at start, 12 bytes per "
+                    "voxel)")
+        ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
     addLeapOption(app, leap, "Leap mode to start with: none, buffer or oracle");
     app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");
     app->add_flag("--no-adaptive", noAdaptive, "Always render at full resolution");
@@ -175,8 +180,8 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     }
     // The scene's choices by value: the window may load the scene whenever it is ready.
     f.loadScene = [scene = scene, volume = volume, series = series, step = step, shading = shading,
-                   leap = leap](std::ostream& e) {
-        return loadFlyScene(scene, volume, series, step, shading, leap, e);
+                   gradient = gradient, leap = leap](std::ostream& e) {
+        return loadFlyScene(scene, volume, series, step, shading, gradient, leap, e);
     };
     return runner(f, out, err);
 }
@@ -187,13 +192,15 @@ std::filesystem::path FlyCommand::findingsFile() const {
 }
 
 Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,
-                   double step, const std::string& shading, const std::string& leap,
-                   std::ostream& err) {
+                   double step, const std::string& shading, const std::string& gradient,
+                   const std::string& leap, std::ostream& err) {
     Scene s = volume.empty() ? loadSceneOrColon(scene, series, err)
                              : bareVolumeScene(volume, series, err);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
+    if (!gradient.empty()) s.settings.gradient = parseGradientFilter(gradient);
+    prepareGradients(s, err);  // after the overrides
     return s;
 }
 
