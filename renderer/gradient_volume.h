@@ -16,7 +16,6 @@
 
 #include <cstdint>
 #include <memory>
-#include <vector>
 
 namespace leapscope {
 
@@ -30,8 +29,8 @@ class GradientVolume {
 
     glm::i64vec3 dims() const { return dims_; }
     // x, y, z of voxel i at 3 i .. 3 i + 2 (Volume::index order).
-    const float* data() const { return g_.data(); }
-    size_t byteCount() const { return g_.size() * sizeof(float); }
+    const float* data() const { return g_.get(); }
+    size_t byteCount() const { return bytes_; }
     // Whether it was built from a volume of this grid (the check render() makes; it cannot
     // tell a volume whose voxels changed since).
     bool fits(const Volume& volume) const { return dims_ == volume.dims(); }
@@ -44,7 +43,14 @@ class GradientVolume {
   private:
     GradientVolume() = default;
     glm::i64vec3 dims_{0, 0, 0};
-    std::vector<float> g_;
+    // Huge pages, as the voxels (volume.h), and not zeroed first: the build writes every float,
+    // in parallel, so the pages are first touched by the threads that fill them.
+    struct Free {
+        size_t bytes;
+        void operator()(float* p) const { VoxelAllocator<float>::freeVoxels(p, bytes); }
+    };
+    size_t bytes_ = 0;
+    std::unique_ptr<float[], Free> g_{nullptr, Free{0}};
 };
 
 }  // namespace leapscope

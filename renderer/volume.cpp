@@ -47,6 +47,7 @@ void VoxelAllocator<T>::freeVoxels(void* p, size_t bytes) {
 }
 
 template struct VoxelAllocator<std::byte>;
+template struct VoxelAllocator<float>;  // GradientVolume
 
 const char* voxelTypeName(VoxelType type) {
     switch (type) {

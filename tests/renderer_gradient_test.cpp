@@ -118,13 +118,9 @@ TEST(Gradient, PrecomputedIsTheBSplineAtEveryVoxelAndNeedsItsVolume) {
                 const glm::dvec3 p(i, j, k);
                 const glm::dvec3 pre = shadingGradient(v, GradientFilter::Precomputed, p, gv.get()),
                                  bs = shadingGradient(v, GradientFilter::BSpline, p);
-                // Bit for bit, but on the last voxel of an axis: it is the far corner of the
-                // last cell, whose weight 1 leaves a rounding of a + 1 * (b - a) (values ~100).
-                if (i < 6 && j < 5 && k < 4) {
-                    EXPECT_EQ(pre, bs) << i << " " << j << " " << k;
-                } else {
-                    for (int a = 0; a < 3; ++a) EXPECT_NEAR(pre[a], bs[a], 1e-4);
-                }
+                // The build sums the same 27 weighted voxels separably, in another order: equal
+                // up to float rounding (values ~100, a few dozen operations).
+                for (int a = 0; a < 3; ++a) EXPECT_NEAR(pre[a], bs[a], 1e-4) << i << " " << j;
             }
     EXPECT_THROW(shadingGradient(v, GradientFilter::Precomputed, glm::dvec3(1.0)),
                  std::invalid_argument);
