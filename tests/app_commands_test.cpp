@@ -9,6 +9,7 @@
 #include "datasets/volume_io.h"
 #include "navigation/default_path.h"
 #include "navigation/recorded_path.h"
+#include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 #include "renderer/util/file_error.h"
 #include "tests/app_test_util.h"
@@ -166,6 +167,43 @@ TEST_F(Commands, VerifyPassesWithZeroDifferingPixels) {
     EXPECT_EQ(run({"verify", "--scene", ballScene().string(), "--mode", "oracle"}).code, kExitOk);
 }
 
+// The precomputed gradient filter, asked for by the scene file or by --gradient: the command
+// builds the gradient volume after loading (and says so), renders what the library renders with
+// it, and leaping stays exact.
+TEST_F(Commands, ThePrecomputedGradientIsBuiltWhenTheSceneOrAnOptionAsksForIt) {
+    std::string text = test::readFile(ballScene());
+    text.replace(text.find("\"shading\": true"), 15,
+                 "\"shading\": true, \"gradient\": \"precomputed\"");
+    const fs::path scene = write("pre.json", text), png = dir_ / "pre.png";
+    Result r = run({"render", "--scene", scene.string(), "--out", png.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.err.find("computing the gradient volume (0 MB)"), std::string::npos) << r.err;
+    Scene s = loadScene(scene);
+    ASSERT_EQ(s.settings.gradient, GradientFilter::Precomputed);
+    s.settings.gradientVolume = GradientVolume::build(s.volume);
+    Image want;
+    render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, want);
+    writeImage(want, dir_ / "want.png");  // as the command writes it
+    auto pixels = [](const fs::path& file) {
+        std::vector<uint8_t> p(48 * 40 * 3);
+        auto in = OIIO::ImageInput::open(file.string());
+        EXPECT_TRUE(in && in->spec().nchannels == 3);
+        if (in) in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, p.data());
+        return p;
+    };
+    EXPECT_EQ(pixels(png), pixels(dir_ / "want.png"));
+
+    r = run({"verify", "--scene", ballScene().string(), "--gradient", "precomputed"});
+    EXPECT_EQ(r.code, kExitOk) << r.out << r.err;
+    EXPECT_NE(r.out.find(" 0 of 1920 pixels differ"), std::string::npos) << r.out;
+    EXPECT_NE(r.err.find("computing the gradient volume"), std::string::npos) << r.err;
+    // Unshaded, no gradient at all.
+    r = run({"verify", "--scene", ballScene().string(), "--gradient", "precomputed", "--shading",
+             "off"});
+    EXPECT_EQ(r.code, kExitOk) << r.out << r.err;
+    EXPECT_EQ(r.err.find("computing the gradient volume"), std::string::npos) << r.err;
+}
+
 // Every message is "FILE: WHERE: problem", WHERE the key path (none for the file as a whole).
 TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
     struct Case {
@@ -270,9 +308,9 @@ TEST_F(Commands, MakeColonWritesVolumeAndTruthThatLoadBack) {
 
 TEST_F(Commands, BenchVersusGradientTimesBothFiltersAndChecksEach) {
     const fs::path json = dir_ / "versus.json";
-    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "2", "--repeat",
-                          "1", "--modes", "none,buffer", "--versus-gradient", "central", "--json",
-                          json.string()});
+    const Result r =
+        run({"bench", "--scene", ballScene().string(), "--frames", "2", "--repeat", "1", "--modes",
+             "none,buffer", "--versus-gradient", "central", "--json", json.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     EXPECT_NE(r.out.find("buffer/bspline"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("buffer/central: "), std::string::npos) << r.out;
@@ -627,10 +665,9 @@ TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
 
 TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
     const fs::path csv = dir_ / "truth.csv", png = dir_ / "truth.png";
-    const Result r =
-        run({"tradeoff", "--scene", ballScene().string(), "--truth", "--frames", "1", "--sizes",
-             "32", "--steps", "0.25,1", "--truth-step", "0.0625", "--csv", csv.string(), "--plot",
-             png.string()});
+    const Result r = run({"tradeoff", "--scene", ballScene().string(), "--truth", "--frames", "1",
+                          "--sizes", "32", "--steps", "0.25,1", "--truth-step", "0.0625", "--csv",
+                          csv.string(), "--plot", png.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     std::ifstream in(csv);
     std::string header, line;
