@@ -359,7 +359,7 @@ struct BenchCommand : Command {
         if (!plotPath.empty()) writeSoakPlot(r, stageImage(outputs, plotPath));
         outputs.publish();
         if (!plotPath.empty()) out << "wrote " << plotPath << "\n";
-        return r.differingPixels == 0 ? kExitOk : kExitVerifyFailed;
+        return r.exact() ? kExitOk : kExitVerifyFailed;
     }
 
     int run(std::ostream& out, std::ostream& err) override {

@@ -47,6 +47,9 @@ struct SoakReport {
     std::vector<double> frameMs;  // every frame; NaN for verification frames (not timed)
     std::vector<SoakSample> memory;
     int64_t verifiedFrames = 0, differingPixels = 0;
+    // Every verified frame equal to plain ray casting: a soak with any differing pixel fails
+    // (exit 1 of bench --soak and fly --soak).
+    bool exact() const { return differingPixels == 0; }
     double coverageShare = -1.0;  // share of the wall seen at the end; < 0 without coverage
 
     // Percentile q of the timed frames among the first, the second or the last `window` frames.

@@ -71,12 +71,14 @@ TEST(Soak, ReportComparesTheFirstAndLastWindowsWithoutVerificationFrames) {
 TEST(Soak, MeterSamplesMemoryEveryHundredFramesAndAtTheEnd) {
     SoakMeter m(250);
     for (int i = 0; i < 250; ++i) m.frame(1.0, i % 100 != 99);
-    // The meter only adds up the counts it is given (no image is rendered here): a soak that
-    // renders fails on any count above 0 (BenchSoakReportsTimesMemoryAndVerification, and the
-    // exit code 1 of bench and fly).
+    // The meter adds up the counts it is given (no image is rendered here), and any count above
+    // 0 makes the soak fail (exit 1 of bench and fly; a rendered soak:
+    // BenchSoakReportsTimesMemoryAndVerification).
     m.verified(0);
+    EXPECT_TRUE(m.report().exact());
     m.verified(3);
     const SoakReport& r = m.report();
+    EXPECT_FALSE(r.exact()) << "3 differing pixels must fail the soak";
     ASSERT_EQ(r.memory.size(), 4u);  // before the first frame, after 100, 200 and 250
     EXPECT_EQ(r.memory[1].frame, 100);
     EXPECT_EQ(r.memory[3].frame, 250);

@@ -654,7 +654,7 @@ class FlyLoop {
             err_ << "leapscope fly: " << e.what() << "\n";
             exitCode_ = kExitBadInput;
         }
-        if (r.differingPixels != 0) exitCode_ = kExitVerifyFailed;
+        if (!r.exact()) exitCode_ = kExitVerifyFailed;
     }
 
     // Seconds since the last frame. Batch frames advance a fixed 1/30 s, so the flight does not
