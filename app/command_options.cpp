@@ -94,7 +94,6 @@ Scene loadSceneOrColon(const std::string& file, const std::string& series, std::
         return loadScene(file, VolumeLoadOptions{series, progress.callback()});
     }();
     printLoadingNotes(s, err);
-    prepareGradients(s, err);
     return s;
 }
 

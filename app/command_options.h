@@ -68,7 +68,9 @@ void printLoadingNotes(const Scene& scene, std::ostream& err);
 // `needed`; null when not needed. Its memory is said on `err` as it is built.
 std::shared_ptr<const GradientVolume> gradientVolumeFor(const Scene& scene, bool needed,
                                                         std::ostream& err);
-// Gives the scene its gradient volume when its settings shade with the Precomputed filter.
+// Gives the scene its gradient volume when its settings shade with the Precomputed filter. The
+// commands that render call it once their overrides are applied (SceneOptions::load, fly);
+// loadSceneOrColon does not, so commands that only read the volume or its truth build none.
 void prepareGradients(Scene& scene, std::ostream& err);
 
 // The worker threads rendering uses: the task arena's size, cut to --threads (a

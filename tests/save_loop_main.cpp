@@ -78,6 +78,15 @@ Image imageOf(int version, int w, int h, int frame = 0) {
     return im;
 }
 
+// A volume saved by its extension (saveVolume), compressed or raw.
+Kind volumeKind(const char* extension, bool compress) {
+    return {extension, [compress](int v, const fs::path& f) {
+                VolumeSaveOptions o;
+                o.compress = compress;
+                saveVolume(volumeOf(v), f, o);
+            }};
+}
+
 const std::map<std::string, Kind>& kinds() {
     static const std::map<std::string, Kind> k = {
         {"path",
@@ -136,29 +145,11 @@ const std::map<std::string, Kind>& kinds() {
               for (int frame = 0; frame < 6; ++frame) w.add(imageOf(v, 64, 48, frame));
               w.finish();
           }}},
-        {"nrrd",
-         {".nrrd",
-          [](int v, const fs::path& f) {
-              VolumeSaveOptions o;
-              o.compress = true;
-              saveNrrd(volumeOf(v), f, o);
-          }}},
-        {"metaimage",
-         {".mha",
-          [](int v, const fs::path& f) {
-              VolumeSaveOptions o;
-              o.compress = true;
-              saveMetaImage(volumeOf(v), f, o);
-          }}},
+        {"nrrd", volumeKind(".nrrd", true)},
+        {"metaimage", volumeKind(".mha", true)},
         {"nifti", {".nii.gz", [](int v, const fs::path& f) { saveNifti(volumeOf(v), f); }}},
-        {"nhdr",
-         {".nhdr",
-          [](int v, const fs::path& f) {
-              VolumeSaveOptions o;
-              o.compress = true;
-              saveNrrd(volumeOf(v), f, o);
-          }}},
-        {"mhd", {".mhd", [](int v, const fs::path& f) { saveMetaImage(volumeOf(v), f); }}},
+        {"nhdr", volumeKind(".nhdr", true)},
+        {"mhd", volumeKind(".mhd", false)},
     };
     return k;
 }

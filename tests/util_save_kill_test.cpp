@@ -75,6 +75,11 @@ bool waitFor(Done&& done) {
     return true;
 }
 
+// A header with its data file beside it (the save loop's nhdr and mhd kinds).
+bool isDetached(const std::string& extension) {
+    return extension == ".nhdr" || extension == ".mhd";
+}
+
 // A save's temporary file in `dir`: anything but `keep`, or with `detached`, a hidden file (every
 // temporary is: temporaryBeside), as the target's data files are there too.
 bool isTemporary(const fs::path& file, const fs::path& keep, bool detached) {
@@ -115,7 +120,7 @@ bool sameVolume(const Volume& a, const Volume& b) {
 // Which version `target` holds: "a", "b", or what else it is. An attached file is compared byte
 // for byte; a detached header is loaded with the data file it names.
 std::string versionAt(const fs::path& target, const fs::path& ref, const std::string& extension) {
-    if (extension != ".nhdr" && extension != ".mhd") {
+    if (!isDetached(extension)) {
         const std::string now = test::readFile(target);
         if (now == test::readFile(ref / ("a" + extension))) return "a";
         if (now == test::readFile(ref / ("b" + extension))) return "b";
@@ -152,7 +157,7 @@ TEST_P(SaveKill, TheFileIsAlwaysTheOldOrTheNewOneWhole) {
     ASSERT_NE(space, std::string::npos) << prepared;
     const std::string extension = prepared.substr(0, space);
     const double saveUs = std::max(200.0, std::stod(prepared.substr(space + 1)));
-    const bool detached = extension == ".nhdr" || extension == ".mhd";
+    const bool detached = isDetached(extension);
     ASSERT_EQ(versionAt(ref / ("a" + extension), ref, extension), "a");
     ASSERT_EQ(versionAt(ref / ("b" + extension), ref, extension), "b");
 

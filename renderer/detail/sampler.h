@@ -168,7 +168,8 @@ class VolumeView {
 
     // The gradient volume's trilinear interpolation at p, in index units: per component the
     // arithmetic of sample() on the 8 corners of p's cell. Equals bsplineGradient() at every
-    // voxel; between voxels it is linear where the B-spline's is cubic.
+    // voxel up to float rounding (the build sums separably); between voxels it is linear where
+    // the B-spline's is cubic.
     glm::vec3 precomputedGradient(const glm::vec3& p) const {
         float fx, fy, fz;
         const int cx = cellOf(0, p.x, fx), cy = cellOf(1, p.y, fy), cz = cellOf(2, p.z, fz);
