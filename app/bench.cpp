@@ -2,6 +2,7 @@
 
 #include "app/command_options.h"
 #include "app/plot.h"
+#include "app/soak.h"
 #include "app/statistics.h"
 #include "navigation/coverage.h"
 #include "navigation/default_path.h"
@@ -10,6 +11,7 @@
 #include "renderer/verify.h"
 
 #include <nlohmann/json.hpp>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -32,11 +34,26 @@ double BenchModeResult::mean() const {
 double BenchModeResult::median() const { return percentile(frameMs, 0.5); }
 double BenchModeResult::p95() const { return percentile(frameMs, 0.95); }
 
-const BenchModeResult* BenchResult::find(LeapMode m, GradientFilter g) const {
+const BenchModeResult* BenchResult::find(LeapMode m, GradientFilter g, int n) const {
     for (const BenchModeResult& r : modes) {
-        if (r.mode == m && r.gradient == g) return &r;
+        if (r.mode == m && r.gradient == g && r.threads == n) return &r;
     }
     return nullptr;
+}
+
+double BenchResult::serialShare(LeapMode m) const {
+    const BenchModeResult *few = find(m, gradient, versusThreads), *all = find(m);
+    if (!versusThreads || !few || !all) return std::numeric_limits<double>::quiet_NaN();
+    // t(a) / t(b) = (e + (1 - e) / a) / (e + (1 - e) / b), solved for e.
+    const double a = versusThreads, b = threads, ratio = few->mean() / all->mean();
+    return (ratio / b - 1.0 / a) / (1.0 - 1.0 / a - ratio + ratio / b);
+}
+
+double BenchResult::projectedMs(LeapMode m, int n) const {
+    const double e = serialShare(m);
+    const BenchModeResult* all = find(m);
+    if (!std::isfinite(e) || !all) return std::numeric_limits<double>::quiet_NaN();
+    return all->mean() * (e + (1.0 - e) / n) / (e + (1.0 - e) / threads);
 }
 
 double BenchResult::oracleSavingShare() const {
@@ -113,12 +130,30 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
         gradients.push_back(*options.versusGradient);
         r.versus = true;
     }
+    std::vector<int> threadCounts{r.threads};
+    if (options.versusThreads > 0 && options.versusThreads < r.threads) {
+        threadCounts.push_back(options.versusThreads);
+        r.versusThreads = options.versusThreads;
+    }
     for (GradientFilter g : gradients) {
-        r.modes.push_back(BenchModeResult{LeapMode::None, g, {}, {}, 0.0, 0, 0});
-        for (LeapMode m : options.modes) {
-            if (m != LeapMode::None) r.modes.push_back(BenchModeResult{m, g, {}, {}, 0.0, 0, 0});
+        for (int n : threadCounts) {
+            if (n != r.threads && g != r.gradient) continue;  // threads: the scene's filter only
+            BenchModeResult none;
+            none.gradient = g;
+            none.threads = n;
+            r.modes.push_back(none);
+            for (LeapMode m : options.modes) {
+                if (m == LeapMode::None) continue;
+                BenchModeResult mode = none;
+                mode.mode = m;
+                r.modes.push_back(mode);
+            }
         }
     }
+    // The frames with fewer threads run in an arena of that many slots (the calling thread's
+    // included), so TBB's parallel loops inside render() use no more.
+    std::optional<tbb::task_arena> fewer;
+    if (r.versusThreads) fewer.emplace(r.versusThreads);
     // Built before the timed frames when a filter timed needs it (and the scene has none).
     const std::shared_ptr<const GradientVolume> gradientVolume =
         gradientVolumeFor(scene,
@@ -130,22 +165,36 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     r.repeat = repeat;
     const size_t n = r.modes.size();
     for (size_t f = 0; f < cameras.size(); ++f) {
-        std::vector<std::vector<double>> total(n), leap(n);
+        std::vector<std::vector<double>> total(n), leap(n), setUp(n);
         for (int rep = 0; rep < repeat; ++rep) {
-            for (size_t m = 0; m < n; ++m) {  // each filter's plain frame comes first
+            for (size_t m = 0; m < n; ++m) {  // each plain frame comes before the leaped ones
                 BenchModeResult& out = r.modes[m];
                 RenderSettings s = scene.settings;
                 s.leap = out.mode;
                 s.gradient = out.gradient;
                 s.gradientVolume = gradientVolume;
                 Image& target = out.mode == LeapMode::None ? plain : img;
-                const RenderStats st = render(scene.volume, scene.tf, cameras[f], scene.width,
-                                              scene.height, s, target);
+                RenderStats st;
+                const auto t0 = std::chrono::steady_clock::now();
+                auto frame = [&] {
+                    st = render(scene.volume, scene.tf, cameras[f], scene.width, scene.height, s,
+                                target);
+                };
+                if (out.threads == r.threads) {
+                    frame();
+                } else {
+                    fewer->execute(frame);
+                }
+                const double callMs =
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                        .count();
                 total[m].push_back(st.totalMs);
                 leap[m].push_back(st.detectMs + st.fillMs);
+                setUp[m].push_back(std::max(0.0, callMs - st.totalMs - st.oraclePrepassMs));
                 if (rep == 0) {  // the counts are the same in every repeat
                     out.samplesPerRay += st.samplesPerRay() / cameras.size();
                     out.raysLimited += st.raysLimited;
+                    r.leapBytes = std::max(r.leapBytes, st.leapBytes);
                 }
                 if (out.mode != LeapMode::None)
                     out.diffPixelsTotal += compareImages(img, plain).differingPixels;
@@ -154,20 +203,35 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
         for (size_t m = 0; m < n; ++m) {
             r.modes[m].frameMs.push_back(percentile(total[m], 0.5));
             r.modes[m].leapMs.push_back(percentile(leap[m], 0.5));
+            r.modes[m].setUpMs.push_back(percentile(setUp[m], 0.5));
         }
         progress << "\rbench: frame " << (f + 1) << " of " << cameras.size() << std::flush;
     }
     progress << "\n";
     if (options.coverage) benchCoverage(scene, cameras, r, progress);
+    r.peakResidentMb = peakResidentMb();
     return r;
 }
 
 namespace {
-// "buffer", or "buffer/bspline" when the run compares gradient filters.
+// "buffer", "buffer/bspline" when the run compares gradient filters, "buffer/1 thread" for
+// the frames of BenchOptions::versusThreads.
 std::string modeLabel(const BenchResult& r, const BenchModeResult& m) {
     std::string label = leapModeName(m.mode);
     if (r.versus) label += std::string("/") + gradientFilterName(m.gradient);
+    if (m.threads != r.threads) {
+        label += "/" + std::to_string(m.threads) + (m.threads == 1 ? " thread" : " threads");
+    }
     return label;
+}
+
+const BenchModeResult& noneOf(const BenchResult& r, const BenchModeResult& m) {
+    return *r.find(LeapMode::None, m.gradient, m.threads);
+}
+
+double meanOf(const std::vector<double>& v) {
+    return v.empty() ? std::numeric_limits<double>::quiet_NaN()
+                     : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
 }
 }  // namespace
 
@@ -181,26 +245,40 @@ void printBench(const BenchResult& r, std::ostream& out) {
     }
     out << "\n";
     char line[256];
-    std::snprintf(
-        line, sizeof line,
-        r.versus ? "%-15s %9s %9s %9s %7s %8s %12s %10s\n" : "%-7s %9s %9s %9s %7s %8s %12s %10s\n",
-        "mode", "mean ms", "median", "p95", "fps", "speedup", "samples/ray", "diff px");
+    int labelWidth = 7;
+    for (const BenchModeResult& m : r.modes) {
+        labelWidth = std::max(labelWidth, static_cast<int>(modeLabel(r, m).size()));
+    }
+    std::snprintf(line, sizeof line, "%-*s %9s %9s %9s %7s %8s %12s %10s\n", labelWidth, "mode",
+                  "mean ms", "median", "p95", "fps", "speedup", "samples/ray", "diff px");
     out << line;
     for (const BenchModeResult& m : r.modes) {
-        std::snprintf(line, sizeof line,
-                      r.versus ? "%-15s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n"
-                               : "%-7s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n",
-                      modeLabel(r, m).c_str(), m.mean(), m.median(), m.p95(), 1000.0 / m.mean(),
-                      r.find(LeapMode::None, m.gradient)->mean() / m.mean(), m.samplesPerRay,
+        std::snprintf(line, sizeof line, "%-*s %9.1f %9.1f %9.1f %7.2f %7.2fx %12.1f %10lld\n",
+                      labelWidth, modeLabel(r, m).c_str(), m.mean(), m.median(), m.p95(),
+                      1000.0 / m.mean(), noneOf(r, m).mean() / m.mean(), m.samplesPerRay,
                       (long long)m.diffPixelsTotal);
         out << line;
     }
     if (r.versus) {
         out << "\n";
         for (const BenchModeResult& m : r.modes) {
-            if (m.gradient == r.gradient) continue;
+            if (m.gradient == r.gradient || m.threads != r.threads) continue;
             std::snprintf(line, sizeof line, "%s: %.2fx the time of %s\n", modeLabel(r, m).c_str(),
                           m.mean() / r.find(m.mode)->mean(), modeLabel(r, *r.find(m.mode)).c_str());
+            out << line;
+        }
+    }
+    if (r.versusThreads) {
+        out << "\nthreads (Karp-Flatt: the serial share e in t(n) = t(1) (e + (1 - e) / n)):\n";
+        for (const BenchModeResult& m : r.modes) {
+            if (m.gradient != r.gradient || m.threads != r.threads) continue;
+            const BenchModeResult* few = r.find(m.mode, m.gradient, r.versusThreads);
+            std::snprintf(line, sizeof line,
+                          "%-7s %.1f ms on %d, %.1f ms on %d: %.2fx; serial share %.1f%%; "
+                          "projected on 16 threads %.1f ms (%.0f fps)\n",
+                          leapModeName(m.mode), few->mean(), r.versusThreads, m.mean(), r.threads,
+                          few->mean() / m.mean(), 100.0 * r.serialShare(m.mode),
+                          r.projectedMs(m.mode, 16), 1000.0 / r.projectedMs(m.mode, 16));
             out << line;
         }
     }
@@ -217,6 +295,26 @@ void printBench(const BenchResult& r, std::ostream& out) {
                       "block and detector rays plus filling take %.0f%% of its frame; %lld leap "
                       "rays depth-limited\n",
                       100.0 * leap / b->mean(), (long long)b->raysLimited);
+        out << line;
+    }
+    if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
+        std::snprintf(line, sizeof line,
+                      "set-up outside the timed frame (transfer-function table, rays, leaping; "
+                      "serial): %.2f ms per frame\n",
+                      meanOf(b->setUpMs));
+        out << line;
+        if (r.leapBytes > 0) {
+            std::snprintf(line, sizeof line,
+                          "leaping memory: %.2f bytes per pixel, %.2f MB a frame, kept from frame "
+                          "to frame\n",
+                          double(r.leapBytes) / (double(r.width) * r.height),
+                          double(r.leapBytes) / (1024.0 * 1024.0));
+            out << line;
+        }
+    }
+    if (std::isfinite(r.peakResidentMb)) {
+        std::snprintf(line, sizeof line, "peak resident memory of the process: %.0f MB\n",
+                      r.peakResidentMb);
         out << line;
     }
     if (!r.coverageMs.empty()) {
@@ -244,8 +342,10 @@ std::string benchJson(const BenchResult& r) {
     j["height"] = r.height;
     j["path"] = r.path;
     j["gradient"] = gradientFilterName(r.gradient);
+    j["leap_bytes"] = r.leapBytes;
+    if (std::isfinite(r.peakResidentMb)) j["peak_resident_mb"] = r.peakResidentMb;
     for (const BenchModeResult& m : r.modes) {
-        const BenchModeResult* none = r.find(LeapMode::None, m.gradient);
+        const BenchModeResult* none = &noneOf(r, m);
         nlohmann::json e;
         e["mean_ms"] = m.mean();
         e["median_ms"] = m.median();
@@ -255,6 +355,14 @@ std::string benchJson(const BenchResult& r) {
         e["samples_per_ray"] = m.samplesPerRay;
         e["diff_pixels_total"] = m.diffPixelsTotal;
         e["frame_ms"] = m.frameMs;  // per view, in path order (median over the repeats)
+        e["set_up_ms"] = m.setUpMs;
+        if (m.threads != r.threads) {
+            e["time_vs_all_threads"] = m.mean() / r.find(m.mode)->mean();
+            const double serial = r.serialShare(m.mode);
+            if (std::isfinite(serial)) e["serial_share"] = serial;
+            j["versus_threads"][std::to_string(m.threads)][leapModeName(m.mode)] = e;
+            continue;
+        }
         if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
             const double share = r.oracleSavingShare();
             if (std::isfinite(share)) e["oracle_saving_share"] = share;
@@ -287,12 +395,13 @@ void writeBenchPlot(const BenchResult& r, StagedFile& file) {
         PlotSeries s;
         std::snprintf(label, sizeof label, "%s (mean %.1f)", modeLabel(r, m).c_str(), m.mean());
         s.label = label;
-        s.colour = colour(m.mode) * (m.gradient == r.gradient ? 1.0f : 0.55f);
+        s.colour =
+            colour(m.mode) * (m.gradient == r.gradient && m.threads == r.threads ? 1.0f : 0.55f);
         for (size_t f = 0; f < m.frameMs.size(); ++f) {
             s.points.push_back({double(f + 1), m.frameMs[f]});
         }
         series.push_back(s);
-        if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
+        if (m.mode == LeapMode::Buffer && m.gradient == r.gradient && m.threads == r.threads) {
             PlotSeries search;
             const double mean =
                 std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();

@@ -29,13 +29,21 @@ struct BenchOptions {
     // interleaved with the others and checked against plain ray casting with the same filter:
     // what a reconstruction option costs, as a ratio in one run.
     std::optional<GradientFilter> versusGradient;
+    // Also time every mode with this many worker threads (fewer than the run's; 0: not at all),
+    // in a task arena of that size, interleaved with the others: how a frame scales with
+    // threads, as a ratio in one run, and the share of it that does not (BenchResult).
+    int versusThreads = 0;
 };
 
 struct BenchModeResult {
     LeapMode mode = LeapMode::None;
     GradientFilter gradient = GradientFilter::Central;
+    int threads = 0;              // worker threads it rendered with
     std::vector<double> frameMs;  // timed part of each frame (median over the repeats)
     std::vector<double> leapMs;   // Buffer: block + detector rays and filling, per frame (median)
+    // The rest of each render() call (median): classifying the transfer function, setting up
+    // the frame and its leaping, the oracle's untimed search excluded. Serial code, run per frame.
+    std::vector<double> setUpMs;
     double samplesPerRay = 0.0;   // mean over frames
     int64_t diffPixelsTotal = 0;  // against none, over all frames and repeats
     int64_t raysLimited = 0;
@@ -54,11 +62,23 @@ struct BenchResult {
     size_t wallElements = 0;
     GradientFilter gradient = GradientFilter::Central;  // the scene's
     bool versus = false;                                // BenchOptions::versusGradient ran
-    // The mode with the scene's gradient filter, or with `g`; null if it did not run.
-    const BenchModeResult* find(LeapMode m) const { return find(m, gradient); }
-    const BenchModeResult* find(LeapMode m, GradientFilter g) const;
+    int versusThreads = 0;                              // BenchOptions::versusThreads, if it ran
+    int64_t leapBytes = 0;        // the leap buffer's per-frame memory (RenderStats::leapBytes)
+    double peakResidentMb = 0.0;  // the process's, at the end of the run
+    // The mode with the scene's gradient filter and the run's threads, or with `g` and
+    // `threads`; null if it did not run.
+    const BenchModeResult* find(LeapMode m) const { return find(m, gradient, threads); }
+    const BenchModeResult* find(LeapMode m, GradientFilter g, int threads) const;
     // (t_none - t_buffer) / (t_none - t_oracle) from the mean frame times; NaN if unavailable.
     double oracleSavingShare() const;
+    // The serial share of mode m's frame (scene's filter) from its mean times with
+    // versusThreads and with the run's threads: e in t(n) = t(1) (e + (1 - e) / n), the
+    // experimentally determined serial fraction of Karp and Flatt (1990). It holds whatever does
+    // not scale: serial code, load imbalance, and on a machine whose threads share a core, the
+    // sharing. NaN if versusThreads did not run.
+    double serialShare(LeapMode m) const;
+    // Mode m's mean frame time on n threads by t(n) = t(1) (e + (1 - e) / n), e = serialShare().
+    double projectedMs(LeapMode m, int n) const;
 };
 
 // The views: `frames` poses spread evenly in time over a recorded path when one is given; else,

@@ -57,13 +57,13 @@ json statsJson(const RenderStats& s, const Scene& scene) {
     j["samples_leaped"] = s.samplesLeaped;
     j["samples_skipped_by_detectors"] = s.samplesSkippedByDetectors;
     j["rays_limited"] = s.raysLimited;
-    j["backtrack_steps"] = s.backtrackSteps;
     j["time_ms"] = {{"detect", s.detectMs},
                     {"fill", s.fillMs},
                     {"cast", s.castMs},
                     {"total", s.totalMs},
                     {"oracle_prepass_untimed", s.oraclePrepassMs}};
     if (std::isfinite(s.leapDepthLimitMm)) j["leap_depth_limit_mm"] = s.leapDepthLimitMm;
+    if (s.leap == LeapMode::Buffer) j["leap_bytes"] = s.leapBytes;
     j["leap_note"] = s.leapNote;
     return j;
 }
@@ -291,7 +291,7 @@ struct MakeColonCommand : Command {
 
 struct BenchCommand : Command {
     SceneOptions scene;
-    int frames = 24, repeat = 3, soak = 0;
+    int frames = 24, repeat = 3, soak = 0, versusThreads = 0;
     bool coverage = false;
     std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile, versusGradient;
 
@@ -324,6 +324,12 @@ struct BenchCommand : Command {
                             "Also time every mode with this gradient filter (central, bspline or "
                             "precomputed), interleaved, and print the time ratio to the scene's")
                 ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
+        CLI::Option* threadsOption =
+            app->add_option("--versus-threads", versusThreads,
+                            "Also time every mode with N worker threads (fewer than the run's, "
+                            "e.g. 1), interleaved: the ratio, the serial share of a frame "
+                            "(Karp-Flatt) and what it projects for 16 threads")
+                ->check(CLI::Range(1, 1024));
         app->add_option("--soak", soak,
                         "Instead: a soak of N frames in the scene's leap mode (1,000 views "
                         "along the path, or N/10 for a shorter soak, over and over), every 100th "
@@ -334,7 +340,8 @@ struct BenchCommand : Command {
             ->excludes(framesOption)
             ->excludes(repeatOption)
             ->excludes(modesOption)
-            ->excludes(versusOption);
+            ->excludes(versusOption)
+            ->excludes(threadsOption);
         return app;
     }
     int threads() const override { return scene.threads; }
@@ -384,6 +391,12 @@ struct BenchCommand : Command {
         opt.repeat = repeat;
         opt.coverage = coverage;
         if (!versusGradient.empty()) opt.versusGradient = parseGradientFilter(versusGradient);
+        if (versusThreads > 0 && versusThreads >= threadsInUse()) {
+            throw CLI::ValidationError("--versus-threads",
+                                       "must be fewer than the " + std::to_string(threadsInUse()) +
+                                           " worker threads the run uses (--threads)");
+        }
+        opt.versusThreads = versusThreads;
         opt.modes.clear();
         std::istringstream list(modes);
         for (std::string m; std::getline(list, m, ',');) opt.modes.push_back(parseLeapMode(m));

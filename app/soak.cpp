@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -45,6 +46,12 @@ double residentMb() {
     long sizePages = 0, residentPages = 0;
     if (!(statm >> sizePages >> residentPages)) return kNaN;
     return double(residentPages) * double(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
+double peakResidentMb() {
+    rusage u{};
+    if (getrusage(RUSAGE_SELF, &u) != 0) return kNaN;
+    return double(u.ru_maxrss) / 1024.0;  // kilobytes on Linux
 }
 
 double SoakReport::firstMs(double q) const { return percentile(timed(frameMs, 0, window), q); }

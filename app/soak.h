@@ -33,6 +33,8 @@ int soakWindow(int frames);
 
 // This process's resident memory in MB (/proc/self/statm); NaN where it cannot be read.
 double residentMb();
+// The most this process has been resident so far, in MB (getrusage); NaN where it cannot be read.
+double peakResidentMb();
 
 struct SoakSample {
     int frame = 0;  // frames done when it was taken

@@ -42,35 +42,12 @@ simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p
     return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
 }
 
-// The backtracking of section 4.4 as a run-time check of point (4). march() tests the cell of
-// each leap ray's first sample with the corners it interpolates anyway; the lanes whose cell is
-// not empty (`failed`; the proof says there are none) back up here with the scalar cell test
-// until their first sample is in an empty cell or is the ray's first. Returns whether any did.
-template <typename T>
-bool backtrack(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-               const Ray rays[], simd::Vi failed, simd::Vi& j, Counters& k) {
-    if (!simd::any(failed)) return false;
-    for (int l = 0; l < simd::kLanes; ++l) {
-        if (!failed[l]) continue;
-        const Ray& r = rays[l];
-        int32_t s = j[l];
-        do {
-            --s;
-            ++k.backtrack;
-            --k.leaped;
-        } while (s > r.jBegin && (++k.tests, !cellIsEmpty(vol, tf, r.position(s, f.dt))));
-        j[l] = s;
-    }
-    return true;
-}
-
 }  // namespace
 
 template <typename T, ShadeKernel S, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
-           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],
-           float depth[simd::kLanes], Counters& k) {
+           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
+           glm::vec4 out[simd::kLanes], float depth[simd::kLanes], Counters& k) {
     using namespace simd;
     constexpr bool Shade = S != ShadeKernel::Off;
     V3 o, d, dir;
@@ -84,9 +61,6 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         j[l] = l < lanes ? start[l] : r.jEnd;
     }
     Vi active = j < jEnd;
-    Vi checking = splat(0);
-    for (int l = 0; l < lanes; ++l) checking[l] = check[l] ? -1 : 0;
-    checking &= active;
     V3 C{splat(0.0f), splat(0.0f), splat(0.0f)};
     Vf A = splat(0.0f);
     Vi first = splat(-1);  // Depth: each lane's first visible sample, -1 until it has one
@@ -114,19 +88,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         if (any(go)) {
             const Vf t = toFloat(j) * f.dt;  // Ray::position()
             const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
-            Vf v;
-            if (any(checking)) {  // the first step: its cells are the backtracking's test
-                Vf lo, hi;
-                v = vol.samplePacket(p, lo, hi);
-                k.tests += count(checking);
-                if (backtrack(vol, tf, f, rays, checking & ~tf.rangeIsEmptyPacket(lo, hi), j, k)) {
-                    checking = splat(0);
-                    continue;  // nothing composited yet: take the first step again
-                }
-                checking = splat(0);
-            } else {
-                v = vol.samplePacket(p);
-            }
+            const Vf v = vol.samplePacket(p);
             n += count(go);
             const ClassifiedTable::PlacePacket q = tf.placePacket(v);
             const Vf a = tf.alphaPacket(q);
@@ -184,7 +146,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
 #define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                          \
     template void march<T, ShadeKernel::SHADE, DEPTH>(                                            \
         const VolumeView<T>&, const ClassifiedTable&, const Frame&, const Ray[], const int32_t[], \
-        const bool[], int, glm::vec4[], float[], Counters&);
+        int, glm::vec4[], float[], Counters&);
 #define LEAPSCOPE_MARCH_ALL(T)             \
     LEAPSCOPE_MARCH(T, Off, false)         \
     LEAPSCOPE_MARCH(T, Off, true)          \

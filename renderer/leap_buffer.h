@@ -35,6 +35,7 @@ class LeapBuffer {
     void resize(int width, int height);
     int width() const { return width_; }
     int height() const { return height_; }
+    size_t bytes() const { return counts_.size() * sizeof(uint16_t); }
 
     // Stores a count (a detector's, before the fill), saturating at kSaturated (never wrapping).
     void store(int x, int y, int64_t count) {

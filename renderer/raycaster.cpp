@@ -30,15 +30,19 @@
 //     detector's count c_d is its first index whose box is not empty: for every j < c_d, the
 //     samples p_r(t_j) of each 4-neighbour r lie in empty cells.
 //
-// (4) Leap rays start one sample before the maximum count of their adjacent detectors (the
-//     paper takes the minimum; by (3) each adjacent detector's count alone proves every earlier
-//     sample of the pixel empty, so the largest does). By (3) every skipped sample is in an
+// (4) Leap rays start at the maximum count of their adjacent detectors. The paper takes the
+//     minimum and starts one sample before it; by (3) each adjacent detector's count alone
+//     proves every earlier sample of the pixel empty, so the largest does, and the sample at
+//     the count itself needs no proof: it is composited. By (3) every skipped sample is in an
 //     empty cell. No assumption about cell-group sizes, grazing rays or where samples fall
 //     inside a cell is needed; those are the gaps in the paper's argument (its section 4.1 needs
 //     each crossed cell group to be sampled, which a grazing ray does not do). The paper's
-//     backtracking (section 4.4) is kept as a run-time check (compositing.h): it tests the first
-//     sample and backs up while it is in a non-empty cell. By (4) it never moves; RenderStats
-//     counts it.
+//     backtracking (section 4.4) tests whether a leap ray's first sample is in an empty cell and
+//     backs up while it is not. Started at the count, that sample is the first one (3) leaves
+//     unproved, so a non-empty cell there is normal and backing up would only add empty
+//     samples: leapscope does not backtrack. Exactness rests on (1) to (3), and is measured by
+//     the exactness tests over random and adversarial scenes and, at run time, by `verify`, the
+//     window's verification and the soak's checked frames (plain image against leaped image).
 //
 // (5) The perspective accuracy bound. delta(t) grows with depth, and so does the box a detector
 //     tests. The paper limits leaping to the depth where adjacent rays are p_max apart: from its
@@ -161,7 +165,7 @@ class FrameRenderer {
     // None: every ray from where it enters the volume.
     void plain(RenderStats& st) {
         const auto t0 = Clock::now();
-        runPackets(st, [&](int, int, const Ray& r, Counters& k, bool&) {
+        runPackets(st, [&](int, int, const Ray& r, Counters& k) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             return r.jBegin;
         });
@@ -182,7 +186,7 @@ class FrameRenderer {
         });
         st.oraclePrepassMs = msSince(t0);
         const auto t1 = Clock::now();
-        runPackets(st, [&](int x, int y, const Ray& r, Counters& k, bool&) {
+        runPackets(st, [&](int x, int y, const Ray& r, Counters& k) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             const int32_t j = first[static_cast<size_t>(y) * w + x];
             k.leaped += j - r.jBegin;
@@ -204,6 +208,7 @@ class FrameRenderer {
         const auto t0 = Clock::now();
         searchEmptySpace<T, P>(vol_, tf_, f_, setup, scratch, st);
         st.detectMs = msSince(t0);
+        st.leapBytes = static_cast<int64_t>(scratch.bytes());
 
         const auto t1 = Clock::now();
         fill(scratch.lb);
@@ -227,9 +232,9 @@ class FrameRenderer {
             [&](const tbb::blocked_range<int>& b) { lb.fillRows(b.begin(), b.end()); });
     }
 
-    // Detector rays start at their own count (every sample before it is in an empty cell);
-    // leap rays one sample before their leap-buffer count, limited and backtracked (sections
-    // 4.1 and 4.4; points (4) and (5)).
+    // Detector rays start at their own count (every sample before it is in an empty cell), leap
+    // rays at their leap-buffer count, limited by the depth bound (section 4.1; points (4) and
+    // (5)).
     void castFromLeapBuffer(const LeapSetup& setup, const LeapScratch& scratch, RenderStats& st) {
         const int w = img_.width, h = img_.height;
         const LeapBuffer& lb = scratch.lb;
@@ -237,7 +242,7 @@ class FrameRenderer {
         const int32_t limitCount =
             std::min<int32_t>(setup.jCap >= kMaxSampleIndex ? kMaxSampleIndex : setup.jCap + 1,
                               LeapBuffer::kSaturated);
-        runPackets(st, [&](int x, int y, const Ray& r, Counters& k, bool& check) {
+        runPackets(st, [&](int x, int y, const Ray& r, Counters& k) {
             if (r.jBegin < r.jEnd) ++k.raysInVolume;
             if (LeapBuffer::isDetector(x, y, w, h)) {
                 const int32_t start =
@@ -246,19 +251,16 @@ class FrameRenderer {
                 return start;
             }
             const int32_t count = lb.at(x, y);
-            int32_t s = count > 0 ? count - 1 : 0;  // one sample before the count
-            if (count >= limitCount && s < r.jEnd - 1) ++k.limited;
-            s = std::min(std::max(s, r.jBegin), r.jEnd);
+            if (count >= limitCount && count < r.jEnd) ++k.limited;
+            const int32_t s = std::min(std::max(count, r.jBegin), r.jEnd);
             k.leaped += s - r.jBegin;
-            check = s > r.jBegin && s < r.jEnd;  // a leap: march() checks its first sample
             return s;
         });
     }
 
     // The cast: rays in packets of kPacketW x kPacketH pixels over tiles of the image.
-    // start(x, y, ray, counters, check) takes pixel (x, y)'s ray and returns its first sample,
-    // setting check when that sample must be proved empty first (a leap ray's backtracking,
-    // point (4), which march() does on its first step); march() composites the packet.
+    // start(x, y, ray, counters) takes pixel (x, y)'s ray and returns its first sample; march()
+    // composites the packet.
     template <typename F>
     void runPackets(RenderStats& st, F&& start) {
         ThreadCounters local;
@@ -295,9 +297,8 @@ class FrameRenderer {
         }
         for (int l = n; l < simd::kLanes; ++l) px[l] = px[0], py[l] = py[0];  // unused lanes
         for (int l = 0; l < simd::kLanes; l += kRayW) f_.makeRays(px + l, py + l, rays + l);
-        bool check[simd::kLanes] = {};
-        for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k, check[l]);
-        march<T, S, Depth>(vol_, tf_, f_, rays, j0, check, n, out, t, k);
+        for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k);
+        march<T, S, Depth>(vol_, tf_, f_, rays, j0, n, out, t, k);
         for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
         if constexpr (Depth) {
             for (int l = 0; l < n; ++l) depth_->t[size_t(py[l]) * img_.width + px[l]] = t[l];

@@ -97,14 +97,15 @@ struct RenderStats {
     int64_t samplesSkippedByDetectors = 0;  // samples detector rays proved empty by tests
     int64_t raysLimited = 0;                // leap rays whose leap was cut by the depth bound or
                                             // by the 16-bit saturation
-    int64_t backtrackSteps = 0;     // samples leap rays backtracked (0 when the proof holds)
-    double detectMs = 0.0;          // Buffer: block and detector rays' empty-space search
-    double fillMs = 0.0;            // Buffer: filling the leap buffer
-    double castMs = 0.0;            // compositing every ray (detector rays included)
-    double totalMs = 0.0;           // the timed frame
-    double oraclePrepassMs = 0.0;   // Oracle: the untimed brute-force search
-    double leapDepthLimitMm = 0.0;  // Buffer: deepest leap allowed (inf when unlimited)
-    std::string leapNote;           // why leaping was limited or dropped, empty when it was not
+    double detectMs = 0.0;                  // Buffer: block and detector rays' empty-space search
+    double fillMs = 0.0;                    // Buffer: filling the leap buffer
+    double castMs = 0.0;                    // compositing every ray (detector rays included)
+    double totalMs = 0.0;                   // the timed frame
+    double oraclePrepassMs = 0.0;           // Oracle: the untimed brute-force search
+    double leapDepthLimitMm = 0.0;          // Buffer: deepest leap allowed (inf when unlimited)
+    int64_t leapBytes = 0;  // Buffer: the leap buffer's and its search's per-frame arrays, which
+                            // the rendering thread keeps from frame to frame
+    std::string leapNote;   // why leaping was limited or dropped, empty when it was not
 
     double samplesPerRay() const { return rays ? double(samplesInterpolated) / rays : 0.0; }
 };

@@ -328,6 +328,68 @@ TEST_F(Commands, BenchVersusGradientTimesBothFiltersAndChecksEach) {
               kExitBadInput);
 }
 
+TEST_F(Commands, BenchVersusThreadsTimesFewerThreadsAndReportsTheSerialShare) {
+    const fs::path json = dir_ / "threads.json";
+    const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "2", "--repeat",
+                          "1", "--threads", "2", "--versus-threads", "1", "--json", json.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("buffer/1 thread"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("serial share"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("leaping memory: 6."), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("peak resident memory"), std::string::npos) << r.out;
+    std::ifstream in(json);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (const char* mode : {"none", "buffer", "oracle"}) {
+        const nlohmann::json& e = j["versus_threads"]["1"][mode];
+        EXPECT_EQ(e["diff_pixels_total"], 0) << "checked against plain casting on 1 thread";
+        EXPECT_EQ(e["frame_ms"].size(), 2u);
+        EXPECT_GT(e["time_vs_all_threads"].get<double>(), 0.0) << mode;
+        EXPECT_TRUE(e.contains("serial_share")) << mode;
+    }
+    // 6 bytes per pixel (16-bit count, 32-bit detector count) and 8 per 8 x 8 block, at 48 x 40.
+    EXPECT_EQ(j["leap_bytes"], 48 * 40 * 6 + 6 * 5 * 8);
+    EXPECT_GT(j["peak_resident_mb"].get<double>(), 1.0);
+    // As many threads as the run, or more, is bad usage.
+    EXPECT_EQ(
+        run({"bench", "--scene", ballScene().string(), "--threads", "2", "--versus-threads", "2"})
+            .code,
+        kExitBadInput);
+}
+
+TEST(BenchResult, SerialShareSolvesAmdahlsLawForTheTwoThreadCounts) {
+    // t(n) = t(1) (e + (1 - e) / n) with t(1) = 100 ms and e = 0.2: t(2) = 60, t(8) = 30. From
+    // any two of them the serial share comes back as 0.2 (Karp and Flatt's form for 1 and n),
+    // and the projection to 16 threads is 100 (0.2 + 0.8 / 16) = 25 ms.
+    auto result = [](int few, double fewMs, int all, double allMs) {
+        BenchResult r;
+        r.threads = all;
+        r.versusThreads = few;
+        r.gradient = GradientFilter::BSpline;
+        BenchModeResult m;
+        m.mode = LeapMode::Buffer;
+        m.gradient = GradientFilter::BSpline;
+        m.threads = all;
+        m.frameMs = {allMs, allMs};
+        r.modes.push_back(m);
+        m.threads = few;
+        m.frameMs = {fewMs};
+        r.modes.push_back(m);
+        return r;
+    };
+    for (const BenchResult& r :
+         {result(1, 100, 2, 60), result(1, 100, 8, 30), result(2, 60, 8, 30)}) {
+        EXPECT_NEAR(r.serialShare(LeapMode::Buffer), 0.2, 1e-12)
+            << r.versusThreads << " " << r.threads;
+        EXPECT_NEAR(r.projectedMs(LeapMode::Buffer, 16), 25.0, 1e-9);
+    }
+    // Perfect scaling has no serial share; a mode or thread count that did not run has none.
+    EXPECT_NEAR(result(1, 100, 2, 50).serialShare(LeapMode::Buffer), 0.0, 1e-12);
+    EXPECT_TRUE(std::isnan(result(1, 100, 2, 50).serialShare(LeapMode::Oracle)));
+    BenchResult alone = result(1, 100, 2, 50);
+    alone.versusThreads = 0;
+    EXPECT_TRUE(std::isnan(alone.serialShare(LeapMode::Buffer)));
+}
+
 TEST_F(Commands, BenchReportsEveryModeAndZeroDifferingPixels) {
     const fs::path json = dir_ / "bench.json", png = dir_ / "bench.png";
     const Result r = run({"bench", "--scene", ballScene().string(), "--frames", "3", "--repeat",

@@ -103,7 +103,6 @@ TEST(Raycaster, ImageDoesNotDependOnThreadCountOrTiles) {
                     EXPECT_EQ(a.stats.samplesSkippedByDetectors, b.stats.samplesSkippedByDetectors)
                         << what;
                     EXPECT_EQ(a.stats.raysLimited, b.stats.raysLimited) << what;
-                    EXPECT_EQ(a.stats.backtrackSteps, b.stats.backtrackSteps) << what;
                     EXPECT_EQ(a.stats.raysInVolume, b.stats.raysInVolume) << what;
                     EXPECT_EQ(a.stats.leapNote, b.stats.leapNote) << what;
                 }

@@ -325,8 +325,6 @@ void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
     ASSERT_TRUE(vo.pass()) << "seed " << seed << ": oracle differs in " << vo.differingPixels
                            << " pixels; " << s.what;
     ASSERT_FALSE(hasNaN(none)) << "seed " << seed << ": " << s.what;
-    EXPECT_EQ(b.backtrackSteps, 0) << "seed " << seed << ": the proof says backtracking never "
-                                   << "moves; " << s.what;
     if (b.leap == LeapMode::None) ++out.dropped;
     out.limited += b.raysLimited > 0;
     out.leapedRays += b.samplesInterpolated < a.samplesInterpolated;
@@ -546,32 +544,33 @@ TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
                 hitScenes[1], leapedScenes);
 }
 
-TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
-    // The proof says leap rays never start in a non-empty cell, so backtracking (section 4.4)
-    // never runs on real scenes (the tests above expect 0 steps). Here leap rays start three
-    // samples late on purpose (their leap-buffer counts raised by 3 between the fill and the
-    // cast, testing::renderWithEditedLeapBuffer), into a slab 20 voxels thick and opaque:
-    // backtracking must move each back to the last sample before the slab, which makes the
-    // image equal to plain ray casting again. Every ray meets the slab's face (narrow view onto
-    // its middle), so no late start can jump past the whole object.
+TEST(LeapStart, OneSampleLateChangesTheImage) {
+    // Leap rays start at their count (raycaster.cpp, point (4)), the first sample the detectors
+    // could not prove empty. Here they start one sample later on purpose (their leap-buffer
+    // counts raised by 1 between the fill and the cast, testing::renderWithEditedLeapBuffer),
+    // onto the face of a slab 20 voxels thick that fills the view, 9 voxels from the eye. Its
+    // opacity ramps over the values the face's cells interpolate, from just above 0 (exact 0 is
+    // empty) up to the slab's value, so each sample there adds its own share. Where the first
+    // of them is the count itself, skipping it changes the pixel; where a detector's box,
+    // dilated by the distance to its neighbours, met the face a sample early, it does not. The
+    // first kind must be the rule (359 of 363 leap rays): the start is where the proof ends,
+    // not a sample before it, and a comparison with plain ray casting sees one sample late.
     Volume v(VoxelType::U8, {40, 24, 24});
     for (int64_t k = 0; k < 24; ++k)
         for (int64_t j = 0; j < 24; ++j)
             for (int64_t i = 14; i < 34; ++i) v.setValue(i, j, k, 200.0);
-    const TransferFunction tf(
-        {{100.0, glm::vec4(0.0f)}, {150.0, glm::vec4(0.9f, 0.6f, 0.5f, 1.0f)}});
+    const TransferFunction tf({{2.0, glm::vec4(0.0f)}, {200.0, glm::vec4(0.9f, 0.6f, 0.5f, 0.8f)}});
     Camera cam;
-    cam.eye = {-30.0, 11.7, 12.2};
+    cam.eye = {4.25, 11.7, 12.2};
     cam.lookAt = {20.0, 11.9, 11.6};
     cam.fovYDeg = 20.0;
     RenderSettings set;
     set.stepMm = 0.5;
-    const auto late3 = [](LeapBuffer& lb) {
+    const auto late1 = [](LeapBuffer& lb) {
         for (int y = 0; y < lb.height(); ++y) {
             for (int x = 0; x < lb.width(); ++x) {
-                const uint16_t c = lb.at(x, y);
-                if (!LeapBuffer::isDetector(x, y, lb.width(), lb.height()) && c > 0) {
-                    lb.store(x, y, c + 3);
+                if (!LeapBuffer::isDetector(x, y, lb.width(), lb.height())) {
+                    lb.store(x, y, lb.at(x, y) + 1);
                 }
             }
         }
@@ -582,19 +581,14 @@ TEST(LeapBacktracking, MovesLateStartsBackToTheLastEmptyCell) {
         set.leap = LeapMode::None;
         render(v, tf, cam, 24, 24, set, none);
         set.leap = LeapMode::Buffer;
-        const RenderStats exact = render(v, tf, cam, 24, 24, set, onTime);
+        render(v, tf, cam, 24, 24, set, onTime);
         const RenderStats b =
-            testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late3);
-        EXPECT_EQ(exact.backtrackSteps, 0);
-        // A leap ray backs up at most the 3 samples it started late, fewer where its detectors'
-        // dilated boxes met the slab a sample or two before the ray itself does; most move.
-        EXPECT_GT(b.backtrackSteps, b.leapRays) << "shading " << shading;
-        EXPECT_LE(b.backtrackSteps, 3 * b.leapRays);
-        EXPECT_GT(b.leapRays, 0);
-        EXPECT_TRUE(compareImages(onTime, none).pass());
+            testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late1);
+        EXPECT_TRUE(compareImages(onTime, none).pass()) << "shading " << shading;
+        ASSERT_GT(b.leapRays, 0);
         const VerifyResult r = compareImages(late, none);
-        EXPECT_TRUE(r.pass()) << r.differingPixels << " pixels differ, first at (" << r.firstX
-                              << ", " << r.firstY << "), shading " << shading;
+        EXPECT_GT(r.differingPixels, b.leapRays * 9 / 10) << "shading " << shading;
+        EXPECT_LE(r.differingPixels, b.leapRays) << "only leap rays start late";
     }
 }
 

@@ -130,8 +130,6 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
         const simd::V3 g = s.centralDifferencePacket(p);
         const simd::V3 gb = s.bsplineGradientPacket(p);
         const simd::V3 gp = s.precomputedGradientPacket(p);
-        simd::Vf lo, hi;
-        const simd::Vf vr = s.samplePacket(p, lo, hi);  // the backtracking check's sample
         for (int l = 0; l < simd::kLanes; ++l) {
             const glm::vec3 q(p.x[l], p.y[l], p.z[l]);
             const float v1 = s.sample(q);
@@ -143,7 +141,6 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 return b;
             };
             ASSERT_EQ(bits(v[l]), bits(v1)) << "sample at " << q.x << " " << q.y << " " << q.z;
-            ASSERT_EQ(bits(vr[l]), bits(v1));
             ASSERT_EQ(bits(g.x[l]), bits(g1.x))
                 << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
@@ -158,10 +155,6 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 << "precomputed gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(gp.y[l]), bits(p1.y));
             ASSERT_EQ(bits(gp.z[l]), bits(p1.z));
-            float lo1, hi1;  // equal as values: a min of +0 and -0 may keep either sign
-            s.cellRange(s.cellAt(q), lo1, hi1);
-            ASSERT_EQ(lo[l], lo1) << "cell range at " << q.x << " " << q.y << " " << q.z;
-            ASSERT_EQ(hi[l], hi1);
         }
     }
 }

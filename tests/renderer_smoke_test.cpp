@@ -37,7 +37,6 @@ TEST(Raycaster, SphereRendersAndLeapsExactly) {
     EXPECT_TRUE(compareImages(orc, none).pass());
     EXPECT_GT(a.samplesInterpolated, b.samplesInterpolated);
     EXPECT_GT(b.samplesInterpolated, c.samplesInterpolated);
-    EXPECT_EQ(b.backtrackSteps, 0);
     EXPECT_GT(none.at(32, 32).a, 0.5f);
     EXPECT_EQ(none.at(0, 0).a, 0.0f);
     writeImage(none, ::testing::TempDir() + "/sphere.png");

@@ -205,7 +205,6 @@ TEST_P(Stiff, IsFiniteAndLeapingIsExactOrReported) {
         EXPECT_TRUE(vb.pass()) << vb.differingPixels << " pixels differ, first (" << vb.firstX
                                << ", " << vb.firstY << ")";
         EXPECT_TRUE(compareImages(oracle, plain).pass());
-        EXPECT_EQ(b.backtrackSteps, 0);
         // Something is visible (the cases all have an object in view).
         float alpha = 0.0f;
         for (const glm::vec4& p : plain.pixels) alpha = std::max(alpha, p.a);

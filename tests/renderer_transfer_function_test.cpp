@@ -119,7 +119,7 @@ TEST(ClassifiedTable, PacketPlaceAlphaAndColourEqualTheScalarOnesBitForBit) {
 }
 
 TEST(ClassifiedTable, PacketRangeTestEqualsTheScalarOne) {
-    // The cast's backtracking check tests a packet's first samples at once (rangeIsEmptyPacket);
+    // Detector lanes test eight boxes at once (rangeIsEmptyPacket);
     // each lane must answer as rangeIsEmpty, for ranges inside, across and outside the opaque band,
     // and for the infinite ranges of NaN cells.
     const TransferFunction tf({{-1000, {0, 0, 0, 0}},

@@ -1,6 +1,5 @@
 // Front-to-back compositing: the kernel every leap mode renders with, kLanes rays at a time,
-// with headlight shading and the run-time check of the leap guarantee (raycaster.cpp, "Why
-// leaping is exact", point (4)).
+// with headlight shading.
 #pragma once
 
 #include "renderer/detail/classified_table.h"
@@ -35,18 +34,13 @@ enum class ShadeKernel { Off, Central, BSpline, Precomputed };
 // same order, so a pixel depends only on its ray and its first sample, never on the rays sharing
 // its packet or on when its samples are taken. The packet steps while any lane is active.
 //
-// check[l]: lane l is a leap ray whose first sample must be proved to lie in an empty cell
-// before anything is composited (the backtracking of the paper's section 4.4; by the proof it
-// never moves a ray, and RenderStats::backtrackSteps counts it if it does).
-//
 // Depth: depth[l] receives the t of lane l's first visible sample (Ray::position()'s, so the
 // same float in every leap mode), +infinity when it has none; without Depth, depth is not
 // touched and the kernel does nothing but composite. Instantiated for every voxel type, shade
 // kernel and with and without depth (compositing.cpp).
 template <typename T, ShadeKernel S, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
-           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes],
-           const bool check[simd::kLanes], int lanes, glm::vec4 out[simd::kLanes],
-           float depth[simd::kLanes], Counters& k);
+           const Ray rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
+           glm::vec4 out[simd::kLanes], float depth[simd::kLanes], Counters& k);
 
 }  // namespace leapscope::detail

@@ -12,7 +12,7 @@ namespace leapscope::detail {
 
 struct Counters {
     int64_t raysInVolume = 0, samples = 0, shaded = 0, tests = 0, leaped = 0, skipped = 0,
-            limited = 0, backtrack = 0, detectors = 0;
+            limited = 0, detectors = 0;
 };
 
 using ThreadCounters = tbb::enumerable_thread_specific<Counters>;
@@ -27,7 +27,6 @@ inline void addCounters(RenderStats& st, const ThreadCounters& local) {
         st.samplesLeaped += k.leaped;
         st.samplesSkippedByDetectors += k.skipped;
         st.raysLimited += k.limited;
-        st.backtrackSteps += k.backtrack;
         st.detectorRays += k.detectors;
     }
 }

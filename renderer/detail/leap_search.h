@@ -63,6 +63,11 @@ struct LeapScratch {
     LeapBuffer lb;
     std::vector<int32_t> blockStart, blockCount;  // per finest block: its ray's proved range
     std::vector<int32_t> detectorCount;           // per pixel, written and read for detectors only
+
+    size_t bytes() const {  // what one frame uses (RenderStats::leapBytes)
+        return lb.bytes() +
+               (blockStart.size() + blockCount.size() + detectorCount.size()) * sizeof(int32_t);
+    }
 };
 
 // The calling thread's scratch for one frame; a fresh one if that thread is already inside a

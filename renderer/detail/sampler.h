@@ -240,18 +240,6 @@ class VolumeView {
         cornersPacket(p, v, frac);
         return trilinearPacket(v, frac);
     }
-    // samplePacket(), and the range of the 8 corner values it interpolated: lane l's lo and hi
-    // equal cellRange(cellAt(p)) (as values; with float voxels a zero may come out with the other
-    // sign, which no range test can tell apart). The backtracking check's test.
-    __attribute__((always_inline)) simd::Vf samplePacket(const simd::V3& p, simd::Vf& lo,
-                                                         simd::Vf& hi) const {
-        simd::Vf v[8];
-        simd::V3 frac;
-        cornersPacket(p, v, frac);
-        range8(v, lo, hi);
-        return trilinearPacket(v, frac);
-    }
-
     simd::V3 centralDifferencePacket(const simd::V3& p) const {
         using namespace simd;
         if (!allInterior(p)) {  // near the border: the scalar code, lane by lane
@@ -444,7 +432,7 @@ class VolumeView {
         mn = mx = splat(0.0f);  // not reached: gathersBoxes() is false without gathers
     }
 
-    // Range over the 8 corners of one cell (the oracle's and the backtracking's test).
+    // Range over the 8 corners of one cell (the oracle's test).
     void cellRange(const glm::ivec3& cell, float& lo, float& hi) const {
         const T* c = data_ + (cell.x + stride_[1] * cell.y + stride_[2] * cell.z);
         const int64_t ox = next_[0], oy = next_[1], oz = next_[2];
@@ -532,22 +520,6 @@ class VolumeView {
         const simd::Vf x01 = c001 + fx * (c101 - c001), x11 = c011 + fx * (c111 - c011);
         const simd::Vf y0 = x00 + fy * (x10 - x00), y1 = x01 + fy * (x11 - x01);
         return y0 + fz * (y1 - y0);
-    }
-    // Range of 8 corner values, with RangeAccumulator's NaN rule for float voxels.
-    __attribute__((always_inline)) static void range8(const simd::Vf v[8], simd::Vf& lo,
-                                                      simd::Vf& hi) {
-        using namespace simd;
-        lo = hi = v[0];
-        for (int i = 1; i < 8; ++i) {
-            lo = select(v[i] < lo, v[i], lo);
-            hi = select(v[i] > hi, v[i], hi);
-        }
-        if constexpr (std::is_floating_point_v<T>) {
-            Vi nan = v[0] != v[0];
-            for (int i = 1; i < 8; ++i) nan |= v[i] != v[i];
-            lo = select(nan, splat(-std::numeric_limits<float>::infinity()), lo);
-            hi = select(nan, splat(std::numeric_limits<float>::infinity()), hi);
-        }
     }
 
     // Voxels q[l][off] and q[l][off + next_x] of each lane as floats. For 16-bit voxels on an

@@ -12,10 +12,8 @@
 namespace leapscope::testing {
 
 // render(), but with `edit` applied to the filled leap buffer right before the cast. Raising
-// leap pixels' counts makes leap rays start too late on purpose, so a test can see the
-// backtracking check move them back (RenderStats::backtrackSteps). A late start past a thin
-// object is not caught by backtracking, so an edit breaks exactness in general: tests use it on
-// scenes where backtracking can repair it.
+// leap pixels' counts makes leap rays start too late on purpose, so a test can see that a start
+// one sample past the proved one changes the image (the start at the count has no slack).
 RenderStats renderWithEditedLeapBuffer(const Volume& volume, const TransferFunction& tf,
                                        const Camera& camera, int width, int height,
                                        const RenderSettings& settings, Image& image,
