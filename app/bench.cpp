@@ -46,7 +46,9 @@ double BenchResult::serialShare(LeapMode m) const {
     if (!versusThreads || !few || !all) return std::numeric_limits<double>::quiet_NaN();
     // t(a) / t(b) = (e + (1 - e) / a) / (e + (1 - e) / b), solved for e.
     const double a = versusThreads, b = threads, ratio = few->mean() / all->mean();
-    return (ratio / b - 1.0 / a) / (1.0 - 1.0 / a - ratio + ratio / b);
+    const double e = (ratio / b - 1.0 / a) / (1.0 - 1.0 / a - ratio + ratio / b);
+    // Outside 0..1 the times scaled better than linearly or not at all: noise, not a share.
+    return e >= 0.0 && e <= 1.0 ? e : std::numeric_limits<double>::quiet_NaN();
 }
 
 double BenchResult::projectedMs(LeapMode m, int n) const {
@@ -153,7 +155,10 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     // The frames with fewer threads run in an arena of that many slots (the calling thread's
     // included), so TBB's parallel loops inside render() use no more.
     std::optional<tbb::task_arena> fewer;
-    if (r.versusThreads) fewer.emplace(r.versusThreads);
+    if (r.versusThreads) {
+        fewer.emplace(r.versusThreads);
+        fewer->initialize();  // its set-up is not a frame's
+    }
     // Built before the timed frames when a filter timed needs it (and the scene has none).
     const std::shared_ptr<const GradientVolume> gradientVolume =
         gradientVolumeFor(scene,
@@ -273,18 +278,26 @@ void printBench(const BenchResult& r, std::ostream& out) {
         for (const BenchModeResult& m : r.modes) {
             if (m.gradient != r.gradient || m.threads != r.threads) continue;
             const BenchModeResult* few = r.find(m.mode, m.gradient, r.versusThreads);
-            std::snprintf(line, sizeof line,
-                          "%-7s %.1f ms on %d, %.1f ms on %d: %.2fx; serial share %.1f%%; "
-                          "projected on 16 threads %.1f ms (%.0f fps)\n",
-                          leapModeName(m.mode), few->mean(), r.versusThreads, m.mean(), r.threads,
-                          few->mean() / m.mean(), 100.0 * r.serialShare(m.mode),
-                          r.projectedMs(m.mode, 16), 1000.0 / r.projectedMs(m.mode, 16));
+            auto threads = [](int n) {
+                return std::to_string(n) + (n == 1 ? " thread" : " threads");
+            };
+            std::snprintf(line, sizeof line, "%-7s %.1f ms on %s, %.1f ms on %s: %.2fx; ",
+                          leapModeName(m.mode), few->mean(), threads(r.versusThreads).c_str(),
+                          m.mean(), threads(r.threads).c_str(), few->mean() / m.mean());
+            out << line;
+            const double e = r.serialShare(m.mode), t16 = r.projectedMs(m.mode, 16);
+            if (std::isfinite(e)) {
+                std::snprintf(line, sizeof line,
+                              "serial share %.1f%%; projected on 16 threads %.1f ms (%.0f fps)\n",
+                              100.0 * e, t16, 1000.0 / t16);
+            } else {
+                std::snprintf(line, sizeof line, "serial share not measurable (noise)\n");
+            }
             out << line;
         }
     }
     if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
-        const double leap =
-            std::accumulate(b->leapMs.begin(), b->leapMs.end(), 0.0) / b->leapMs.size();
+        const double leap = meanOf(b->leapMs);
         out << "\nleap buffer: ";
         if (std::isfinite(r.oracleSavingShare())) {
             std::snprintf(line, sizeof line, "%.0f%% of the oracle's saving; ",
@@ -296,11 +309,9 @@ void printBench(const BenchResult& r, std::ostream& out) {
                       "rays depth-limited\n",
                       100.0 * leap / b->mean(), (long long)b->raysLimited);
         out << line;
-    }
-    if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
         std::snprintf(line, sizeof line,
-                      "set-up outside the timed frame (transfer-function table, rays, leaping; "
-                      "serial): %.2f ms per frame\n",
+                      "set-up outside the timed frame (checks, transfer-function table, frame and "
+                      "leaping set-up, clearing the image; serial): %.2f ms per frame\n",
                       meanOf(b->setUpMs));
         out << line;
         if (r.leapBytes > 0) {
@@ -342,7 +353,7 @@ std::string benchJson(const BenchResult& r) {
     j["height"] = r.height;
     j["path"] = r.path;
     j["gradient"] = gradientFilterName(r.gradient);
-    j["leap_bytes"] = r.leapBytes;
+    if (r.leapBytes > 0) j["leap_bytes"] = r.leapBytes;
     if (std::isfinite(r.peakResidentMb)) j["peak_resident_mb"] = r.peakResidentMb;
     for (const BenchModeResult& m : r.modes) {
         const BenchModeResult* none = &noneOf(r, m);
@@ -359,7 +370,10 @@ std::string benchJson(const BenchResult& r) {
         if (m.threads != r.threads) {
             e["time_vs_all_threads"] = m.mean() / r.find(m.mode)->mean();
             const double serial = r.serialShare(m.mode);
-            if (std::isfinite(serial)) e["serial_share"] = serial;
+            if (std::isfinite(serial)) {
+                e["serial_share"] = serial;
+                e["projected_ms_16_threads"] = r.projectedMs(m.mode, 16);
+            }
             j["versus_threads"][std::to_string(m.threads)][leapModeName(m.mode)] = e;
             continue;
         }

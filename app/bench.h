@@ -9,6 +9,7 @@
 #include "navigation/recorded_path.h"
 
 #include <iosfwd>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -63,8 +64,8 @@ struct BenchResult {
     GradientFilter gradient = GradientFilter::Central;  // the scene's
     bool versus = false;                                // BenchOptions::versusGradient ran
     int versusThreads = 0;                              // BenchOptions::versusThreads, if it ran
-    int64_t leapBytes = 0;        // the leap buffer's per-frame memory (RenderStats::leapBytes)
-    double peakResidentMb = 0.0;  // the process's, at the end of the run
+    int64_t leapBytes = 0;  // the leap buffer's per-frame memory (RenderStats::leapBytes)
+    double peakResidentMb = std::numeric_limits<double>::quiet_NaN();  // the process's, at the end
     // The mode with the scene's gradient filter and the run's threads, or with `g` and
     // `threads`; null if it did not run.
     const BenchModeResult* find(LeapMode m) const { return find(m, gradient, threads); }

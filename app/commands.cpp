@@ -372,6 +372,12 @@ struct BenchCommand : Command {
     int run(std::ostream& out, std::ostream& err) override {
         checkOutput(jsonPath, false);
         checkOutput(plotPath, true);
+        if (versusThreads > 0 && versusThreads >= threadsInUse()) {
+            throw CLI::ValidationError("--versus-threads",
+                                       "must be fewer than the " + std::to_string(threadsInUse()) +
+                                           " worker threads the run uses (--threads, or all "
+                                           "hardware threads)");
+        }
         if (soak) return runSoak(out, err);
         const Scene s = scene.load(err);
         std::vector<Camera> cameras;
@@ -391,11 +397,6 @@ struct BenchCommand : Command {
         opt.repeat = repeat;
         opt.coverage = coverage;
         if (!versusGradient.empty()) opt.versusGradient = parseGradientFilter(versusGradient);
-        if (versusThreads > 0 && versusThreads >= threadsInUse()) {
-            throw CLI::ValidationError("--versus-threads",
-                                       "must be fewer than the " + std::to_string(threadsInUse()) +
-                                           " worker threads the run uses (--threads)");
-        }
         opt.versusThreads = versusThreads;
         opt.modes.clear();
         std::istringstream list(modes);

@@ -39,10 +39,11 @@
 //     each crossed cell group to be sampled, which a grazing ray does not do). The paper's
 //     backtracking (section 4.4) tests whether a leap ray's first sample is in an empty cell and
 //     backs up while it is not. Started at the count, that sample is the first one (3) leaves
-//     unproved, so a non-empty cell there is normal and backing up would only add empty
-//     samples: leapscope does not backtrack. Exactness rests on (1) to (3), and is measured by
-//     the exactness tests over random and adversarial scenes and, at run time, by `verify`, the
-//     window's verification and the soak's checked frames (plain image against leaped image).
+//     unproved, so a non-empty cell there is normal, and backing up would only add the proved
+//     sample before it: leapscope does not backtrack. Exactness rests on (1) to (7); it is
+//     checked by the exactness tests over random and adversarial scenes and, at run time, by
+//     `verify`, the window's verification and the soak's checked frames (the plain image
+//     against the leaped one, pixel by pixel).
 //
 // (5) The perspective accuracy bound. delta(t) grows with depth, and so does the box a detector
 //     tests. The paper limits leaping to the depth where adjacent rays are p_max apart: from its

@@ -36,7 +36,7 @@ TEST(Raycaster, SphereRendersAndLeapsExactly) {
     EXPECT_TRUE(compareImages(buf, none).pass());
     EXPECT_TRUE(compareImages(orc, none).pass());
     EXPECT_GT(a.samplesInterpolated, b.samplesInterpolated);
-    EXPECT_GT(b.samplesInterpolated, c.samplesInterpolated);
+    EXPECT_GE(b.samplesInterpolated, c.samplesInterpolated);  // no leap passes the oracle's start
     EXPECT_GT(none.at(32, 32).a, 0.5f);
     EXPECT_EQ(none.at(0, 0).a, 0.0f);
     writeImage(none, ::testing::TempDir() + "/sphere.png");
