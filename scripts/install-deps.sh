@@ -3,6 +3,7 @@
 #   scripts/install-deps.sh          what the build and the tests need
 #   scripts/install-deps.sh --fuzz   and clang with libFuzzer (scripts/fuzz.sh)
 #   scripts/install-deps.sh --tsan   and what fetches TBB's source (scripts/tsan.sh)
+#   scripts/install-deps.sh --vtk    and VTK 9 (the peer benchmark, scripts/peer-bench.sh)
 set -euo pipefail
 packages=(
   cmake g++ make pkg-config
@@ -12,12 +13,14 @@ packages=(
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth
   libavcodec-dev libavformat-dev libswscale-dev libavutil-dev
 )
-if [ "${1:-}" = "--fuzz" ]; then
-  packages+=(clang libclang-rt-14-dev llvm)
-fi
-if [ "${1:-}" = "--tsan" ]; then
-  packages+=(dpkg-dev xz-utils debian-archive-keyring)
-fi
+for option in "$@"; do
+  case "$option" in
+    --fuzz) packages+=(clang libclang-rt-14-dev llvm) ;;
+    --tsan) packages+=(dpkg-dev xz-utils debian-archive-keyring) ;;
+    --vtk) packages+=(libvtk9-dev) ;;
+    *) echo "install-deps.sh: unknown option '$option' (--fuzz, --tsan or --vtk)" >&2; exit 2 ;;
+  esac
+done
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

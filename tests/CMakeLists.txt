@@ -105,3 +105,27 @@ target_link_libraries(leapscope_dicom_bench PRIVATE leapscope_datasets leapscope
 # at 512 x 512 and 256 x 256 (a benchmark run by hand, not by CTest; it checks its slices first).
 add_executable(leapscope_reslice_bench bench/reslice_bench.cpp)
 target_link_libraries(leapscope_reslice_bench PRIVATE leapscope_datasets leapscope_renderer TBB::tbb)
+
+# The peer benchmark against VTK's vtkFixedPointVolumeRayCastMapper (scripts/peer-bench.sh),
+# built when VTK 9 is installed (Debian: libvtk9-dev) and not in the sanitizer builds. Its CTest
+# renders two small views under Xvfb and checks that both renderers show the same picture and
+# that leaping stayed exact; the README's figures are the script's full run.
+if(NOT LEAPSCOPE_SANITIZE AND NOT LEAPSCOPE_TSAN)
+  enable_language(C)  # VTK's CMake package looks for MPI and HDF5 with the C compiler
+  find_package(VTK 9 QUIET COMPONENTS CommonCore CommonDataModel RenderingCore RenderingOpenGL2
+               RenderingVolume RenderingVolumeOpenGL2 InteractionStyle)
+  if(VTK_FOUND)
+    message(STATUS "VTK ${VTK_VERSION}: building the peer benchmark (leapscope_vtk_peer_bench)")
+    add_executable(leapscope_vtk_peer_bench bench/vtk_peer_bench.cpp)
+    target_link_libraries(leapscope_vtk_peer_bench PRIVATE leapscope_app_core ${VTK_LIBRARIES})
+    vtk_module_autoinit(TARGETS leapscope_vtk_peer_bench MODULES ${VTK_LIBRARIES})
+    add_test(NAME peer_bench_vtk
+             COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench/peer_bench_test.sh
+                     $<TARGET_FILE:leapscope_vtk_peer_bench> ${CMAKE_CURRENT_BINARY_DIR}/peer
+                     ${CMAKE_CURRENT_BINARY_DIR}/fly/cache)
+    set_tests_properties(peer_bench_vtk PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+                         RESOURCE_LOCK leapscope_colon_cache)
+  else()
+    message(STATUS "VTK 9 not found: no peer benchmark (scripts/peer-bench.sh installs it)")
+  endif()
+endif()
