@@ -34,6 +34,7 @@
 #include <imgui_impl_opengl3.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -1059,6 +1060,11 @@ class FlyLoop {
         }
         out_ << "findings: " << findings_.findings().findings.size() << " in "
              << findings_.file().string() << (findings_.unsaved() ? " (not saved)" : "") << "\n";
+        const double peak = peakResidentMb();
+        if (std::isfinite(peak)) {
+            std::snprintf(line, sizeof line, "peak resident memory of the process: %.0f MB\n", peak);
+            out_ << line;
+        }
     }
 
     const FlyOptions& opt_;

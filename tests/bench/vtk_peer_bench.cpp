@@ -353,9 +353,10 @@ int main(int argc, char** argv) {
     const auto [vtkImage, ours] = both();
     const Agreement agree = compare(vtkImage, ours);
 
-    std::printf("%zu views of %s at %dx%d, %d threads, %s\n", cameras.size(),
+    std::printf("%zu views of %s at %dx%d, %d %s, %s\n", cameras.size(),
                 sceneFile.empty() ? "the built-in colon (its shipped path)" : sceneFile.c_str(),
-                width, height, threads, machineDescription().c_str());
+                width, height, threads, threads == 1 ? "thread" : "threads",
+                machineDescription().c_str());
     std::printf("step %.3g mm, opacity per %.3g mm, shading %s; VTK %s; median of %d renders\n\n",
                 scene.settings.stepMm, scene.settings.referenceStepMm,
                 scene.settings.shading ? "on" : "off", vtkVersion::GetVTKVersion(), repeat);
