@@ -108,8 +108,9 @@ target_link_libraries(leapscope_reslice_bench PRIVATE leapscope_datasets leapsco
 
 # The peer benchmark against VTK's vtkFixedPointVolumeRayCastMapper (scripts/peer-bench.sh),
 # built when VTK 9 is installed (Debian: libvtk9-dev) and not in the sanitizer builds. Its CTest
-# renders two small views under Xvfb and checks that both renderers show the same picture and
-# that leaping stayed exact; the README's figures are the script's full run.
+# renders two small views of the colon and of Neghip (unshaded) under Xvfb and checks that both
+# renderers show the same picture and that leaping stayed exact; the README's figures are the
+# script's full run.
 if(NOT LEAPSCOPE_SANITIZE AND NOT LEAPSCOPE_TSAN)
   enable_language(C)  # VTK's CMake package looks for MPI and HDF5 with the C compiler
   find_package(VTK 9 QUIET COMPONENTS CommonCore CommonDataModel RenderingCore RenderingOpenGL2
@@ -122,7 +123,7 @@ if(NOT LEAPSCOPE_SANITIZE AND NOT LEAPSCOPE_TSAN)
     add_test(NAME peer_bench_vtk
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench/peer_bench_test.sh
                      $<TARGET_FILE:leapscope_vtk_peer_bench> ${CMAKE_CURRENT_BINARY_DIR}/peer
-                     ${CMAKE_CURRENT_BINARY_DIR}/fly/cache)
+                     ${CMAKE_CURRENT_BINARY_DIR}/fly/cache ${PROJECT_SOURCE_DIR}/datasets/scenes)
     set_tests_properties(peer_bench_vtk PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                          RESOURCE_LOCK leapscope_colon_cache)
   else()

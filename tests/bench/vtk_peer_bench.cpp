@@ -32,7 +32,7 @@
 // rendered `--repeat` times by each renderer and the median kept.
 //
 //   leapscope_vtk_peer_bench [--scene FILE] [--frames N] [--repeat N] [--size WxH] [--threads N]
-//                            [--out side-by-side.png] [--check]
+//                            [--shading on|off] [--out side-by-side.png] [--check]
 //
 // --check (the CTest): exit 1 unless every leaped frame equals plain ray casting and the two
 // renderers' images show the same geometry (see kCheck* below).
@@ -84,6 +84,11 @@ namespace {
 // same wall colour, which would test nothing.)
 constexpr double kCheckEdgeCorrelation = 0.7;
 constexpr double kCheckCoverageAgreement = 0.95;
+// Unshaded (--shading off), the lighting no longer differs, and a translucent scene shows the
+// opacity: on Neghip at 256 x 256 the mean luminance difference is 0.003, and 0.006 with VTK's
+// opacity unit distance 25% off, 0.010 with its opacity points 5 values off, 0.022 with the
+// field of view 2 degrees off.
+constexpr double kCheckUnshadedMeanDifference = 0.0045;
 
 double median(std::vector<double> v) {
     if (v.empty()) return std::nan("");
@@ -200,7 +205,7 @@ Agreement compare(const Image& a, const Image& b) {
 
 int main(int argc, char** argv) {
     CLI::App app{"leapscope against VTK's vtkFixedPointVolumeRayCastMapper, same scene and views"};
-    std::string sceneFile, size = "512x512", out;
+    std::string sceneFile, size = "512x512", out, shading;
     int frames = 8, repeat = 3, threads = int(tbb::info::default_concurrency());
     bool check = false;
     app.add_option("--scene", sceneFile, "Scene file (default: the built-in synthetic colon)")
@@ -212,6 +217,8 @@ int main(int argc, char** argv) {
     app.add_option("--size", size, "Image size WxH (default 512x512)");
     app.add_option("--threads", threads, "Threads for both renderers (default: all)")
         ->check(CLI::Range(1, 1024));
+    app.add_option("--shading", shading, "Shading on or off, overriding the scene")
+        ->check(CLI::IsMember({"on", "off"}));
     app.add_option("--out", out,
                    "Write the middle view, VTK | leapscope, side by side (.png, ...)");
     app.add_flag("--check", check,
@@ -239,6 +246,7 @@ int main(int argc, char** argv) {
     }
     scene.width = width;
     scene.height = height;
+    if (!shading.empty()) scene.settings.shading = shading == "on";
     const GridPlacement& grid = scene.volume.placement();
     for (Camera& c : cameras) {
         if (c.projection != Projection::Perspective) {
@@ -373,9 +381,10 @@ int main(int argc, char** argv) {
         "way to the screen); its first frame %.0f ms\n",
         mean(vtkWallMs), first.second);
     std::printf(
-        "images of view %zu: mean luminance difference %.3f (the lighting), edges "
-        "correlated %.2f, the same pixels lit in %.1f%%\n",
-        cameras.size() / 2 + 1, agree.meanDifference, agree.edgeCorrelation,
+        "images of view %zu: mean luminance difference %.4f%s, edges correlated %.2f, the same "
+        "pixels lit in %.1f%%\n",
+        cameras.size() / 2 + 1, agree.meanDifference,
+        scene.settings.shading ? " (mostly the lighting)" : "", agree.edgeCorrelation,
         100.0 * agree.coverage);
     std::printf("leapscope's leaped frames against plain ray casting: %lld pixels differ\n",
                 static_cast<long long>(differing));
@@ -397,8 +406,10 @@ int main(int argc, char** argv) {
         std::printf("wrote %s (VTK left, leapscope right)\n", out.c_str());
     }
     if (check) {
-        const bool ok = differing == 0 && agree.edgeCorrelation >= kCheckEdgeCorrelation &&
-                        agree.coverage >= kCheckCoverageAgreement;
+        const bool ok =
+            differing == 0 && agree.edgeCorrelation >= kCheckEdgeCorrelation &&
+            agree.coverage >= kCheckCoverageAgreement &&
+            (scene.settings.shading || agree.meanDifference <= kCheckUnshadedMeanDifference);
         std::printf("%s\n", ok ? "check passed" : "FAIL: see the figures above");
         return ok ? 0 : 1;
     }
