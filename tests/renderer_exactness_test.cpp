@@ -544,17 +544,17 @@ TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
                 hitScenes[1], leapedScenes);
 }
 
-TEST(LeapStart, OneSampleLateChangesTheImage) {
+TEST(LeapStart, OneSampleLateChangesExactlyThePixelsWhoseCountIsTheirFirstVisibleSample) {
     // Leap rays start at their count (raycaster.cpp, point (4)), the first sample the detectors
-    // could not prove empty. Here they start one sample later on purpose (their leap-buffer
-    // counts raised by 1 between the fill and the cast, testing::renderWithEditedLeapBuffer),
-    // onto the face of a slab 20 voxels thick that fills the view, 9 voxels from the eye. Its
-    // opacity ramps over the values the face's cells interpolate, from just above 0 (exact 0 is
-    // empty) up to the slab's value, so each sample there adds its own share. Where the first
-    // of them is the count itself, skipping it changes the pixel; where a detector's box,
-    // dilated by the distance to its neighbours, met the face a sample early, it does not. The
-    // first kind must be the rule (359 of 363 leap rays): the start is where the proof ends,
-    // not a sample before it, and a comparison with plain ray casting sees one sample late.
+    // could not prove empty. The leaped image equals the plain one bit for bit. Then, on purpose,
+    // they start one sample later (their leap-buffer counts raised by 1 between the fill and the
+    // cast, testing::renderWithEditedLeapBuffer), onto the face of a slab 20 voxels thick that
+    // fills the view, 9 voxels from the eye. Its opacity ramps over the values the face's cells
+    // interpolate, from just above 0 (exact 0 is empty) up to the slab's value, so each sample
+    // there adds its own share. The skipped sample changes a pixel exactly when it is the
+    // pixel's first visible sample (the plain first-hit depth): that pixel must differ and every
+    // other must stay bit-identical. The first kind must be the rule, so the start is where the
+    // proof ends, not a sample before it.
     Volume v(VoxelType::U8, {40, 24, 24});
     for (int64_t k = 0; k < 24; ++k)
         for (int64_t j = 0; j < 24; ++j)
@@ -566,10 +566,13 @@ TEST(LeapStart, OneSampleLateChangesTheImage) {
     cam.fovYDeg = 20.0;
     RenderSettings set;
     set.stepMm = 0.5;
-    const auto late1 = [](LeapBuffer& lb) {
-        for (int y = 0; y < lb.height(); ++y) {
-            for (int x = 0; x < lb.width(); ++x) {
-                if (!LeapBuffer::isDetector(x, y, lb.width(), lb.height())) {
+    const int w = 24, h = 24;
+    std::vector<int> count(size_t(w) * h, -1);  // leap pixels' counts as filled (-1: detector)
+    const auto late1 = [&](LeapBuffer& lb) {
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                if (!LeapBuffer::isDetector(x, y, w, h)) {
+                    count[size_t(y) * w + x] = lb.at(x, y);
                     lb.store(x, y, lb.at(x, y) + 1);
                 }
             }
@@ -578,17 +581,29 @@ TEST(LeapStart, OneSampleLateChangesTheImage) {
     for (const bool shading : {false, true}) {
         set.shading = shading;
         Image none, late, onTime;
+        DepthImage depth;
         set.leap = LeapMode::None;
-        render(v, tf, cam, 24, 24, set, none);
+        render(v, tf, cam, w, h, set, none, &depth);
         set.leap = LeapMode::Buffer;
-        render(v, tf, cam, 24, 24, set, onTime);
-        const RenderStats b =
-            testing::renderWithEditedLeapBuffer(v, tf, cam, 24, 24, set, late, late1);
+        render(v, tf, cam, w, h, set, onTime);
         EXPECT_TRUE(compareImages(onTime, none).pass()) << "shading " << shading;
+        const RenderStats b =
+            testing::renderWithEditedLeapBuffer(v, tf, cam, w, h, set, late, late1);
         ASSERT_GT(b.leapRays, 0);
-        const VerifyResult r = compareImages(late, none);
-        EXPECT_GT(r.differingPixels, b.leapRays * 9 / 10) << "shading " << shading;
-        EXPECT_LE(r.differingPixels, b.leapRays) << "only leap rays start late";
+        int64_t atFirstVisible = 0;
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                const int c = count[size_t(y) * w + x];
+                // The sample index of the plain first hit: t = j * step exactly (DepthImage).
+                const bool skipsVisible =
+                    c >= 0 && std::isfinite(depth.at(x, y)) &&
+                    c == static_cast<int>(std::lround(depth.at(x, y) / set.stepMm));
+                atFirstVisible += skipsVisible;
+                EXPECT_EQ(late.at(x, y) != none.at(x, y), skipsVisible)
+                    << "pixel " << x << " " << y << ", count " << c << ", shading " << shading;
+            }
+        }
+        EXPECT_GT(atFirstVisible, b.leapRays * 9 / 10) << "shading " << shading;
     }
 }
 
