@@ -20,17 +20,13 @@
 #include <fstream>
 #include <limits>
 #include <memory>
-#include <numeric>
 #include <ostream>
 #include <sstream>
 #include <thread>
 
 namespace leapscope {
 
-double BenchModeResult::mean() const {
-    return frameMs.empty() ? std::numeric_limits<double>::quiet_NaN()
-                           : std::accumulate(frameMs.begin(), frameMs.end(), 0.0) / frameMs.size();
-}
+double BenchModeResult::mean() const { return leapscope::mean(frameMs); }
 double BenchModeResult::median() const { return percentile(frameMs, 0.5); }
 double BenchModeResult::p95() const { return percentile(frameMs, 0.95); }
 
@@ -233,11 +229,6 @@ std::string modeLabel(const BenchResult& r, const BenchModeResult& m) {
 const BenchModeResult& noneOf(const BenchResult& r, const BenchModeResult& m) {
     return *r.find(LeapMode::None, m.gradient, m.threads);
 }
-
-double meanOf(const std::vector<double>& v) {
-    return v.empty() ? std::numeric_limits<double>::quiet_NaN()
-                     : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
-}
 }  // namespace
 
 void printBench(const BenchResult& r, std::ostream& out) {
@@ -297,7 +288,7 @@ void printBench(const BenchResult& r, std::ostream& out) {
         }
     }
     if (const BenchModeResult* b = r.find(LeapMode::Buffer)) {
-        const double leap = meanOf(b->leapMs);
+        const double leap = leapscope::mean(b->leapMs);
         out << "\nleap buffer: ";
         if (std::isfinite(r.oracleSavingShare())) {
             std::snprintf(line, sizeof line, "%.0f%% of the oracle's saving; ",
@@ -312,7 +303,7 @@ void printBench(const BenchResult& r, std::ostream& out) {
         std::snprintf(line, sizeof line,
                       "set-up outside the timed frame (checks, transfer-function table, frame and "
                       "leaping set-up, clearing the image; serial): %.2f ms per frame\n",
-                      meanOf(b->setUpMs));
+                      leapscope::mean(b->setUpMs));
         out << line;
         if (r.leapBytes > 0) {
             std::snprintf(line, sizeof line,
@@ -380,8 +371,7 @@ std::string benchJson(const BenchResult& r) {
         if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
             const double share = r.oracleSavingShare();
             if (std::isfinite(share)) e["oracle_saving_share"] = share;
-            e["leap_overhead_share"] =
-                std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size() / m.mean();
+            e["leap_overhead_share"] = leapscope::mean(m.leapMs) / m.mean();
             e["leap_ms"] = m.leapMs;
         }
         if (m.gradient == r.gradient) {
@@ -417,9 +407,9 @@ void writeBenchPlot(const BenchResult& r, StagedFile& file) {
         series.push_back(s);
         if (m.mode == LeapMode::Buffer && m.gradient == r.gradient && m.threads == r.threads) {
             PlotSeries search;
-            const double mean =
-                std::accumulate(m.leapMs.begin(), m.leapMs.end(), 0.0) / m.leapMs.size();
-            std::snprintf(label, sizeof label, "buffer's search (%.0f%%)", 100.0 * mean / m.mean());
+            const double searchMs = leapscope::mean(m.leapMs);
+            std::snprintf(label, sizeof label, "buffer's search (%.0f%%)",
+                          100.0 * searchMs / m.mean());
             search.label = label;
             search.colour = colour(m.mode);
             search.dashed = true;

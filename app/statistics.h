@@ -7,6 +7,14 @@
 
 namespace leapscope {
 
+// The arithmetic mean; NaN for no values.
+inline double mean(const std::vector<double>& v) {
+    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return sum / double(v.size());
+}
+
 // The q-quantile (q in [0, 1]) with linear interpolation between order statistics; NaN for no
 // values.
 inline double percentile(std::vector<double> v, double q) {

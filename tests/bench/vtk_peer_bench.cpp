@@ -5,8 +5,9 @@
 //
 // How the settings are matched:
 // - Volume: the scene's voxels, shared with VTK without a copy (vtkImageData over the same
-//   memory), at the same spacing and origin; a rotated grid is given to both as its axis-aligned
-//   copy with the camera turned into its axes (cameraInGridAxes), as leapscope renders it anyway.
+//   memory), at the same spacing and origin. VTK's image data here have no orientation, so VTK
+//   sees a rotated grid axis-aligned, with each camera turned into the grid's axes
+//   (cameraInGridAxes), which is how leapscope renders it too.
 // - Views: the scene's views (for the built-in colon, its shipped path), as `leapscope bench`.
 //   VTK's camera gets the same eye, look-at, up and vertical field of view, and a clipping range
 //   from 0.01 mm to past the volume, so its rays start at the eye as leapscope's do.
@@ -38,6 +39,7 @@
 // renderers' images show the same geometry (see kCheck* below).
 #include "app/bench.h"
 #include "app/scene.h"
+#include "app/statistics.h"
 #include "navigation/default_path.h"
 #include "renderer/image.h"
 #include "renderer/raycaster.h"
@@ -89,19 +91,6 @@ constexpr double kCheckCoverageAgreement = 0.95;
 // opacity unit distance 25% off, 0.010 with its opacity points 5 values off, 0.022 with the
 // field of view 2 degrees off.
 constexpr double kCheckUnshadedMeanDifference = 0.0045;
-
-double median(std::vector<double> v) {
-    if (v.empty()) return std::nan("");
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double mean(const std::vector<double>& v) {
-    double s = 0.0;
-    for (double x : v) s += x;
-    return v.empty() ? std::nan("") : s / v.size();
-}
 
 // vtkImageData over the volume's own voxels (no copy; the volume outlives it).
 template <typename T>
@@ -247,27 +236,18 @@ int main(int argc, char** argv) {
     scene.width = width;
     scene.height = height;
     if (!shading.empty()) scene.settings.shading = shading == "on";
-    const GridPlacement& grid = scene.volume.placement();
-    for (Camera& c : cameras) {
+    const Volume& volume = scene.volume;
+    std::vector<Camera> vtkCameras;  // the same views in the grid's axes
+    for (const Camera& c : cameras) {
         if (c.projection != Projection::Perspective) {
             std::cerr << "leapscope_vtk_peer_bench: only perspective views are compared\n";
             return 2;
         }
-        c = cameraInGridAxes(c, grid);
-    }
-    // The axis-aligned copy both renderers see (the voxels are the same memory).
-    const Volume& volume = scene.volume;
-    Volume aligned;
-    const Volume* rendered = &volume;
-    if (volume.direction() != glm::dmat3(1.0)) {
-        aligned = Volume(volume.type(), volume.dims(), volume.spacing(), volume.origin());
-        std::copy_n(static_cast<const char*>(volume.rawData()), volume.byteCount(),
-                    static_cast<char*>(aligned.rawData()));
-        rendered = &aligned;
+        vtkCameras.push_back(cameraInGridAxes(c, volume.placement()));
     }
 
     // VTK's side.
-    vtkSmartPointer<vtkImageData> data = wrapVolume(*rendered);
+    vtkSmartPointer<vtkImageData> data = wrapVolume(volume);
     vtkNew<vtkColorTransferFunction> colour;
     vtkNew<vtkPiecewiseFunction> opacity;
     for (const TfPoint& p : scene.tf.points()) {
@@ -303,14 +283,14 @@ int main(int argc, char** argv) {
     window->SetMultiSamples(0);
     window->SetSize(width, height);
     window->AddRenderer(renderer);
-    const glm::dvec3 lo = rendered->boundsMinMm(), hi = rendered->boundsMaxMm();
+    const double diagonalMm = glm::length(glm::dvec3(volume.dims()) * volume.spacing());
     auto vtkFrame = [&](const Camera& c) {
         vtkCamera* cam = renderer->GetActiveCamera();
         cam->SetPosition(c.eye.x, c.eye.y, c.eye.z);
         cam->SetFocalPoint(c.lookAt.x, c.lookAt.y, c.lookAt.z);
         cam->SetViewUp(c.up.x, c.up.y, c.up.z);
         cam->SetViewAngle(c.fovYDeg);
-        cam->SetClippingRange(0.01, 2.0 * glm::length(hi - lo) + glm::length(c.eye - lo));
+        cam->SetClippingRange(0.01, 2.0 * diagonalMm + glm::length(c.eye - volume.origin()));
         const auto t0 = std::chrono::steady_clock::now();
         window->Render();
         const double wall =
@@ -324,26 +304,26 @@ int main(int argc, char** argv) {
     auto leapscopeFrame = [&](const Camera& c, LeapMode m, Image& img) {
         RenderSettings s = scene.settings;
         s.leap = m;
-        return render(*rendered, scene.tf, c, width, height, s, img).totalMs;
+        return render(volume, scene.tf, c, width, height, s, img).totalMs;
     };
     // The middle view by both, VTK's image first.
-    const Camera& shown = cameras[cameras.size() / 2];
+    const size_t shown = cameras.size() / 2;
     auto both = [&] {
-        vtkFrame(shown);
+        vtkFrame(vtkCameras[shown]);
         std::pair<Image, Image> images{grab(window, width, height), {}};
-        leapscopeFrame(shown, LeapMode::Buffer, images.second);
+        leapscopeFrame(cameras[shown], LeapMode::Buffer, images.second);
         return images;
     };
 
     std::fprintf(stderr, "peer bench: VTK's first frame (its gradients and min-max grid)...\n");
-    const auto first = vtkFrame(cameras[0]);
+    const auto first = vtkFrame(vtkCameras[0]);
     std::vector<double> vtkMs, vtkWallMs, ms[3];
     int64_t differing = 0;
     Image plain, img;
     for (size_t f = 0; f < cameras.size(); ++f) {
         std::vector<double> v, vw, l[3];
         for (int r = 0; r < repeat; ++r) {
-            const auto [draw, wall] = vtkFrame(cameras[f]);
+            const auto [draw, wall] = vtkFrame(vtkCameras[f]);
             v.push_back(draw);
             vw.push_back(wall);
             for (int m = 0; m < 3; ++m) {
@@ -351,9 +331,9 @@ int main(int argc, char** argv) {
                 if (m > 0) differing += compareImages(img, plain).differingPixels;
             }
         }
-        vtkMs.push_back(median(v));
-        vtkWallMs.push_back(median(vw));
-        for (int m = 0; m < 3; ++m) ms[m].push_back(median(l[m]));
+        vtkMs.push_back(percentile(v, 0.5));
+        vtkWallMs.push_back(percentile(vw, 0.5));
+        for (int m = 0; m < 3; ++m) ms[m].push_back(percentile(l[m], 0.5));
         std::fprintf(stderr, "\rpeer bench: view %zu of %zu", f + 1, cameras.size());
     }
     std::fprintf(stderr, "\n");
@@ -383,9 +363,8 @@ int main(int argc, char** argv) {
     std::printf(
         "images of view %zu: mean luminance difference %.4f%s, edges correlated %.2f, the same "
         "pixels lit in %.1f%%\n",
-        cameras.size() / 2 + 1, agree.meanDifference,
-        scene.settings.shading ? " (mostly the lighting)" : "", agree.edgeCorrelation,
-        100.0 * agree.coverage);
+        shown + 1, agree.meanDifference, scene.settings.shading ? " (mostly the lighting)" : "",
+        agree.edgeCorrelation, 100.0 * agree.coverage);
     std::printf("leapscope's leaped frames against plain ray casting: %lld pixels differ\n",
                 static_cast<long long>(differing));
     if (!out.empty()) {
