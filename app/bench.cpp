@@ -30,15 +30,16 @@ double BenchModeResult::mean() const { return leapscope::mean(frameMs); }
 double BenchModeResult::median() const { return percentile(frameMs, 0.5); }
 double BenchModeResult::p95() const { return percentile(frameMs, 0.95); }
 
-const BenchModeResult* BenchResult::find(LeapMode m, GradientFilter g, int n) const {
+const BenchModeResult* BenchResult::find(LeapMode m, GradientFilter g, SampleFilter s,
+                                         int n) const {
     for (const BenchModeResult& r : modes) {
-        if (r.mode == m && r.gradient == g && r.threads == n) return &r;
+        if (r.mode == m && r.gradient == g && r.sampling == s && r.threads == n) return &r;
     }
     return nullptr;
 }
 
 double BenchResult::serialShare(LeapMode m) const {
-    const BenchModeResult *few = find(m, gradient, versusThreads), *all = find(m);
+    const BenchModeResult *few = find(m, gradient, sampling, versusThreads), *all = find(m);
     if (!versusThreads || !few || !all) return std::numeric_limits<double>::quiet_NaN();
     // t(a) / t(b) = (e + (1 - e) / a) / (e + (1 - e) / b), solved for e.
     const double a = versusThreads, b = threads, ratio = few->mean() / all->mean();
@@ -120,24 +121,31 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
     r.path = scene.truth
                  ? "cameras spread along the synthetic colon's centreline, looking 20 mm ahead"
                  : "the scene's camera, repeated";
-    // Plain ray casting always runs, with every gradient filter timed: every other mode is
+    // Plain ray casting always runs, with every pair of filters timed: every other mode is
     // checked against it, frame by frame.
     r.gradient = scene.settings.gradient;
-    std::vector<GradientFilter> gradients{r.gradient};
+    r.sampling = scene.settings.sampling;
+    std::vector<std::pair<GradientFilter, SampleFilter>> filters{{r.gradient, r.sampling}};
     if (options.versusGradient && *options.versusGradient != r.gradient) {
-        gradients.push_back(*options.versusGradient);
+        filters.emplace_back(*options.versusGradient, r.sampling);
         r.versus = true;
+    }
+    if (options.versusSampling && *options.versusSampling != r.sampling) {
+        filters.emplace_back(r.gradient, *options.versusSampling);
+        r.versusSampling = true;
     }
     std::vector<int> threadCounts{r.threads};
     if (options.versusThreads > 0 && options.versusThreads < r.threads) {
         threadCounts.push_back(options.versusThreads);
         r.versusThreads = options.versusThreads;
     }
-    for (GradientFilter g : gradients) {
+    for (const auto& [g, sf] : filters) {
         for (int n : threadCounts) {
-            if (n != r.threads && g != r.gradient) continue;  // threads: the scene's filter only
+            // Threads: the scene's filters only.
+            if (n != r.threads && (g != r.gradient || sf != r.sampling)) continue;
             BenchModeResult none;
             none.gradient = g;
+            none.sampling = sf;
             none.threads = n;
             r.modes.push_back(none);
             for (LeapMode m : options.modes) {
@@ -156,11 +164,12 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
         fewer->initialize();  // its set-up is not a frame's
     }
     // Built before the timed frames when a filter timed needs it (and the scene has none).
-    const std::shared_ptr<const GradientVolume> gradientVolume =
-        gradientVolumeFor(scene,
-                          scene.settings.shading && std::count(gradients.begin(), gradients.end(),
-                                                               GradientFilter::Precomputed) > 0,
-                          progress);
+    const std::shared_ptr<const GradientVolume> gradientVolume = gradientVolumeFor(
+        scene,
+        scene.settings.shading &&
+            std::any_of(filters.begin(), filters.end(),
+                        [](const auto& f) { return f.first == GradientFilter::Precomputed; }),
+        progress);
     Image plain, img;
     const int repeat = std::max(1, options.repeat);
     r.repeat = repeat;
@@ -173,6 +182,7 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
                 RenderSettings s = scene.settings;
                 s.leap = out.mode;
                 s.gradient = out.gradient;
+                s.sampling = out.sampling;
                 s.gradientVolume = gradientVolume;
                 Image& target = out.mode == LeapMode::None ? plain : img;
                 RenderStats st;
@@ -215,11 +225,13 @@ BenchResult runBench(const Scene& scene, const std::vector<Camera>& cameras,
 }
 
 namespace {
-// "buffer", "buffer/bspline" when the run compares gradient filters, "buffer/1 thread" for
-// the frames of BenchOptions::versusThreads.
+// "buffer", "buffer/bspline" when the run compares gradient filters, "buffer/bspline sampling"
+// when it compares sample filters, "buffer/1 thread" for the frames of
+// BenchOptions::versusThreads.
 std::string modeLabel(const BenchResult& r, const BenchModeResult& m) {
     std::string label = leapModeName(m.mode);
     if (r.versus) label += std::string("/") + gradientFilterName(m.gradient);
+    if (r.versusSampling) label += std::string("/") + sampleFilterName(m.sampling) + " sampling";
     if (m.threads != r.threads) {
         label += "/" + std::to_string(m.threads) + (m.threads == 1 ? " thread" : " threads");
     }
@@ -227,7 +239,7 @@ std::string modeLabel(const BenchResult& r, const BenchModeResult& m) {
 }
 
 const BenchModeResult& noneOf(const BenchResult& r, const BenchModeResult& m) {
-    return *r.find(LeapMode::None, m.gradient, m.threads);
+    return *r.find(LeapMode::None, m.gradient, m.sampling, m.threads);
 }
 }  // namespace
 
@@ -255,10 +267,10 @@ void printBench(const BenchResult& r, std::ostream& out) {
                       (long long)m.diffPixelsTotal);
         out << line;
     }
-    if (r.versus) {
+    if (r.versus || r.versusSampling) {
         out << "\n";
         for (const BenchModeResult& m : r.modes) {
-            if (m.gradient == r.gradient || m.threads != r.threads) continue;
+            if (r.scenesFilters(m) || m.threads != r.threads) continue;
             std::snprintf(line, sizeof line, "%s: %.2fx the time of %s\n", modeLabel(r, m).c_str(),
                           m.mean() / r.find(m.mode)->mean(), modeLabel(r, *r.find(m.mode)).c_str());
             out << line;
@@ -267,8 +279,8 @@ void printBench(const BenchResult& r, std::ostream& out) {
     if (r.versusThreads) {
         out << "\nthreads (Karp-Flatt: the serial share e in t(n) = t(1) (e + (1 - e) / n)):\n";
         for (const BenchModeResult& m : r.modes) {
-            if (m.gradient != r.gradient || m.threads != r.threads) continue;
-            const BenchModeResult* few = r.find(m.mode, m.gradient, r.versusThreads);
+            if (!r.scenesFilters(m) || m.threads != r.threads) continue;
+            const BenchModeResult* few = r.find(m.mode, m.gradient, m.sampling, r.versusThreads);
             auto threads = [](int n) {
                 return std::to_string(n) + (n == 1 ? " thread" : " threads");
             };
@@ -344,6 +356,7 @@ std::string benchJson(const BenchResult& r) {
     j["height"] = r.height;
     j["path"] = r.path;
     j["gradient"] = gradientFilterName(r.gradient);
+    j["sampling"] = sampleFilterName(r.sampling);
     if (r.leapBytes > 0) j["leap_bytes"] = r.leapBytes;
     if (std::isfinite(r.peakResidentMb)) j["peak_resident_mb"] = r.peakResidentMb;
     for (const BenchModeResult& m : r.modes) {
@@ -368,17 +381,20 @@ std::string benchJson(const BenchResult& r) {
             j["versus_threads"][std::to_string(m.threads)][leapModeName(m.mode)] = e;
             continue;
         }
-        if (m.mode == LeapMode::Buffer && m.gradient == r.gradient) {
+        if (m.mode == LeapMode::Buffer && r.scenesFilters(m)) {
             const double share = r.oracleSavingShare();
             if (std::isfinite(share)) e["oracle_saving_share"] = share;
             e["leap_overhead_share"] = leapscope::mean(m.leapMs) / m.mean();
             e["leap_ms"] = m.leapMs;
         }
-        if (m.gradient == r.gradient) {
+        if (r.scenesFilters(m)) {
             j["modes"][leapModeName(m.mode)] = e;
-        } else {
+        } else if (m.gradient != r.gradient) {
             e["time_vs_scene_gradient"] = m.mean() / r.find(m.mode)->mean();
             j["versus_gradient"][gradientFilterName(m.gradient)][leapModeName(m.mode)] = e;
+        } else {
+            e["time_vs_scene_sampling"] = m.mean() / r.find(m.mode)->mean();
+            j["versus_sampling"][sampleFilterName(m.sampling)][leapModeName(m.mode)] = e;
         }
     }
     if (!r.coverageMs.empty()) {

@@ -30,6 +30,8 @@ struct BenchOptions {
     // interleaved with the others and checked against plain ray casting with the same filter:
     // what a reconstruction option costs, as a ratio in one run.
     std::optional<GradientFilter> versusGradient;
+    // Likewise with this sample filter (with the scene's gradient filter).
+    std::optional<SampleFilter> versusSampling;
     // Also time every mode with this many worker threads (fewer than the run's; 0: not at all),
     // in a task arena of that size, interleaved with the others: how a frame scales with
     // threads, as a ratio in one run, and the share of it that does not (BenchResult).
@@ -39,6 +41,7 @@ struct BenchOptions {
 struct BenchModeResult {
     LeapMode mode = LeapMode::None;
     GradientFilter gradient = GradientFilter::Central;
+    SampleFilter sampling = SampleFilter::Trilinear;
     int threads = 0;              // worker threads it rendered with
     std::vector<double> frameMs;  // timed part of each frame (median over the repeats)
     std::vector<double> leapMs;   // Buffer: block + detector rays and filling, per frame (median)
@@ -62,14 +65,20 @@ struct BenchResult {
     std::vector<double> coverageMs;  // BenchOptions::coverage: marking each view
     size_t wallElements = 0;
     GradientFilter gradient = GradientFilter::Central;  // the scene's
+    SampleFilter sampling = SampleFilter::Trilinear;    // the scene's
     bool versus = false;                                // BenchOptions::versusGradient ran
+    bool versusSampling = false;                        // BenchOptions::versusSampling ran
     int versusThreads = 0;                              // BenchOptions::versusThreads, if it ran
     int64_t leapBytes = 0;  // the leap buffer's per-frame memory (RenderStats::leapBytes)
     double peakResidentMb = std::numeric_limits<double>::quiet_NaN();  // the process's, at the end
-    // The mode with the scene's gradient filter and the run's threads, or with `g` and
-    // `threads`; null if it did not run.
-    const BenchModeResult* find(LeapMode m) const { return find(m, gradient, threads); }
-    const BenchModeResult* find(LeapMode m, GradientFilter g, int threads) const;
+    // The mode with the scene's filters and the run's threads, or with `g`, `s` and `threads`;
+    // null if it did not run.
+    const BenchModeResult* find(LeapMode m) const { return find(m, gradient, sampling, threads); }
+    const BenchModeResult* find(LeapMode m, GradientFilter g, SampleFilter s, int threads) const;
+    // Whether m rendered with the scene's gradient and sample filters.
+    bool scenesFilters(const BenchModeResult& m) const {
+        return m.gradient == gradient && m.sampling == sampling;
+    }
     // (t_none - t_buffer) / (t_none - t_oracle) from the mean frame times; NaN if unavailable.
     double oracleSavingShare() const;
     // The serial share of mode m's frame (scene's filter) from its mean times with

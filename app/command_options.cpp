@@ -146,6 +146,11 @@ void SceneOptions::add(CLI::App* app) {
                     "B-spline's gradient at every voxel, built once at 12 bytes per voxel, "
                     "interpolated trilinearly)")
         ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
+    app->add_option("--sampling", sampling,
+                    "How samples are reconstructed from the voxels, overriding the scene: "
+                    "trilinear (8 voxels) or bspline (the cubic B-spline, 64 voxels: no "
+                    "voxel-scale lumps on walls seen up close, several times the time)")
+        ->check(CLI::IsMember({"trilinear", "bspline"}));
 }
 
 int threadsInUse() {
@@ -165,6 +170,7 @@ Scene SceneOptions::load(std::ostream& err) const {
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     if (!gradient.empty()) s.settings.gradient = parseGradientFilter(gradient);
+    if (!sampling.empty()) s.settings.sampling = parseSampleFilter(sampling);
     prepareGradients(s, err);  // after the overrides: --gradient precomputed, --shading on
     return s;
 }

@@ -89,6 +89,7 @@ struct SceneOptions {
     double step = 0.0;
     std::string shading;   // "", "on", "off"
     std::string gradient;  // "", "central", "bspline", "precomputed"
+    std::string sampling;  // "", "trilinear", "bspline"
 
     void add(CLI::App* app);
     // The scene with the overrides applied.

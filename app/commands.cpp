@@ -293,7 +293,8 @@ struct BenchCommand : Command {
     SceneOptions scene;
     int frames = 24, repeat = 3, soak = 0, versusThreads = 0;
     bool coverage = false;
-    std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile, versusGradient;
+    std::string modes = "none,buffer,oracle", jsonPath, plotPath, pathFile, versusGradient,
+                versusSampling;
 
     CLI::App* add(CLI::App& root) override {
         CLI::App* app = root.add_subcommand(
@@ -324,6 +325,11 @@ struct BenchCommand : Command {
                             "Also time every mode with this gradient filter (central, bspline or "
                             "precomputed), interleaved, and print the time ratio to the scene's")
                 ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
+        CLI::Option* versusSamplingOption =
+            app->add_option("--versus-sampling", versusSampling,
+                            "Also time every mode with this sample filter (trilinear or "
+                            "bspline), interleaved, and print the time ratio to the scene's")
+                ->check(CLI::IsMember({"trilinear", "bspline"}));
         CLI::Option* threadsOption =
             app->add_option("--versus-threads", versusThreads,
                             "Also time every mode with N worker threads (fewer than the run's, "
@@ -341,6 +347,7 @@ struct BenchCommand : Command {
             ->excludes(repeatOption)
             ->excludes(modesOption)
             ->excludes(versusOption)
+            ->excludes(versusSamplingOption)
             ->excludes(threadsOption);
         return app;
     }
@@ -397,6 +404,7 @@ struct BenchCommand : Command {
         opt.repeat = repeat;
         opt.coverage = coverage;
         if (!versusGradient.empty()) opt.versusGradient = parseGradientFilter(versusGradient);
+        if (!versusSampling.empty()) opt.versusSampling = parseSampleFilter(versusSampling);
         opt.versusThreads = versusThreads;
         opt.modes.clear();
         std::istringstream list(modes);
@@ -488,7 +496,7 @@ std::vector<T> parseList(const std::string& text, const std::string& option) {
 struct TradeoffCommand : Command {
     SceneOptions scene;
     int frames = 4;
-    std::string steps, sizes = "256,512", gradients = "central,bspline";
+    std::string steps, sizes = "256,512", gradients = "central,bspline", samplings = "trilinear";
     std::string csvPath, plotPath;
     bool truth = false;
     double truthStep = 1.0 / 32.0;
@@ -497,7 +505,7 @@ struct TradeoffCommand : Command {
         CLI::App* app = root.add_subcommand(
             "tradeoff",
             "Image error against time per frame, over step sizes, image sizes and leap modes "
-            "(and gradient filters, against the truth)");
+            "(and gradient and sample filters, against the truth)");
         scene.add(app);
         app->add_option("--frames", frames, "Views along the colon (default 4)")
             ->check(CLI::Range(1, 1000));
@@ -516,6 +524,10 @@ struct TradeoffCommand : Command {
         app->add_option("--gradients", gradients,
                         "With --truth: gradient filters to compare, of central, bspline and "
                         "precomputed (default central,bspline)")
+            ->needs("--truth");
+        app->add_option("--samplings", samplings,
+                        "With --truth: sample filters to compare, of trilinear and bspline "
+                        "(default trilinear)")
             ->needs("--truth");
         app->add_option("--csv", csvPath,
                         "CSV to write (default tradeoff.csv; with --truth tradeoff-truth.csv)");
@@ -553,18 +565,8 @@ struct TradeoffCommand : Command {
         if (!steps.empty()) opt.stepsVoxels = checkedSteps();
         opt.sizes = checkedSizes();
         opt.truthStepVoxels = truthStep;
-        opt.gradients.clear();
-        std::istringstream list(gradients);
-        for (std::string g; std::getline(list, g, ',');) {
-            try {
-                opt.gradients.push_back(parseGradientFilter(g));
-            } catch (const std::invalid_argument& e) {
-                throw CLI::ValidationError("--gradients", e.what());
-            }
-        }
-        if (opt.gradients.empty()) {
-            throw CLI::ValidationError("--gradients", "needs at least one filter");
-        }
+        opt.gradients = filterList(gradients, "--gradients", parseGradientFilter);
+        opt.samplings = filterList(samplings, "--samplings", parseSampleFilter);
         const Scene s = scene.load(err);
         if (!s.makeField) {
             throw CLI::ValidationError("--truth", s.volumeDescription +
@@ -585,6 +587,23 @@ struct TradeoffCommand : Command {
         int64_t diff = 0;
         for (const TruthRow& r : rows) diff += r.diffPixelsVsNone;
         return diff == 0 ? kExitOk : kExitVerifyFailed;
+    }
+
+    // A comma-separated list of filters, each parsed by `parse`; at least one.
+    template <typename F>
+    static std::vector<F> filterList(const std::string& text, const std::string& option,
+                                     F (*parse)(const std::string&)) {
+        std::vector<F> v;
+        std::istringstream list(text);
+        for (std::string name; std::getline(list, name, ',');) {
+            try {
+                v.push_back(parse(name));
+            } catch (const std::invalid_argument& e) {
+                throw CLI::ValidationError(option, e.what());
+            }
+        }
+        if (v.empty()) throw CLI::ValidationError(option, "needs at least one filter");
+        return v;
     }
 
     std::vector<double> checkedSteps() const {

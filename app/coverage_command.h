@@ -43,8 +43,8 @@ struct CoverageReport {
     std::vector<Pass> passes;
     bool reviewed = false;
     double coverageAfterReview = 0.0;
-    int regionsVisited = 0;               // regions a viewpoint was found for
-    std::vector<MissedRegion> missed;     // after the passes (before review), largest first
+    int regionsVisited = 0;            // regions a viewpoint was found for
+    std::vector<MissedRegion> missed;  // after the passes (before review), largest first
     struct Polyp {
         glm::dvec3 centerMm{0.0};
         double radiusMm = 0.0;

@@ -230,7 +230,7 @@ Camera readCamera(const JsonValue& r) {
 }
 
 void readRender(const JsonValue& r, RenderSettings& s) {
-    r.expectKeys({"step_mm", "reference_step_mm", "shading", "gradient", "leap",
+    r.expectKeys({"step_mm", "reference_step_mm", "shading", "gradient", "sampling", "leap",
                   "early_termination", "max_dilation_voxels"});
     s.stepMm = numberOr(r, "step_mm", 1e-4, 1e4, s.stepMm);
     s.referenceStepMm = numberOr(r, "reference_step_mm", 1e-4, 1e4, s.referenceStepMm);
@@ -241,6 +241,14 @@ void readRender(const JsonValue& r, RenderSettings& s) {
             s.gradient = parseGradientFilter(gradient.string());
         } catch (const std::invalid_argument& e) {
             gradient.fail(e.what());
+        }
+    }
+    if (r.has("sampling")) {
+        const JsonValue sampling = r["sampling"];
+        try {
+            s.sampling = parseSampleFilter(sampling.string());
+        } catch (const std::invalid_argument& e) {
+            sampling.fail(e.what());
         }
     }
     if (r.has("leap")) {

@@ -16,6 +16,7 @@
 #include <limits>
 #include <ostream>
 #include <sstream>
+#include <tuple>
 
 namespace leapscope {
 
@@ -196,7 +197,8 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
     for (LeapMode m : o.modes) {
         if (m != LeapMode::None) modes.push_back(m);
     }
-    const size_t perView = o.gradients.size() * o.stepsVoxels.size() * modes.size();
+    const size_t perView =
+        o.samplings.size() * o.gradients.size() * o.stepsVoxels.size() * modes.size();
     const size_t total = o.sizes.size() * cameras.size() * (1 + perView);
     size_t done = 0;
     const auto start = std::chrono::steady_clock::now();
@@ -214,16 +216,19 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
         progress);
     for (int size : o.sizes) {
         std::vector<TruthRow> block;
-        for (GradientFilter g : o.gradients) {
-            for (double st : o.stepsVoxels) {
-                for (LeapMode m : modes) {
-                    TruthRow r;
-                    r.size = size;
-                    r.stepVoxels = st;
-                    r.stepMm = st * voxel;
-                    r.mode = m;
-                    r.gradient = g;
-                    block.push_back(r);
+        for (SampleFilter sf : o.samplings) {
+            for (GradientFilter g : o.gradients) {
+                for (double st : o.stepsVoxels) {
+                    for (LeapMode m : modes) {
+                        TruthRow r;
+                        r.size = size;
+                        r.stepVoxels = st;
+                        r.stepMm = st * voxel;
+                        r.mode = m;
+                        r.gradient = g;
+                        r.sampling = sf;
+                        block.push_back(r);
+                    }
                 }
             }
         }
@@ -242,6 +247,7 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                 s.stepMm = r.stepMm;
                 s.leap = r.mode;
                 s.gradient = r.gradient;
+                s.sampling = r.sampling;
                 const RenderStats stats = render(scene.volume, scene.tf, cam, size, size, s, img);
                 r.meanMs += stats.totalMs / double(cameras.size());
                 rgbError(img, truth, sumSq[i], r.maxError);
@@ -281,18 +287,18 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
 
 std::string truthCsv(const std::vector<TruthRow>& rows) {
     std::ostringstream o;
-    o << "width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_median_mm,hit_"
-         "rms_mm,hit_p99_mm,hit_mismatch,normal_median_deg,normal_rms_deg,normal_p99_deg,diff_"
-         "pixels_vs_none\n";
+    o << "width,height,gradient,sampling,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_"
+         "median_mm,hit_rms_mm,hit_p99_mm,hit_mismatch,normal_median_deg,normal_rms_deg,normal_"
+         "p99_deg,diff_pixels_vs_none\n";
     char line[320];
     for (const TruthRow& r : rows) {
         std::snprintf(
             line, sizeof line,
-            "%d,%d,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
-            r.size, r.size, gradientFilterName(r.gradient), r.stepVoxels, r.stepMm,
-            leapModeName(r.mode), r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm,
-            r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
-            (long long)r.diffPixelsVsNone);
+            "%d,%d,%s,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
+            r.size, r.size, gradientFilterName(r.gradient), sampleFilterName(r.sampling),
+            r.stepVoxels, r.stepMm, leapModeName(r.mode), r.meanMs, r.rms, r.maxError,
+            r.hitMedianMm, r.hitRmsMm, r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg,
+            r.normalP99Deg, (long long)r.diffPixelsVsNone);
         o << line;
     }
     return o.str();
@@ -300,18 +306,19 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
 
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
     char line[320];
-    std::snprintf(line, sizeof line, "%6s %-8s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n",
-                  "size", "gradient", "step vx", "mode", "ms/frame", "RMS", "max", "hit med",
+    std::snprintf(line, sizeof line,
+                  "%6s %-8s %-9s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n", "size",
+                  "gradient", "sampling", "step vx", "mode", "ms/frame", "RMS", "max", "hit med",
                   "hit RMS", "hit p99", "nrm med", "nrm RMS", "nrm p99", "diff px");
     out << line;
     for (const TruthRow& r : rows) {
         std::snprintf(line, sizeof line,
-                      "%6d %-8s %7.3f %-7s %9.1f %8.5f %7.4f %8.4f %8.4f %8.4f %8.2f %8.2f %8.2f "
-                      "%8lld\n",
-                      r.size, gradientFilterName(r.gradient), r.stepVoxels, leapModeName(r.mode),
-                      r.meanMs, r.rms, r.maxError, r.hitMedianMm, r.hitRmsMm, r.hitP99Mm,
-                      r.normalMedianDeg, r.normalRmsDeg, r.normalP99Deg,
-                      (long long)r.diffPixelsVsNone);
+                      "%6d %-8s %-9s %7.3f %-7s %9.1f %8.5f %7.4f %8.4f %8.4f %8.4f %8.2f %8.2f "
+                      "%8.2f %8lld\n",
+                      r.size, gradientFilterName(r.gradient), sampleFilterName(r.sampling),
+                      r.stepVoxels, leapModeName(r.mode), r.meanMs, r.rms, r.maxError,
+                      r.hitMedianMm, r.hitRmsMm, r.hitP99Mm, r.normalMedianDeg, r.normalRmsDeg,
+                      r.normalP99Deg, (long long)r.diffPixelsVsNone);
         out << line;
     }
 }
@@ -320,20 +327,24 @@ void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& file, const s
     std::vector<PlotSeries> series;
     const glm::vec3 colours[] = {
         {0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}, {0.55f, 0.30f, 0.65f}};
-    std::vector<std::pair<GradientFilter, int>> curves;  // (filter, size), in row order
+    // (sample filter, gradient filter, size), in row order
+    std::vector<std::tuple<SampleFilter, GradientFilter, int>> curves;
     for (const TruthRow& r : rows) {
-        const auto c = std::make_pair(r.gradient, r.size);
+        const auto c = std::make_tuple(r.sampling, r.gradient, r.size);
         if (std::find(curves.begin(), curves.end(), c) == curves.end()) curves.push_back(c);
     }
     for (size_t ci = 0; ci < curves.size(); ++ci) {
+        const auto [sampling, gradient, size] = curves[ci];
         for (LeapMode m : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
             PlotSeries s;
-            s.label = std::string(gradientFilterName(curves[ci].first)) + " " + leapModeName(m) +
-                      " " + std::to_string(curves[ci].second) + "^2";
+            s.label = std::string(gradientFilterName(gradient)) +
+                      (sampling == SampleFilter::Trilinear ? "" : " B-spline-sampled") + " " +
+                      leapModeName(m) + " " + std::to_string(size) + "^2";
             s.colour = colours[ci % 4] * (m == LeapMode::None ? 1.0f : 0.6f);
             s.dashed = m == LeapMode::None;
             for (const TruthRow& r : rows) {
-                if (r.gradient == curves[ci].first && r.size == curves[ci].second && r.mode == m)
+                if (r.sampling == sampling && r.gradient == gradient && r.size == size &&
+                    r.mode == m)
                     s.points.push_back({r.meanMs, r.normalMedianDeg});
             }
             if (!s.points.empty()) series.push_back(s);

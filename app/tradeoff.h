@@ -6,7 +6,7 @@
 // The fine-step reference shares the renderer's reconstruction, so it sees only the sampling
 // along the ray. The truth report (runTruthTradeoff) measures against the truth renderer
 // (renderer/truth.h) casting through the scene's continuous field instead: the image, the first
-// hit and the shading normal, for every gradient filter as well.
+// hit and the shading normal, for every gradient filter and sample filter as well.
 #pragma once
 
 #include "app/scene.h"
@@ -47,6 +47,7 @@ struct TruthTradeoffOptions {
     std::vector<int> sizes{256, 512};
     std::vector<LeapMode> modes{LeapMode::None, LeapMode::Buffer};  // none always runs, first
     std::vector<GradientFilter> gradients{GradientFilter::Central, GradientFilter::BSpline};
+    std::vector<SampleFilter> samplings{SampleFilter::Trilinear};
     double truthStepVoxels = 1.0 / 32.0;
 };
 
@@ -55,6 +56,7 @@ struct TruthRow {
     double stepVoxels = 0.0, stepMm = 0.0;
     LeapMode mode = LeapMode::None;
     GradientFilter gradient = GradientFilter::Central;
+    SampleFilter sampling = SampleFilter::Trilinear;
     double meanMs = 0.0;               // mean timed frame
     double rms = 0.0, maxError = 0.0;  // RGB over black against the truth image
     // First-hit depth error over the pixels both hit: the median (the wall), the RMS and 99th
@@ -77,7 +79,7 @@ std::string truthCsv(const std::vector<TruthRow>& rows);
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out);
 // The median normal error (the error the voxel-grid ripple shows in; the image RMS is set by
 // the geometry the voxels cannot hold, and barely moves) against time per frame, log-log, one
-// line per gradient filter, size and mode.
+// line per sample filter, gradient filter, size and mode.
 void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& out, const std::string& title);
 
 std::string tradeoffCsv(const std::vector<TradeoffRow>& rows);

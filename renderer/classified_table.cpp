@@ -5,7 +5,8 @@
 
 namespace leapscope::detail {
 
-ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef) {
+ClassifiedTable::ClassifiedTable(const TransferFunction& tf, double dtOverRef, float relError)
+    : relError_(relError) {
     const auto& pts = tf.points();
     double lo = pts.front().value, hi = pts.back().value;
     // Table resolution: at least 4 entries across the narrowest non-degenerate segment, so

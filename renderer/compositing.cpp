@@ -44,7 +44,7 @@ simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p
 
 }  // namespace
 
-template <typename T, ShadeKernel S, bool Depth>
+template <typename T, SampleFilter R, ShadeKernel S, bool Depth>
 void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
            const Ray rays[simd::kLanes], const int32_t start[simd::kLanes], int lanes,
            glm::vec4 out[simd::kLanes], float depth[simd::kLanes], Counters& k) {
@@ -88,7 +88,12 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         if (any(go)) {
             const Vf t = toFloat(j) * f.dt;  // Ray::position()
             const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
-            const Vf v = vol.samplePacket(p);
+            Vf v;
+            if constexpr (R == SampleFilter::BSpline) {
+                v = vol.bsplineSamplePacket(p);
+            } else {
+                v = vol.samplePacket(p);
+            }
             n += count(go);
             const ClassifiedTable::PlacePacket q = tf.placePacket(v);
             const Vf a = tf.alphaPacket(q);
@@ -141,26 +146,30 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
     k.shaded += shaded;
 }
 
-// march() for every voxel type, shade kernel and with and without depth (raycaster.cpp
-// dispatches to them).
-#define LEAPSCOPE_MARCH(T, SHADE, DEPTH)                                                          \
-    template void march<T, ShadeKernel::SHADE, DEPTH>(                                            \
+// march() for every voxel type, sample filter, shade kernel and with and without depth
+// (raycaster.cpp dispatches to them).
+#define LEAPSCOPE_MARCH(T, R, SHADE, DEPTH)                                                       \
+    template void march<T, SampleFilter::R, ShadeKernel::SHADE, DEPTH>(                           \
         const VolumeView<T>&, const ClassifiedTable&, const Frame&, const Ray[], const int32_t[], \
         int, glm::vec4[], float[], Counters&);
-#define LEAPSCOPE_MARCH_ALL(T)             \
-    LEAPSCOPE_MARCH(T, Off, false)         \
-    LEAPSCOPE_MARCH(T, Off, true)          \
-    LEAPSCOPE_MARCH(T, Central, false)     \
-    LEAPSCOPE_MARCH(T, Central, true)      \
-    LEAPSCOPE_MARCH(T, BSpline, false)     \
-    LEAPSCOPE_MARCH(T, BSpline, true)      \
-    LEAPSCOPE_MARCH(T, Precomputed, false) \
-    LEAPSCOPE_MARCH(T, Precomputed, true)
+#define LEAPSCOPE_MARCH_SHADES(T, R)          \
+    LEAPSCOPE_MARCH(T, R, Off, false)         \
+    LEAPSCOPE_MARCH(T, R, Off, true)          \
+    LEAPSCOPE_MARCH(T, R, Central, false)     \
+    LEAPSCOPE_MARCH(T, R, Central, true)      \
+    LEAPSCOPE_MARCH(T, R, BSpline, false)     \
+    LEAPSCOPE_MARCH(T, R, BSpline, true)      \
+    LEAPSCOPE_MARCH(T, R, Precomputed, false) \
+    LEAPSCOPE_MARCH(T, R, Precomputed, true)
+#define LEAPSCOPE_MARCH_ALL(T)           \
+    LEAPSCOPE_MARCH_SHADES(T, Trilinear) \
+    LEAPSCOPE_MARCH_SHADES(T, BSpline)
 LEAPSCOPE_MARCH_ALL(uint8_t)
 LEAPSCOPE_MARCH_ALL(uint16_t)
 LEAPSCOPE_MARCH_ALL(int16_t)
 LEAPSCOPE_MARCH_ALL(float)
 #undef LEAPSCOPE_MARCH_ALL
+#undef LEAPSCOPE_MARCH_SHADES
 #undef LEAPSCOPE_MARCH
 
 }  // namespace leapscope::detail

@@ -1,4 +1,4 @@
-// The gradient filters' names and the shading gradient at a point (raycaster.h).
+// The gradient and sample filters' names and the shading gradient at a point (raycaster.h).
 #include "renderer/detail/sampler.h"
 #include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
@@ -26,6 +26,23 @@ GradientFilter parseGradientFilter(const std::string& name) {
     if (name == "precomputed") return GradientFilter::Precomputed;
     throw std::invalid_argument("unknown gradient filter '" + name +
                                 "' (choose central, bspline or precomputed)");
+}
+
+const char* sampleFilterName(SampleFilter filter) {
+    switch (filter) {
+        case SampleFilter::Trilinear:
+            return "trilinear";
+        case SampleFilter::BSpline:
+            return "bspline";
+    }
+    return "?";
+}
+
+SampleFilter parseSampleFilter(const std::string& name) {
+    if (name == "trilinear") return SampleFilter::Trilinear;
+    if (name == "bspline") return SampleFilter::BSpline;
+    throw std::invalid_argument("unknown sample filter '" + name +
+                                "' (choose trilinear or bspline)");
 }
 
 glm::dvec3 shadingGradient(const Volume& volume, GradientFilter filter, const glm::dvec3& p,

@@ -23,7 +23,8 @@ constexpr int kBlockLookAhead = 12;
 // The boxes a detector tests (detect()'s boxAt()) for kLanes samples at once: lane l holds
 // sample j[l] of the ray with index-space origin o[l] and direction d[l], and its box is
 // computed with boxAt()'s float operations in boxAt()'s order, so lane by lane it is the same.
-template <typename T, Projection P>
+// With the B-spline sample filter every box is grown to its cubic support.
+template <typename T, Projection P, SampleFilter R>
 void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d, simd::Vi j,
                  float dt, glm::vec3 slope, glm::vec3 bias, simd::Vi lo[3], simd::Vi hi[3]) {
     using namespace simd;
@@ -40,6 +41,7 @@ void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d,
     hi[0] = vol.cellOfPacket(0, p.x + delta.x, frac);
     hi[1] = vol.cellOfPacket(1, p.y + delta.y, frac);
     hi[2] = vol.cellOfPacket(2, p.z + delta.z, frac);
+    if constexpr (R == SampleFilter::BSpline) vol.cubicSupportPacket(lo, hi);
 }
 
 // A detector's (or block ray's) empty-space search, points (3) and (7) of the proof. Tests
@@ -56,7 +58,7 @@ void boxesPacket(const VolumeView<T>& vol, const simd::V3& o, const simd::V3& d,
 // its own box and halves the look-ahead. Either way a sample is passed only if its own box is
 // inside a box proved empty, so the count is the same with or without look-ahead; only the
 // number of tests changes.
-template <typename T, Projection P>
+template <typename T, Projection P, SampleFilter R>
 int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, const Ray& r,
                int32_t j0, int32_t j1, int32_t jLimit, glm::vec3 slope, glm::vec3 bias, Counters& k,
                int32_t ahead) {
@@ -67,10 +69,12 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
         if constexpr (P == Projection::Perspective) {
             delta += (static_cast<float>(j) * dt) * slope;
         }
-        return CellBox{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
-                        vol.cellOf(2, p.z - delta.z)},
-                       {vol.cellOf(0, p.x + delta.x), vol.cellOf(1, p.y + delta.y),
-                        vol.cellOf(2, p.z + delta.z)}};
+        const CellBox b{{vol.cellOf(0, p.x - delta.x), vol.cellOf(1, p.y - delta.y),
+                         vol.cellOf(2, p.z - delta.z)},
+                        {vol.cellOf(0, p.x + delta.x), vol.cellOf(1, p.y + delta.y),
+                         vol.cellOf(2, p.z + delta.z)}};
+        if constexpr (R == SampleFilter::BSpline) return vol.cubicSupport(b);
+        return b;
     };
     auto empty = [&](const CellBox& b) {
         ++k.tests;
@@ -87,7 +91,7 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
         Vi jv;
         for (int l = 0; l < kLanes; ++l) jv[l] = j + l;
         Vi lo[3], hi[3];
-        boxesPacket<T, P>(vol, o, d, jv, dt, slope, bias, lo, hi);
+        boxesPacket<T, P, R>(vol, o, d, jv, dt, slope, bias, lo, hi);
         const Vi inside = (jv < jStop) & (lo[0] >= known.lo.x) & (lo[1] >= known.lo.y) &
                           (lo[2] >= known.lo.z) & (hi[0] <= known.hi.x) & (hi[1] <= known.hi.y) &
                           (hi[2] <= known.hi.z);
@@ -126,7 +130,7 @@ int32_t detect(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, co
 // the results. The boxes of all lanes that need a test are tested together by gathers when
 // they span at most 2 cells per axis (the usual case: rays are far denser than voxels near the
 // eye), others one by one with boxRange().
-template <typename T, Projection P, typename Next, typename Done>
+template <typename T, Projection P, SampleFilter R, typename Next, typename Done>
 void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, int32_t jLimit,
                  glm::vec3 slope, glm::vec3 bias, Counters& k, Next&& next, Done&& done) {
     using namespace simd;
@@ -176,7 +180,7 @@ void detectLanes(const VolumeView<T>& vol, const ClassifiedTable& tf, float dt, 
     const bool gathers = vol.gathersBoxes();
     while (any(active)) {
         Vi lo[3], hi[3];
-        boxesPacket<T, P>(vol, o, d, j, dt, slope, bias, lo, hi);
+        boxesPacket<T, P, R>(vol, o, d, j, dt, slope, bias, lo, hi);
         const Vi inside = (knownLo[0] <= lo[0]) & (knownLo[1] <= lo[1]) & (knownLo[2] <= lo[2]) &
                           (knownHi[0] >= hi[0]) & (knownHi[1] >= hi[1]) & (knownHi[2] >= hi[2]);
         const Vi need = active & ~inside;
@@ -274,7 +278,7 @@ class DetectorQueue {
 };
 
 // The search of one tile after another, on one thread.
-template <typename T, Projection P>
+template <typename T, Projection P, SampleFilter R>
 class TileSearch {
   public:
     TileSearch(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
@@ -313,8 +317,8 @@ class TileSearch {
                 // The parent's proof covers this ray's range only if it started no later.
                 const int32_t j0 = r.jBegin >= start ? std::max(r.jBegin, count) : r.jBegin;
                 ownStart = r.jBegin;
-                ownCount = detect<T, P>(vol_, tf_, f_.dt, r, j0, r.jEnd, L.jCap + 1, L.slope,
-                                        L.bias, k_, kBlockLookAhead);
+                ownCount = detect<T, P, R>(vol_, tf_, f_.dt, r, j0, r.jEnd, L.jCap + 1, L.slope,
+                                           L.bias, k_, kBlockLookAhead);
             }
         }
         if (n == 0) {
@@ -345,8 +349,8 @@ class TileSearch {
             return true;
         };
         const auto done = [&](int id, int32_t count) { store(id % w_, id / w_, count); };
-        detectLanes<T, P>(vol_, tf_, f_.dt, s_.jCap + 1, s_.dilationSlope, s_.dilationBias, k_,
-                          next, done);
+        detectLanes<T, P, R>(vol_, tf_, f_.dt, s_.jCap + 1, s_.dilationSlope, s_.dilationBias, k_,
+                             next, done);
     }
 
     // Detector (x, y)'s count, for the fill and for its own ray.
@@ -356,8 +360,8 @@ class TileSearch {
         const Ray r = f_.detectorRay(x, y, s_.growLo, s_.growHi, j0, j1);
         skipProvedByBlock(x, y, j0);
         Counters unused;
-        const int32_t scalar = detect<T, P>(vol_, tf_, f_.dt, r, j0, j1, s_.jCap + 1,
-                                            s_.dilationSlope, s_.dilationBias, unused, 0);
+        const int32_t scalar = detect<T, P, R>(vol_, tf_, f_.dt, r, j0, j1, s_.jCap + 1,
+                                               s_.dilationSlope, s_.dilationBias, unused, 0);
         assert(count == scalar);
 #endif
         scratch_.lb.store(x, y, count);
@@ -545,7 +549,7 @@ ScratchLease::~ScratchLease() {
 
 LeapScratch& ScratchLease::get() { return own_ ? *own_ : keptScratch(); }
 
-template <typename T, Projection P>
+template <typename T, Projection P, SampleFilter R>
 void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                       const LeapSetup& setup, LeapScratch& scratch, RenderStats& st) {
     const int w = scratch.lb.width(), h = scratch.lb.height();
@@ -563,7 +567,7 @@ void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const
     const int tilesY = (h + kSearchTile - 1) / kSearchTile;
     tbb::parallel_for(tbb::blocked_range2d<int>(0, tilesY, 0, tilesX),
                       [&](const tbb::blocked_range2d<int>& tiles) {
-                          TileSearch<T, P> search(vol, tf, f, setup, scratch, local.local());
+                          TileSearch<T, P, R> search(vol, tf, f, setup, scratch, local.local());
                           for (int cy = tiles.rows().begin(); cy < tiles.rows().end(); ++cy) {
                               for (int cx = tiles.cols().begin(); cx < tiles.cols().end(); ++cx) {
                                   search.run(cx, cy);
@@ -573,19 +577,21 @@ void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const
     addCounters(st, local);
 }
 
-// searchEmptySpace() for every voxel type and both projections.
-#define LEAPSCOPE_SEARCH(T, P)                                                         \
-    template void searchEmptySpace<T, P>(const VolumeView<T>&, const ClassifiedTable&, \
-                                         const Frame&, const LeapSetup&, LeapScratch&, \
-                                         RenderStats&);
-LEAPSCOPE_SEARCH(uint8_t, Projection::Perspective)
-LEAPSCOPE_SEARCH(uint8_t, Projection::Orthographic)
-LEAPSCOPE_SEARCH(uint16_t, Projection::Perspective)
-LEAPSCOPE_SEARCH(uint16_t, Projection::Orthographic)
-LEAPSCOPE_SEARCH(int16_t, Projection::Perspective)
-LEAPSCOPE_SEARCH(int16_t, Projection::Orthographic)
-LEAPSCOPE_SEARCH(float, Projection::Perspective)
-LEAPSCOPE_SEARCH(float, Projection::Orthographic)
+// searchEmptySpace() for every voxel type, both projections and both sample filters.
+#define LEAPSCOPE_SEARCH(T, P, R)                                                         \
+    template void searchEmptySpace<T, P, R>(const VolumeView<T>&, const ClassifiedTable&, \
+                                            const Frame&, const LeapSetup&, LeapScratch&, \
+                                            RenderStats&);
+#define LEAPSCOPE_SEARCH_ALL(T)                                            \
+    LEAPSCOPE_SEARCH(T, Projection::Perspective, SampleFilter::Trilinear)  \
+    LEAPSCOPE_SEARCH(T, Projection::Orthographic, SampleFilter::Trilinear) \
+    LEAPSCOPE_SEARCH(T, Projection::Perspective, SampleFilter::BSpline)    \
+    LEAPSCOPE_SEARCH(T, Projection::Orthographic, SampleFilter::BSpline)
+LEAPSCOPE_SEARCH_ALL(uint8_t)
+LEAPSCOPE_SEARCH_ALL(uint16_t)
+LEAPSCOPE_SEARCH_ALL(int16_t)
+LEAPSCOPE_SEARCH_ALL(float)
+#undef LEAPSCOPE_SEARCH_ALL
 #undef LEAPSCOPE_SEARCH
 
 }  // namespace leapscope::detail

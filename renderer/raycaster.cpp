@@ -16,7 +16,11 @@
 //     it can interpolate maps to table entries of opacity 0, widened by the rounding error of
 //     trilinear interpolation. A sample inside an empty cell has opacity exactly 0. This is the
 //     post-classification test; the paper's OR of corner opacities is only right when opacity
-//     is interpolated.
+//     is interpolated. With the B-spline sample filter a sample in cell c reads the voxels
+//     c-1 .. c+2 with weights that are not negative and sum to 1, so it lies in their range
+//     (up to the filter's rounding bound, VolumeView::kBSplineRelError): every box of cells a
+//     test covers is grown by one cell each side (VolumeView::cubicSupport), and a test of the
+//     grown box is a test of every sample in the box. Everything below then holds as written.
 //
 // (2) Same-index distance. All rays sample t_j = j*dt along unit directions from a common
 //     origin (perspective) or from origins a pixel pitch apart (orthographic). For 4-adjacent
@@ -152,9 +156,10 @@ struct KeepLeapBuffer {
     void operator()(LeapBuffer&) const {}
 };
 
-// One frame, specialised once per frame on the voxel type, the projection, the shade kernel and
-// whether the first-hit depth is asked for (into `depth`, sized as the image, when Depth).
-template <typename T, Projection P, ShadeKernel S, bool Depth>
+// One frame, specialised once per frame on the voxel type, the projection, the sample filter,
+// the shade kernel and whether the first-hit depth is asked for (into `depth`, sized as the
+// image, when Depth).
+template <typename T, Projection P, SampleFilter R, ShadeKernel S, bool Depth>
 class FrameRenderer {
   public:
     FrameRenderer(const Volume& v, const ClassifiedTable& tf, const Frame& f,
@@ -182,7 +187,7 @@ class FrameRenderer {
         forEachTile(w, h, s_.tileSize, [&](int x, int y) {
             const Ray r = f_.makeRay(x, y);
             int32_t j = r.jBegin;
-            while (j < r.jEnd && cellIsEmpty(vol_, tf_, r.position(j, f_.dt))) ++j;
+            while (j < r.jEnd && cellIsEmpty<T, R>(vol_, tf_, r.position(j, f_.dt))) ++j;
             first[static_cast<size_t>(y) * w + x] = j;
         });
         st.oraclePrepassMs = msSince(t0);
@@ -207,7 +212,7 @@ class FrameRenderer {
         scratch.lb.resize(img_.width, img_.height);
         scratch.detectorCount.resize(size_t(img_.width) * img_.height);
         const auto t0 = Clock::now();
-        searchEmptySpace<T, P>(vol_, tf_, f_, setup, scratch, st);
+        searchEmptySpace<T, P, R>(vol_, tf_, f_, setup, scratch, st);
         st.detectMs = msSince(t0);
         st.leapBytes = static_cast<int64_t>(scratch.bytes());
 
@@ -299,7 +304,7 @@ class FrameRenderer {
         for (int l = n; l < simd::kLanes; ++l) px[l] = px[0], py[l] = py[0];  // unused lanes
         for (int l = 0; l < simd::kLanes; l += kRayW) f_.makeRays(px + l, py + l, rays + l);
         for (int l = 0; l < n; ++l) j0[l] = start(px[l], py[l], rays[l], k);
-        march<T, S, Depth>(vol_, tf_, f_, rays, j0, n, out, t, k);
+        march<T, R, S, Depth>(vol_, tf_, f_, rays, j0, n, out, t, k);
         for (int l = 0; l < n; ++l) img_.at(px[l], py[l]) = out[l];
         if constexpr (Depth) {
             for (int l = 0; l < n; ++l) depth_->t[size_t(py[l]) * img_.width + px[l]] = t[l];
@@ -353,7 +358,10 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
             "(RenderSettings::gradientVolume, GradientVolume::build)");
     }
     const Frame f(camera, width, height, volume, settings);
-    const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm);
+    const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm,
+                                settings.sampling == SampleFilter::BSpline
+                                    ? VolumeView<float>::kBSplineRelError
+                                    : ClassifiedTable::kTrilinearRelError);
     image.resize(width, height);
     if (depth) depth->resize(width, height);
 
@@ -385,16 +393,23 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
                     break;
             }
         };
-        // Specialise the kernels once per frame on projection, shade kernel and depth.
+        // Specialise the kernels once per frame on projection, sample filter, shade kernel and
+        // depth.
         const bool persp = f.cam.projection() == Projection::Perspective;
         withConstant(persp, [&](auto perspective) {
-            withShadeKernel(settings, [&](auto shade) {
-                withConstant(depth != nullptr, [&](auto wantDepth) {
-                    constexpr Projection P = decltype(perspective)::value
-                                                 ? Projection::Perspective
-                                                 : Projection::Orthographic;
-                    go(FrameRenderer<T, P, decltype(shade)::value, decltype(wantDepth)::value>(
-                        volume, table, f, settings, image, depth));
+            withConstant(settings.sampling == SampleFilter::BSpline, [&](auto bspline) {
+                withShadeKernel(settings, [&](auto shade) {
+                    withConstant(depth != nullptr, [&](auto wantDepth) {
+                        constexpr Projection P = decltype(perspective)::value
+                                                     ? Projection::Perspective
+                                                     : Projection::Orthographic;
+                        constexpr SampleFilter R = decltype(bspline)::value
+                                                       ? SampleFilter::BSpline
+                                                       : SampleFilter::Trilinear;
+                        go(FrameRenderer<T, P, R, decltype(shade)::value,
+                                         decltype(wantDepth)::value>(volume, table, f, settings,
+                                                                     image, depth));
+                    });
                 });
             });
         });

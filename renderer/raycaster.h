@@ -53,6 +53,21 @@ const char* gradientFilterName(GradientFilter filter);
 // Parses "central", "bspline" or "precomputed"; throws std::invalid_argument naming the choices.
 GradientFilter parseGradientFilter(const std::string& name);
 
+// How a sample's value is reconstructed from the voxels (the value classified, so the wall's
+// place and shape).
+//   Trilinear  the 8 voxels of the sample's cell: continuous, with a kink at every voxel plane,
+//              which on a wall seen up close shows as faint lumps at the voxel scale.
+//   BSpline    the uniform cubic B-spline through the voxels (4 x 4 x 4 voxels, not prefiltered,
+//              so it smooths as a scanner's point-spread function does): C2, and its gradient
+//              is the BSpline gradient filter's. Its weights are not negative, so a sample lies
+//              within its 64 voxels' range; the empty-space tests cover that whole support, and
+//              leaping stays exact (raycaster.cpp, point (1)).
+enum class SampleFilter { Trilinear, BSpline };
+
+const char* sampleFilterName(SampleFilter filter);
+// Parses "trilinear" or "bspline"; throws std::invalid_argument naming the choices.
+SampleFilter parseSampleFilter(const std::string& name);
+
 struct Shading {
     float ambient = 0.25f;
     float diffuse = 0.75f;
@@ -68,6 +83,8 @@ struct RenderSettings {
     // The B-spline: no voxel-grid ripple on the plain wall, a third of central differences'
     // normal error there, for 1.17x the time of a leaped frame (README, "Reconstruction").
     GradientFilter gradient = GradientFilter::BSpline;
+    // Trilinear: the B-spline costs several times the cast (README, "Reconstruction").
+    SampleFilter sampling = SampleFilter::Trilinear;
     // The Precomputed filter's gradient volume, built from the volume rendered (render() throws
     // std::invalid_argument without one that fits it); unused by the other filters.
     std::shared_ptr<const GradientVolume> gradientVolume;
@@ -90,7 +107,7 @@ struct RenderStats {
     int64_t blockRays = 0;                  // Buffer: coarse detectors, one per 8x8, 16x16 and
                                             // 32x32 pixels (the levels that are on)
     int64_t raysInVolume = 0;               // rays that have at least one sample in the volume
-    int64_t samplesInterpolated = 0;        // trilinear samples classified (not counting gradients)
+    int64_t samplesInterpolated = 0;        // samples classified (not counting gradients)
     int64_t shadedSamples = 0;              // samples shaded (one gradient estimate each)
     int64_t emptyCellTests = 0;             // empty-cell / empty-box tests
     int64_t samplesLeaped = 0;              // samples leap (or oracle) rays started past

@@ -12,6 +12,7 @@
 #include "renderer/gradient_volume.h"
 #include "renderer/raycaster.h"
 #include "renderer/util/file_error.h"
+#include "renderer/verify.h"
 #include "tests/app_test_util.h"
 #include "tests/test_util.h"
 
@@ -205,6 +206,30 @@ TEST_F(Commands, ThePrecomputedGradientIsBuiltWhenTheSceneOrAnOptionAsksForIt) {
     EXPECT_EQ(r.err.find("computing the gradient volume"), std::string::npos) << r.err;
 }
 
+// B-spline sampling from the scene file or --sampling: the image is the library's with it,
+// and leaping stays exact.
+TEST_F(Commands, BSplineSamplingComesFromTheSceneFileOrTheOption) {
+    std::string text = test::readFile(ballScene());
+    text.replace(text.find("\"shading\": true"), 15,
+                 "\"shading\": true, \"sampling\": \"bspline\"");
+    const fs::path scene = write("cubic.json", text), png = dir_ / "cubic.png";
+    ASSERT_EQ(run({"render", "--scene", scene.string(), "--out", png.string()}).code, kExitOk);
+    Scene s = loadScene(scene);
+    ASSERT_EQ(s.settings.sampling, SampleFilter::BSpline);
+    Image want, trilinear;
+    render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, want);
+    s.settings.sampling = SampleFilter::Trilinear;
+    render(s.volume, s.tf, s.camera, s.width, s.height, s.settings, trilinear);
+    EXPECT_FALSE(compareImages(want, trilinear).pass()) << "the filters should differ here";
+    writeImage(want, dir_ / "want.png");  // as the command writes it
+    EXPECT_EQ(test::readFile(png), test::readFile(dir_ / "want.png"));
+    const Result r = run({"verify", "--scene", ballScene().string(), "--sampling", "bspline"});
+    EXPECT_EQ(r.code, kExitOk) << r.out << r.err;
+    EXPECT_NE(r.out.find(" 0 of 1920 pixels differ"), std::string::npos) << r.out;
+    EXPECT_EQ(run({"verify", "--scene", ballScene().string(), "--sampling", "cubic"}).code,
+              kExitBadInput);
+}
+
 // Every message is "FILE: WHERE: problem", WHERE the key path (none for the file as a whole).
 TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
     struct Case {
@@ -243,6 +268,8 @@ TEST_F(Commands, BadSceneFilesNameTheFileAndTheKey) {
         {"{" + volume + R"("transfer_function": {"points": [[0, 0, 0, 0, "a"]]}, )" + camera + "}",
          "transfer_function.points[0]: must be 5 numbers [value, r, g, b, a]"},
         {"{" + volume + tf + camera + R"(, "render": {"leap": "fast"}})", "render.leap: "},
+        {"{" + volume + tf + camera + R"(, "render": {"sampling": "cubic"}})",
+         "render.sampling: unknown sample filter 'cubic' (choose trilinear or bspline)"},
         {"{" + volume + tf + camera + R"(, "render": {"shading": 1}})",
          "render.shading: must be true or false"},
         {"{" + volume + tf + camera + R"(, "image": {"width": 0}})",
@@ -326,6 +353,31 @@ TEST_F(Commands, BenchVersusGradientTimesBothFiltersAndChecksEach) {
         EXPECT_EQ(j["modes"][mode]["frame_ms"].size(), 2u);
     }
     EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--versus-gradient", "sobel"}).code,
+              kExitBadInput);
+}
+
+TEST_F(Commands, BenchVersusSamplingTimesBothSampleFiltersEachCheckedAgainstItsOwnPlainCast) {
+    const fs::path json = dir_ / "sampling.json";
+    const Result r =
+        run({"bench", "--scene", ballScene().string(), "--frames", "2", "--repeat", "1", "--modes",
+             "none,buffer,oracle", "--versus-sampling", "bspline", "--json", json.string()});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+    EXPECT_NE(r.out.find("buffer/trilinear sampling"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("buffer/bspline sampling: "), std::string::npos) << r.out;
+    std::ifstream in(json);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["sampling"], "trilinear");  // the default
+    for (const char* mode : {"none", "buffer", "oracle"}) {
+        const nlohmann::json& e = j.at("versus_sampling").at("bspline").at(mode);
+        EXPECT_EQ(e.at("diff_pixels_total"), 0) << "checked against plain B-spline casting";
+        EXPECT_GT(e.at("time_vs_scene_sampling").get<double>(), 0.0) << mode;
+        EXPECT_EQ(e.at("frame_ms").size(), 2u);
+    }
+    // Each row rendered with its own filter: the cubic support reaches a voxel further (and
+    // the ball's smoothed edge is softer), so the oracle's rays start earlier and take more.
+    EXPECT_GT(j["versus_sampling"]["bspline"]["oracle"]["samples_per_ray"].get<double>(),
+              j["modes"]["oracle"]["samples_per_ray"].get<double>());
+    EXPECT_EQ(run({"bench", "--scene", ballScene().string(), "--versus-sampling", "nearest"}).code,
               kExitBadInput);
 }
 
@@ -728,16 +780,18 @@ TEST_F(Commands, TradeoffWritesCsvAndPlotWithExactLeaping) {
 
 TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
     const fs::path csv = dir_ / "truth.csv", png = dir_ / "truth.png";
-    const Result r = run({"tradeoff", "--scene", ballScene().string(), "--truth", "--frames", "1",
-                          "--sizes", "32", "--steps", "0.25,1", "--truth-step", "0.0625", "--csv",
-                          csv.string(), "--plot", png.string()});
+    const Result r =
+        run({"tradeoff", "--scene", ballScene().string(), "--truth", "--frames", "1", "--sizes",
+             "32", "--steps", "0.25,1", "--truth-step", "0.0625", "--samplings",
+             "trilinear,bspline", "--csv", csv.string(), "--plot", png.string()});
     ASSERT_EQ(r.code, kExitOk) << r.err;
     std::ifstream in(csv);
     std::string header, line;
     std::getline(in, header);
-    EXPECT_EQ(header.rfind("width,height,gradient,step_voxels,step_mm,mode,mean_ms,rms", 0), 0u)
+    EXPECT_EQ(
+        header.rfind("width,height,gradient,sampling,step_voxels,step_mm,mode,mean_ms,rms", 0), 0u)
         << header;
-    std::map<std::string, std::vector<std::string>> plain;  // "gradient step" -> fields
+    std::map<std::string, std::vector<std::string>> plain;  // "gradient sampling step" -> fields
     int rows = 0;
     while (std::getline(in, line)) {
         ++rows;
@@ -745,15 +799,21 @@ TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
         std::vector<std::string> f;
         std::stringstream ls(line);
         for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-        ASSERT_EQ(f.size(), 17u) << line;
-        if (f[5] == "none") plain[f[2] + " " + f[3]] = f;
+        ASSERT_EQ(f.size(), 18u) << line;
+        if (f[6] == "none") plain[f[2] + " " + f[3] + " " + f[4]] = f;
     }
-    EXPECT_EQ(rows, 8);  // 2 filters x 2 steps x 2 modes
+    EXPECT_EQ(rows, 16);  // 2 sample filters x 2 gradient filters x 2 steps x 2 modes
     // The finer step hits closer to the truth's surface; every column is a number.
-    EXPECT_LT(std::stod(plain["central 0.25"][9]), std::stod(plain["central 1"][9]));
+    EXPECT_LT(std::stod(plain["central trilinear 0.25"][10]),
+              std::stod(plain["central trilinear 1"][10]));
     for (const auto& [key, f] : plain) {
-        for (int c : {7, 9, 10, 13, 14}) EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
+        for (int c : {8, 10, 11, 14, 15})
+            EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
     }
+    // Sampling changes the image (its RMS against the truth), the gradient filter alone not the
+    // first hits: a check that each row rendered with its own filters.
+    EXPECT_NE(plain["bspline bspline 0.25"][8], plain["bspline trilinear 0.25"][8]);
+    EXPECT_EQ(plain["bspline trilinear 0.25"][10], plain["central trilinear 0.25"][10]);
     EXPECT_GT(fs::file_size(png), 1000u);
 }
 
@@ -776,13 +836,15 @@ TEST_F(Commands, RenderTruthDrawsTheFieldAndRefusesVolumeFiles) {
              "--plot", (dir_ / "x.png").string()});
     EXPECT_EQ(r.code, kExitBadInput);
     EXPECT_FALSE(fs::exists(dir_ / "x.csv"));
-    // The truth's options need --truth, and --gradients a filter.
+    // The truth's options need --truth, and --gradients and --samplings a known filter.
     const std::string ball = ballScene().string(), csv = (dir_ / "y.csv").string();
     for (const std::vector<std::string>& args :
          {std::vector<std::string>{"tradeoff", "--scene", ball, "--gradients", "central"},
           {"tradeoff", "--scene", ball, "--truth-step", "0.1"},
           {"tradeoff", "--scene", ball, "--truth", "--gradients", ""},
-          {"tradeoff", "--scene", ball, "--truth", "--gradients", "sobel"}}) {
+          {"tradeoff", "--scene", ball, "--truth", "--gradients", "sobel"},
+          {"tradeoff", "--scene", ball, "--samplings", "bspline"},
+          {"tradeoff", "--scene", ball, "--truth", "--samplings", "nearest"}}) {
         std::vector<std::string> a = args;
         a.insert(a.end(), {"--csv", csv});
         EXPECT_EQ(run(a).code, kExitBadInput) << a.back();

@@ -362,6 +362,87 @@ TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
 
 INSTANTIATE_TEST_SUITE_P(Shards, LeapExactness, ::testing::Range(0, 4));
 
+// The scene with cubic B-spline sampling, whose samples read 4 x 4 x 4 voxels, so every empty
+// test covers the support grown by one cell each side (raycaster.cpp, point (1)).
+Scene withBSplineSampling(Scene s) {
+    s.settings.sampling = SampleFilter::BSpline;
+    s.what += "; B-spline sampling";
+    return s;
+}
+
+class LeapExactnessBSplineSampling : public ::testing::TestWithParam<int> {};
+
+TEST_P(LeapExactnessBSplineSampling, BufferAndOracleEqualPlainOnTheSameRandomScenes) {
+    // The 400 scenes of LeapExactness, sampled with the B-spline.
+    Outcome out;
+    const int shard = GetParam();
+    for (int i = 0; i < 100; ++i) {
+        const uint64_t seed = 1000003ull * shard + i;
+        checkScene(withBSplineSampling(randomScene(seed)), seed, out);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+    EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
+    std::printf("B-spline shard %d: %d scenes leaped, %d limited, %d dropped\n", shard,
+                int(out.leapedRays), int(out.limited), int(out.dropped));
+}
+
+INSTANTIATE_TEST_SUITE_P(Shards, LeapExactnessBSplineSampling, ::testing::Range(0, 4));
+
+TEST(LeapExactnessBSplineSampling, SamplesAVoxelBeyondTheTrilinearReachStayVisible) {
+    // A sheet of voxels at x = 12 (255 on 0) seen face on, with a transfer function that shows
+    // any value above 1. Trilinear samples are 0 outside the cells touching the sheet (x in
+    // (11, 13)); the B-spline reaches a voxel further: at x = 10.5 it is 255 (0.5)^3 / 6 = 5.3.
+    // So the plain B-spline image's first hits lie in cell 10, which only an empty test grown to
+    // the cubic support knows is not empty; leaping must find them too. (With the support's
+    // growth removed this test fails: the leap rays start in cell 11, past those hits.)
+    Volume v(VoxelType::U8, {24, 24, 24});
+    for (int64_t k = 0; k < 24; ++k)
+        for (int64_t j = 0; j < 24; ++j) v.setValue(12, j, k, 255.0);
+    const TransferFunction tf({{1.0, glm::vec4(0.0f)}, {20.0, glm::vec4(0.9f, 0.6f, 0.5f, 1.0f)}});
+    Camera cam;
+    cam.eye = {2.3, 11.6, 12.3};
+    cam.lookAt = {20.0, 11.9, 11.8};
+    cam.fovYDeg = 30.0;
+    RenderSettings set;
+    set.stepMm = 0.1;
+    set.sampling = SampleFilter::BSpline;
+    const int w = 32, h = 32;
+    for (const bool shading : {false, true}) {
+        set.shading = shading;
+        Image none, buf, orc;
+        DepthImage depth;
+        set.leap = LeapMode::None;
+        render(v, tf, cam, w, h, set, none, &depth);
+        int64_t beyond = 0;  // pixels whose first hit lies before x = 11 (in cell 10)
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                const glm::dvec3 p = CameraFrame(cam, w, h).pointOnRay(x, y, depth.at(x, y));
+                beyond += std::isfinite(depth.at(x, y)) && p.x < 11.0;
+            }
+        }
+        EXPECT_GT(beyond, int64_t(w) * h * 9 / 10) << "the B-spline's reach should be seen";
+        set.leap = LeapMode::Buffer;
+        const RenderStats b = render(v, tf, cam, w, h, set, buf);
+        set.leap = LeapMode::Oracle;
+        render(v, tf, cam, w, h, set, orc);
+        EXPECT_GT(b.samplesLeaped, 0);
+        const VerifyResult vb = compareImages(buf, none), vo = compareImages(orc, none);
+        EXPECT_TRUE(vb.pass()) << vb.differingPixels << " pixels differ, shading " << shading;
+        EXPECT_TRUE(vo.pass()) << vo.differingPixels << " pixels differ, shading " << shading;
+    }
+}
+
+TEST(LeapExactnessBSplineSampling, BufferEqualsPlainOnInteractiveSizedViews) {
+    Outcome out;
+    for (int i = 0; i < 60; ++i) {
+        const uint64_t seed = 77000 + i;
+        checkScene(withBSplineSampling(randomScene(seed, true)), seed, out);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+    EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
+    EXPECT_GE(out.allBlockLevels, 20) << "too few views ran all three block levels";
+}
+
 TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
     Outcome out;
     for (int i = 0; i < 60; ++i) {
@@ -407,6 +488,7 @@ TEST(LeapExactnessRotated, BufferAndOracleEqualPlainOnRotatedVolumes) {
     for (int i = 0; i < 120; ++i) {
         const uint64_t seed = 510000 + i;
         Scene s = randomScene(seed, i % 2 == 0);
+        if (i % 3 == 0) s = withBSplineSampling(std::move(s));  // no draw: the scenes stay
         Rng rng(seed * 31 + 7);
         const glm::dmat3 r = randomRotation(rng);
         Volume rotated(s.volume.type(), s.volume.dims(), s.volume.spacing(), s.volume.origin(), r);
@@ -508,7 +590,8 @@ TEST(LeapExactnessDepth, FirstHitDepthIsEqualInEveryModeOnRandomScenes) {
     int leapedScenes = 0;       // scenes whose buffer mode leaped
     for (int i = 0; i < 160; ++i) {
         const uint64_t seed = 530000 + i;
-        const Scene s = randomScene(seed, i % 4 == 0);
+        const Scene s = i % 3 == 1 ? withBSplineSampling(randomScene(seed, i % 4 == 0))
+                                   : randomScene(seed, i % 4 == 0);
         for (const bool shading : {false, true}) {
             RenderSettings set = s.settings;
             set.shading = shading;

@@ -4,8 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -127,6 +129,7 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
             }
         }
         const simd::Vf v = s.samplePacket(p);
+        const simd::Vf vb = s.bsplineSamplePacket(p);
         const simd::V3 g = s.centralDifferencePacket(p);
         const simd::V3 gb = s.bsplineGradientPacket(p);
         const simd::V3 gp = s.precomputedGradientPacket(p);
@@ -141,6 +144,8 @@ void expectPacketsMatchScalar(const Volume& vol, bool gather, bool pairGathers, 
                 return b;
             };
             ASSERT_EQ(bits(v[l]), bits(v1)) << "sample at " << q.x << " " << q.y << " " << q.z;
+            ASSERT_EQ(bits(vb[l]), bits(s.bsplineSample(q)))
+                << "B-spline sample at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.x[l]), bits(g1.x))
                 << "gradient at " << q.x << " " << q.y << " " << q.z;
             ASSERT_EQ(bits(g.y[l]), bits(g1.y));
@@ -177,6 +182,80 @@ TEST(Sampler, PacketKernelsEqualTheScalarOnesBitForBit) {
             }
         });
     }
+}
+
+TEST(Sampler, BSplineSampleReproducesLinearFieldsAndSmoothsAQuadraticByAThird) {
+    // The uniform cubic B-spline reproduces linear functions, and its kernel has variance 1/3
+    // voxel^2 per axis, so on x^2 + y^2 + z^2 it gives the field plus 3 * 1/3 = 1 exactly
+    // (away from the clamped border), up to float rounding of values up to ~300.
+    Volume ramp(VoxelType::F32, {9, 8, 7}), bowl(VoxelType::F32, {9, 8, 7});
+    for (int k = 0; k < 7; ++k)
+        for (int j = 0; j < 8; ++j)
+            for (int i = 0; i < 9; ++i) {
+                ramp.setValue(i, j, k, 3.0 * i - 2.0 * j + 0.5 * k + 10.0);
+                bowl.setValue(i, j, k, double(i * i + j * j + k * k));
+            }
+    const VolumeView<float> r(ramp), b(bowl);
+    test::Rng rng(21);
+    for (int t = 0; t < 500; ++t) {
+        const glm::vec3 p(rng.uniform(1, 6.999), rng.uniform(1, 5.999), rng.uniform(1, 4.999));
+        EXPECT_NEAR(r.bsplineSample(p), 3.0 * p.x - 2.0 * p.y + 0.5 * p.z + 10.0, 1e-4);
+        EXPECT_NEAR(b.bsplineSample(p), glm::dot(glm::dvec3(p), glm::dvec3(p)) + 1.0, 1e-3);
+    }
+}
+
+TEST(Sampler, BSplineSampleStaysWithinItsSupportsRange) {
+    // What the empty tests rely on (raycaster.cpp, point (1)): a B-spline sample in cell c lies
+    // within the range of the voxels of cubicSupport({c, c}), widened by kBSplineRelError of the
+    // largest magnitude. Random voxels of every type, constant volumes at extreme values (where
+    // the weights' rounding shows undiluted), random positions including the border; the
+    // largest error seen must also stay under a quarter of the bound, the headroom it claims.
+    test::Rng rng(22);
+    double worst = 0.0;
+    for (int c = 0; c < 60; ++c) {
+        const glm::i64vec3 dims(rng.integer(1, 9), rng.integer(1, 9), rng.integer(1, 9));
+        const VoxelType type = kAllTypes[c % kAllTypes.size()];
+        Volume v = randomTypedVolume(type, dims, rng);
+        if (c % 3 == 0) {  // constant at the type's extreme
+            const double x = type == VoxelType::U8    ? 255.0
+                             : type == VoxelType::U16 ? 65535.0
+                             : type == VoxelType::I16 ? -32768.0
+                                                      : 3.0e38;
+            for (int64_t k = 0; k < dims.z; ++k)
+                for (int64_t j = 0; j < dims.y; ++j)
+                    for (int64_t i = 0; i < dims.x; ++i) v.setValue(i, j, k, x);
+        }
+        dispatchVoxelType(type, [&](auto* tag) {
+            using T = std::remove_pointer_t<decltype(tag)>;
+            const VolumeView<T> s(v);
+            for (int t = 0; t < 400; ++t) {
+                const glm::vec3 p(rng.uniform(-0.5, dims.x - 0.5), rng.uniform(-0.5, dims.y - 0.5),
+                                  rng.uniform(-0.5, dims.z - 0.5));
+                const glm::ivec3 cell = s.cellAt(p);
+                float lo, hi;
+                s.boxRange(s.cubicSupport(CellBox{cell, cell}), lo, hi);
+                const double mag = std::max(std::abs(double(lo)), std::abs(double(hi)));
+                const double x = s.bsplineSample(p);
+                const double out = std::max({0.0, double(lo) - x, x - double(hi)});
+                worst = std::max(worst, out / mag);
+                ASSERT_LE(out, VolumeView<T>::kBSplineRelError * mag)
+                    << voxelTypeName(type) << " at " << p.x << " " << p.y << " " << p.z;
+            }
+        });
+    }
+    std::printf("largest excess over the support's range: %.3g of the magnitude (bound %.3g)\n",
+                worst, double(VolumeView<float>::kBSplineRelError));
+    EXPECT_LE(worst, 0.25 * VolumeView<float>::kBSplineRelError);
+}
+
+TEST(Sampler, CubicSupportGrowsABoxByOneCellClampedToTheVolume) {
+    const VolumeView<float> s(Volume(VoxelType::F32, {6, 1, 3}));  // cells 0..4, 0..0, 0..1
+    const CellBox g = s.cubicSupport(CellBox{{2, 0, 0}, {4, 0, 1}});
+    EXPECT_EQ(g.lo, glm::ivec3(1, 0, 0));
+    EXPECT_EQ(g.hi, glm::ivec3(4, 0, 1));
+    const CellBox h = s.cubicSupport(CellBox{{0, 0, 1}, {0, 0, 1}});
+    EXPECT_EQ(h.lo, glm::ivec3(0, 0, 0));
+    EXPECT_EQ(h.hi, glm::ivec3(1, 0, 1));
 }
 
 TEST(Sampler, BoxRangeIsTheExactMinAndMaxOfItsVoxels) {

@@ -186,9 +186,13 @@ class Stiff : public ::testing::TestWithParam<StiffCase> {};
 TEST_P(Stiff, IsFiniteAndLeapingIsExactOrReported) {
     const StiffCase& c = GetParam();
     const Volume v = c.volume();
-    for (bool shading : {false, true}) {
+    for (int run = 0; run < 4; ++run) {  // shading off and on, each with both sample filters
+        const bool shading = run % 2;
+        SCOPED_TRACE(std::string("shading ") + (shading ? "on" : "off") + ", sampling " +
+                     (run < 2 ? "trilinear" : "bspline"));
         RenderSettings s = c.settings;
         s.shading = shading;
+        s.sampling = run < 2 ? SampleFilter::Trilinear : SampleFilter::BSpline;
         Image plain, leaped, oracle;
         s.leap = LeapMode::None;
         const RenderStats a = render(v, c.tf, c.camera, c.width, c.height, s, plain);

@@ -68,6 +68,10 @@ CLI::App* FlyCommand::add(CLI::App& root) {
                     "precomputed (the fastest of the smooth ones: built at start, 12 bytes per "
                     "voxel)")
         ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
+    app->add_option("--sampling", sampling,
+                    "Sample reconstruction, overriding the scene: trilinear or bspline (smoother "
+                    "walls up close, several times the time per frame)")
+        ->check(CLI::IsMember({"trilinear", "bspline"}));
     addLeapOption(app, leap, "Leap mode to start with: none, buffer or oracle");
     app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");
     app->add_flag("--no-adaptive", noAdaptive, "Always render at full resolution");
@@ -180,8 +184,8 @@ int FlyCommand::run(std::ostream& out, std::ostream& err) {
     }
     // The scene's choices by value: the window may load the scene whenever it is ready.
     f.loadScene = [scene = scene, volume = volume, series = series, step = step, shading = shading,
-                   gradient = gradient, leap = leap](std::ostream& e) {
-        return loadFlyScene(scene, volume, series, step, shading, gradient, leap, e);
+                   gradient = gradient, sampling = sampling, leap = leap](std::ostream& e) {
+        return loadFlyScene(scene, volume, series, step, shading, gradient, sampling, leap, e);
     };
     return runner(f, out, err);
 }
@@ -193,13 +197,14 @@ std::filesystem::path FlyCommand::findingsFile() const {
 
 Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,
                    double step, const std::string& shading, const std::string& gradient,
-                   const std::string& leap, std::ostream& err) {
+                   const std::string& sampling, const std::string& leap, std::ostream& err) {
     Scene s = volume.empty() ? loadSceneOrColon(scene, series, err)
                              : bareVolumeScene(volume, series, err);
     if (step > 0.0) s.settings.stepMm = step;
     if (!shading.empty()) s.settings.shading = shading == "on";
     if (!leap.empty()) s.settings.leap = parseLeapMode(leap);
     if (!gradient.empty()) s.settings.gradient = parseGradientFilter(gradient);
+    if (!sampling.empty()) s.settings.sampling = parseSampleFilter(sampling);
     prepareGradients(s, err);  // after the overrides
     return s;
 }

@@ -16,8 +16,8 @@ struct FlyCommand : Command {
     explicit FlyCommand(FlyRunner window) : runner(std::move(window)) {}
 
     FlyRunner runner;
-    std::string scene, volume, series, path, size, shading, gradient, leap, screenshot, findings,
-        movieOut, soakJson, soakPlot;
+    std::string scene, volume, series, path, size, shading, gradient, sampling, leap, screenshot,
+        findings, movieOut, soakJson, soakPlot;
     int threadCount = 0, frames = 0;
     double step = 0.0;
     bool verify = false, noAdaptive = false, noSlices = false, movie = false, soak = false;
@@ -34,7 +34,7 @@ struct FlyCommand : Command {
 // colon, with the options that override it (`series`: the DICOM series of either's volume).
 Scene loadFlyScene(const std::string& scene, const std::string& volume, const std::string& series,
                    double step, const std::string& shading, const std::string& gradient,
-                   const std::string& leap, std::ostream& err);
+                   const std::string& sampling, const std::string& leap, std::ostream& err);
 
 // The `fly --help` footer: every key of the window (keys.h) and the headless alternatives.
 std::string flyKeysFooter();

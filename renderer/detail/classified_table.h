@@ -16,8 +16,11 @@ namespace leapscope::detail {
 // Entry e holds the step-corrected RGBA at value lo + e / scale.
 class ClassifiedTable {
   public:
-    // dtOverRef = step / reference step (opacity correction exponent), > 0.
-    ClassifiedTable(const TransferFunction& tf, double dtOverRef);
+    // dtOverRef = step / reference step (opacity correction exponent), > 0. relError: the
+    // rounding bound of the sample filter, relative to the largest voxel magnitude (the
+    // trilinear one, or VolumeView::kBSplineRelError), by which the empty tests widen ranges.
+    ClassifiedTable(const TransferFunction& tf, double dtOverRef,
+                    float relError = kTrilinearRelError);
 
     int size() const { return static_cast<int>(rgba_.size()); }
 
@@ -95,13 +98,13 @@ class ClassifiedTable {
     }
     glm::vec4 lookup(float v) const { return rgba(place(v)); }
 
-    // True when lookup(v) has opacity exactly 0 for every float v that trilinear interpolation
-    // can produce from corner values in [lo, hi]. Widens [lo, hi] by a bound on the rounding
-    // error of trilinear interpolation, then asks whether every table entry the widened range
-    // can touch is 0. One subtraction, two positions and one table read.
+    // True when lookup(v) has opacity exactly 0 for every float v that the sample filter can
+    // produce from voxel values in [lo, hi]. Widens [lo, hi] by the filter's bound on its
+    // rounding error, then asks whether every table entry the widened range can touch is 0.
+    // One subtraction, two positions and one table read.
     bool rangeIsEmpty(float lo, float hi) const {
         const float mag = -lo > hi ? -lo : hi;  // max(|lo|, |hi|) since lo <= hi
-        const float margin = kTrilinearRelError * mag + kTrilinearAbsError;
+        const float margin = relError_ * mag + kTrilinearAbsError;
         // Infinite corners (an unsanitized f32 volume) make the margin infinite or NaN;
         // position() sends -inf and NaN to 0 and +inf to the last entry, so the test then
         // covers the whole table.
@@ -114,7 +117,7 @@ class ClassifiedTable {
     simd::Vi rangeIsEmptyPacket(simd::Vf lo, simd::Vf hi) const {
         using namespace simd;
         const Vf mag = select(-lo > hi, -lo, hi);
-        const Vf margin = kTrilinearRelError * mag + kTrilinearAbsError;
+        const Vf margin = relError_ * mag + kTrilinearAbsError;
         const Vi e0 = segmentPacket(positionPacket(lo - margin));
         const Vi e1 = segmentPacket(positionPacket(hi + margin)) + 1;
         return gather(nextOpaque_.data(), e0) > e1;
@@ -131,7 +134,7 @@ class ClassifiedTable {
   private:
     std::vector<glm::vec4> rgba_;
     std::vector<int32_t> nextOpaque_;  // smallest entry index >= e with alpha > 0, or size()
-    float lo_ = 0.0f, scale_ = 1.0f, maxPos_ = 0.0f;
+    float lo_ = 0.0f, scale_ = 1.0f, maxPos_ = 0.0f, relError_ = kTrilinearRelError;
     int lastSegment_ = 0;
 };
 

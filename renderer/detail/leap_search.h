@@ -5,7 +5,7 @@
 //
 //   LeapSetup setup;
 //   if (setUpLeaping(frame, volume, settings, setup, note))      per frame
-//       searchEmptySpace<T, P>(vol, table, frame, setup, scratch, stats);
+//       searchEmptySpace<T, P, R>(vol, table, frame, setup, scratch, stats);
 //   then LeapBuffer::fillRows() spreads the counts, and the cast starts the rays there.
 #pragma once
 
@@ -86,9 +86,10 @@ class ScratchLease {
 
 // Phase 1 of a leap-buffer frame: every detector pixel's count, in scratch.lb (where the fill
 // spreads it) and scratch.detectorCount (where its own ray starts), both sized to the image
-// by the caller. Adds the block rays, detector rays and their tests to `st`. Instantiated for every
-// voxel type and both projections (leap_search.cpp).
-template <typename T, Projection P>
+// by the caller. Adds the block rays, detector rays and their tests to `st`. With the B-spline
+// sample filter R every box tested is grown to its cubic support (VolumeView::cubicSupport).
+// Instantiated for every voxel type, both projections and both filters (leap_search.cpp).
+template <typename T, Projection P, SampleFilter R>
 void searchEmptySpace(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                       const LeapSetup& setup, LeapScratch& scratch, RenderStats& st);
 

@@ -123,6 +123,45 @@ class VolumeView {
         return y0 + fz * (y1 - y0);
     }
 
+    // The uniform cubic B-spline through the voxels at p (SampleFilter::BSpline): the 4 x 4 x 4
+    // voxels c-1 .. c+2 around p's cell c, clamped to the volume, weighted by the B-spline's
+    // weights, which are not negative and sum to 1: a sample lies within the range of its
+    // support (cubicSupport()) up to kBSplineRelError.
+    float bsplineSample(const glm::vec3& p) const {
+        float f[3];
+        int64_t off[3][4];
+        for (int a = 0; a < 3; ++a) {
+            const int c = cellOf(a, p[a], f[a]);
+            for (int i = 0; i < 4; ++i) off[a][i] = stride_[a] * clampIndex(a, c - 1 + i);
+        }
+        return bsplineValueOf(f[0], f[1], f[2], [&](int j, int k, float v[4]) {
+            const T* row = data_ + (off[1][j] + off[2][k]);
+            for (int i = 0; i < 4; ++i) v[i] = static_cast<float>(row[off[0][i]]);
+        });
+    }
+
+    // Bound on |fl(bsplineSample) - exact B-spline| relative to the largest voxel magnitude of
+    // its support. Each weight is a cubic in a fraction x in [0, 1] evaluated in float with at
+    // most 5 roundings (1 - x is exact for x >= 1/2, one rounding below), so it carries a
+    // relative error under 6 u (u = 2^-24) and the four weights of an axis sum to 1 within 24 u;
+    // each 4-term sum adds at most 4 u of the weighted magnitude. Three axes: under
+    // 3 * (24 + 4) u = 84 u = 5.0e-6 of the largest voxel. We use 2e-5 (four times that); it
+    // widens an empty test's range by 0.06 at a voxel of 3000 HU, far below a table entry.
+    // (The test Sampler.BSplineSampleStaysWithinItsSupportsRange measures the real error.)
+    static constexpr float kBSplineRelError = 2e-5f;
+
+    // A box of cells grown to the voxels a B-spline sample in any of its cells reads: one cell
+    // more each side, clamped to the volume's cells. A cell c covers voxels c and c + 1, so the
+    // grown box covers c-1 .. c+2 (clamped, as bsplineSample() clamps).
+    CellBox cubicSupport(const CellBox& b) const {
+        CellBox g;
+        for (int a = 0; a < 3; ++a) {
+            g.lo[a] = b.lo[a] > 0 ? b.lo[a] - 1 : 0;
+            g.hi[a] = b.hi[a] < maxCell_[a] ? b.hi[a] + 1 : maxCell_[a];
+        }
+        return g;
+    }
+
     // Central differences of the trilinear field, one voxel either side on each axis:
     // (f(p+x) - f(p-x), f(p+y) - f(p-y), f(p+z) - f(p-z)), in index units. Away from the
     // border the six shifted samples share p's fractional weights, so they are computed from
@@ -240,6 +279,37 @@ class VolumeView {
         cornersPacket(p, v, frac);
         return trilinearPacket(v, frac);
     }
+    // bsplineSample() for kLanes positions: lane l equals the scalar result bit for bit. Away
+    // from the border each row of four voxels comes as two pairs (xPair); near it, lane by lane.
+    simd::Vf bsplineSamplePacket(const simd::V3& p) const {
+        using namespace simd;
+        if (!allInterior(p)) {
+            Vf v;
+            for (int l = 0; l < kLanes; ++l)
+                v[l] = bsplineSample(glm::vec3(p.x[l], p.y[l], p.z[l]));
+            return v;
+        }
+        Vf fx, fy, fz;
+        const Vi cx = cellOfPacket(0, p.x, fx), cy = cellOfPacket(1, p.y, fy),
+                 cz = cellOfPacket(2, p.z, fz);
+        const Cells c = cellsOf(cx - 1, cy - 1, cz - 1);  // voxel (c-1, c-1, c-1) of each lane
+        const int64_t sy = stride_[1], sz = stride_[2];
+        return bsplineValueOf(fx, fy, fz, [&](int j, int k, Vf v[4]) {
+            const int64_t row = j * sy + k * sz;
+            xPair(c, row, v[0], v[1]);
+            xPair(c, row + 2, v[2], v[3]);
+        });
+    }
+
+    // cubicSupport() for kLanes boxes of cells (inclusive, lo <= hi), in place.
+    __attribute__((always_inline)) void cubicSupportPacket(simd::Vi lo[3], simd::Vi hi[3]) const {
+        using namespace simd;
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = simd::max(lo[a] - 1, splat(0));
+            hi[a] = simd::min(hi[a] + 1, splat(maxCell_[a]));
+        }
+    }
+
     simd::V3 centralDifferencePacket(const simd::V3& p) const {
         using namespace simd;
         if (!allInterior(p)) {  // near the border: the scalar code, lane by lane
@@ -470,12 +540,17 @@ class VolumeView {
     // Uniform cubic B-spline weights w of the voxels c-1 .. c+2 at fraction x of cell c, and
     // their derivatives dw. F is float or simd::Vf: the same operations in the same order.
     template <typename F>
-    static void cubicBSpline(F x, F w[4], F dw[4]) {
+    static void cubicBSplineWeights(F x, F w[4]) {
         const F y = 1.0f - x, x2 = x * x, y2 = y * y;
         w[0] = y2 * y * (1.0f / 6.0f);
         w[1] = (x2 * x * 3.0f - x2 * 6.0f + 4.0f) * (1.0f / 6.0f);
         w[2] = (y2 * y * 3.0f - y2 * 6.0f + 4.0f) * (1.0f / 6.0f);  // w[1] mirrored
         w[3] = x2 * x * (1.0f / 6.0f);
+    }
+    template <typename F>
+    static void cubicBSpline(F x, F w[4], F dw[4]) {
+        cubicBSplineWeights(x, w);
+        const F y = 1.0f - x, x2 = x * x, y2 = y * y;
         dw[0] = y2 * -0.5f;
         dw[1] = x2 * 1.5f - x * 2.0f;
         dw[2] = y * 2.0f - y2 * 1.5f;  // -dw[1] mirrored
@@ -509,6 +584,27 @@ class VolumeView {
             gz = gz + dz[k] * s;
         }
         return {gx, gy, gz};
+    }
+
+    // The B-spline value from fractions and row() as bsplineGradientOf's: per row along x, then
+    // the rows along y, then the slabs along z, each a sum in index order.
+    template <typename F, typename Row>
+    __attribute__((always_inline)) static F bsplineValueOf(F fx, F fy, F fz, Row&& row) {
+        F wx[4], wy[4], wz[4];
+        cubicBSplineWeights(fx, wx);
+        cubicBSplineWeights(fy, wy);
+        cubicBSplineWeights(fz, wz);
+        F value = F();
+        for (int k = 0; k < 4; ++k) {
+            F s = F();
+            for (int j = 0; j < 4; ++j) {
+                F v[4];
+                row(j, k, v);
+                s = s + wy[j] * (((wx[0] * v[0] + wx[1] * v[1]) + wx[2] * v[2]) + wx[3] * v[3]);
+            }
+            value = value + wz[k] * s;
+        }
+        return value;
     }
 
     __attribute__((always_inline)) static simd::Vf trilinearPacket(const simd::Vf v[8],
