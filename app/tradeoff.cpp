@@ -326,7 +326,8 @@ void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
 void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& file, const std::string& title) {
     std::vector<PlotSeries> series;
     const glm::vec3 colours[] = {
-        {0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}, {0.55f, 0.30f, 0.65f}};
+        {0.80f, 0.25f, 0.15f}, {0.15f, 0.40f, 0.80f}, {0.20f, 0.60f, 0.25f}, {0.55f, 0.30f, 0.65f},
+        {0.85f, 0.55f, 0.10f}, {0.10f, 0.65f, 0.70f}, {0.55f, 0.55f, 0.15f}, {0.85f, 0.35f, 0.60f}};
     // (sample filter, gradient filter, size), in row order
     std::vector<std::tuple<SampleFilter, GradientFilter, int>> curves;
     for (const TruthRow& r : rows) {
@@ -337,10 +338,11 @@ void writeTruthPlot(const std::vector<TruthRow>& rows, StagedFile& file, const s
         const auto [sampling, gradient, size] = curves[ci];
         for (LeapMode m : {LeapMode::None, LeapMode::Buffer, LeapMode::Oracle}) {
             PlotSeries s;
+            // "bspline buffer 512", "bspline cubic buffer 512" with B-spline sampling.
             s.label = std::string(gradientFilterName(gradient)) +
-                      (sampling == SampleFilter::Trilinear ? "" : " B-spline-sampled") + " " +
-                      leapModeName(m) + " " + std::to_string(size) + "^2";
-            s.colour = colours[ci % 4] * (m == LeapMode::None ? 1.0f : 0.6f);
+                      (sampling == SampleFilter::Trilinear ? "" : " cubic") + " " +
+                      leapModeName(m) + " " + std::to_string(size);
+            s.colour = colours[ci % 8] * (m == LeapMode::None ? 1.0f : 0.6f);
             s.dashed = m == LeapMode::None;
             for (const TruthRow& r : rows) {
                 if (r.sampling == sampling && r.gradient == gradient && r.size == size &&
