@@ -155,7 +155,7 @@ double rmsOf(const std::vector<double>& v) {
 
 // The first-hit and normal errors of one image against the truth's depth, added to the lists.
 struct HitErrors {
-    std::vector<double> depthMm, angleDeg;
+    std::vector<double> depthMm, refinedMm, angleDeg;
     int64_t mismatched = 0, pixels = 0;
 };
 
@@ -257,6 +257,13 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                     render(scene.volume, scene.tf, cam, size, size, s, img, &depth);
                     addHitErrors(scene, field, cam, r.gradient, s.gradientVolume.get(), depth,
                                  truthDepth, hits[i]);
+                    refineFirstHits(scene.volume, scene.tf, cam, size, size, s, depth);
+                    for (size_t p = 0; p < depth.t.size(); ++p) {
+                        if (std::isfinite(depth.t[p]) && std::isfinite(truthDepth.t[p])) {
+                            hits[i].refinedMm.push_back(
+                                std::abs(double(depth.t[p]) - double(truthDepth.t[p])));
+                        }
+                    }
                 } else if (!plain.pixels.empty()) {
                     r.diffPixelsVsNone += compareImages(img, plain).differingPixels;
                 }
@@ -275,6 +282,9 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
             r.hitRmsMm = rmsOf(h->depthMm);
             r.hitP99Mm = percentile(h->depthMm, 0.99);
             r.hitMismatch = h->pixels ? double(h->mismatched) / double(h->pixels) : 0.0;
+            r.refinedMedianMm = percentile(h->refinedMm, 0.5);
+            r.refinedRmsMm = rmsOf(h->refinedMm);
+            r.refinedP99Mm = percentile(h->refinedMm, 0.99);
             r.normalMedianDeg = percentile(h->angleDeg, 0.5);
             r.normalRmsDeg = rmsOf(h->angleDeg);
             r.normalP99Deg = percentile(h->angleDeg, 0.99);
@@ -289,16 +299,19 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
     std::ostringstream o;
     o << "width,height,gradient,sampling,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_"
          "median_mm,hit_rms_mm,hit_p99_mm,hit_mismatch,normal_median_deg,normal_rms_deg,normal_"
-         "p99_deg,diff_pixels_vs_none\n";
+         "p99_deg,refined_hit_median_mm,refined_hit_rms_mm,refined_hit_p99_mm,diff_pixels_vs_"
+         "none\n";
     char line[320];
     for (const TruthRow& r : rows) {
         std::snprintf(
             line, sizeof line,
-            "%d,%d,%s,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld\n",
+            "%d,%d,%s,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,"
+            "%.6g,%lld\n",
             r.size, r.size, gradientFilterName(r.gradient), sampleFilterName(r.sampling),
             r.stepVoxels, r.stepMm, leapModeName(r.mode), r.meanMs, r.rms, r.maxError,
             r.hitMedianMm, r.hitRmsMm, r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg,
-            r.normalP99Deg, (long long)r.diffPixelsVsNone);
+            r.normalP99Deg, r.refinedMedianMm, r.refinedRmsMm, r.refinedP99Mm,
+            (long long)r.diffPixelsVsNone);
         o << line;
     }
     return o.str();
@@ -307,18 +320,20 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
 void printTruthTradeoff(const std::vector<TruthRow>& rows, std::ostream& out) {
     char line[320];
     std::snprintf(line, sizeof line,
-                  "%6s %-8s %-9s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s\n", "size",
-                  "gradient", "sampling", "step vx", "mode", "ms/frame", "RMS", "max", "hit med",
-                  "hit RMS", "hit p99", "nrm med", "nrm RMS", "nrm p99", "diff px");
+                  "%6s %-8s %-9s %7s %-7s %9s %8s %7s %8s %8s %8s %8s %8s %8s %8s %8s %8s\n",
+                  "size", "gradient", "sampling", "step vx", "mode", "ms/frame", "RMS", "max",
+                  "hit med", "hit RMS", "hit p99", "nrm med", "nrm RMS", "nrm p99", "ref med",
+                  "ref p99", "diff px");
     out << line;
     for (const TruthRow& r : rows) {
         std::snprintf(line, sizeof line,
                       "%6d %-8s %-9s %7.3f %-7s %9.1f %8.5f %7.4f %8.4f %8.4f %8.4f %8.2f %8.2f "
-                      "%8.2f %8lld\n",
+                      "%8.2f %8.4f %8.4f %8lld\n",
                       r.size, gradientFilterName(r.gradient), sampleFilterName(r.sampling),
                       r.stepVoxels, leapModeName(r.mode), r.meanMs, r.rms, r.maxError,
                       r.hitMedianMm, r.hitRmsMm, r.hitP99Mm, r.normalMedianDeg, r.normalRmsDeg,
-                      r.normalP99Deg, (long long)r.diffPixelsVsNone);
+                      r.normalP99Deg, r.refinedMedianMm, r.refinedP99Mm,
+                      (long long)r.diffPixelsVsNone);
         out << line;
     }
 }

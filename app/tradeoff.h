@@ -64,6 +64,9 @@ struct TruthRow {
     // behind, dominate those).
     double hitMedianMm = 0.0, hitRmsMm = 0.0, hitP99Mm = 0.0;
     double hitMismatch = 0.0;  // share of pixels hit in one of the two images only
+    // The same error once the image's depths are refined between lattice samples
+    // (refineFirstHits): what is left is the reconstruction's.
+    double refinedMedianMm = 0.0, refinedRmsMm = 0.0, refinedP99Mm = 0.0;
     // The angle between the shading gradient at the image's first hit and the field's gradient
     // there, as lines (the headlight is two-sided), over the pixels both hit.
     double normalMedianDeg = 0.0, normalRmsDeg = 0.0, normalP99Deg = 0.0;

@@ -13,6 +13,7 @@ add_library(leapscope_renderer STATIC
   camera.cpp
   classified_table.cpp
   compositing.cpp
+  first_hit.cpp
   gradient.cpp
   gradient_volume.cpp
   image.cpp

@@ -150,6 +150,16 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
                    int width, int height, const RenderSettings& settings, Image& image,
                    DepthImage* depth = nullptr);
 
+// Moves every finite first-hit depth in `depth` (render()'s for the same volume, transfer
+// function, camera, size and settings, in any leap mode) from its lattice sample t_j to where
+// the classified opacity first rises above 0 between t_(j-1) and t_j, found by bisection on the
+// renderer's own rays, reconstruction (settings.sampling) and table to 2^-20 of the step: the
+// lattice's error of up to a step goes, the reconstruction's stays. A hit on a ray's first
+// sample in the volume stays. The same depth in every leap mode gives the same refinement.
+// Throws std::invalid_argument as render() does, or when `depth` is not width x height.
+void refineFirstHits(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                     int width, int height, const RenderSettings& settings, DepthImage& depth);
+
 // The gradient shading estimates at index-space position p of `volume` with `filter`, in value
 // per mm along the grid axes (volume.h): the shading normal is its direction. The renderer's
 // own arithmetic, in float; for measurements and tests. Precomputed needs `gradients`, built

@@ -799,7 +799,7 @@ TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
         std::vector<std::string> f;
         std::stringstream ls(line);
         for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-        ASSERT_EQ(f.size(), 18u) << line;
+        ASSERT_EQ(f.size(), 21u) << line;
         if (f[6] == "none") plain[f[2] + " " + f[3] + " " + f[4]] = f;
     }
     EXPECT_EQ(rows, 16);  // 2 sample filters x 2 gradient filters x 2 steps x 2 modes
@@ -807,8 +807,18 @@ TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
     EXPECT_LT(std::stod(plain["central trilinear 0.25"][10]),
               std::stod(plain["central trilinear 1"][10]));
     for (const auto& [key, f] : plain) {
-        for (int c : {8, 10, 11, 14, 15})
+        for (int c : {8, 10, 11, 14, 15, 17}) {
             EXPECT_TRUE(std::isfinite(std::stod(f[size_t(c)]))) << key;
+        }
+    }
+    // Refining the depths between lattice samples leaves the reconstruction's error only: the
+    // same at either step (within 5%), and at the coarse step below the lattice's own error.
+    for (const char* filters : {"central trilinear", "bspline bspline"}) {
+        const std::string name = filters;
+        const double fine = std::stod(plain[name + " 0.25"][17]);
+        const double coarse = std::stod(plain[name + " 1"][17]);
+        EXPECT_NEAR(fine, coarse, 0.05 * coarse) << name;
+        EXPECT_LT(coarse, std::stod(plain[name + " 1"][10])) << name;
     }
     // Sampling changes the image (its RMS against the truth), the gradient filter alone not the
     // first hits: a check that each row rendered with its own filters.

@@ -245,6 +245,65 @@ TEST(RaycasterAnalyticDepth, FromTheCentreOfABallEveryDepthIsItsRadius) {
     }
 }
 
+// refineFirstHits() moves a depth from its lattice sample to where the reconstruction crosses
+// the threshold: from the ball's centre, between R - margin and R itself (both filters lie above
+// a convex distance, Jensen again), where the lattice's depth may be a whole step past R. The
+// B-spline's excess is half the curvature times its weights' variance, 1/3 voxel^2 per axis
+// (where trilinear's is at most 1/4 of a cell squared per axis): h^2 / (2 r) instead of
+// h^2 / (8 r). The refinement is the same in every leap mode, and never later than the sample.
+TEST(RaycasterAnalyticDepth, RefinedDepthsFromTheCentreOfABallAreItsRadiusToTheReconstruction) {
+    const glm::dvec3 c(19.5, 19.5, 19.5);
+    const double radius = 14.15;  // 0.35 mm before the lattice sample at 14.5
+    const Volume v = distanceVolume({40, 40, 40}, glm::dvec3(1.0), glm::dvec3(0.0), glm::dmat3(1.0),
+                                    [&](glm::dvec3 p) { return glm::length(p - c); });
+    Camera cam;
+    cam.eye = c;
+    cam.lookAt = c + glm::dvec3(0.3, 0.2, 1.0);
+    cam.fovYDeg = 90.0;
+    const int w = 32, h = 24;
+    for (const SampleFilter sampling : {SampleFilter::Trilinear, SampleFilter::BSpline}) {
+        RenderSettings s;
+        s.sampling = sampling;
+        const double h2 = glm::dot(v.spacing(), v.spacing()), rMin = radius - 3.0 * std::sqrt(h2);
+        const double margin =
+            (sampling == SampleFilter::BSpline ? h2 / (2.0 * rMin) : h2 / (8.0 * rMin)) +
+            1.0 / 4095.0 + 1e-4;
+        DepthImage first;
+        double lattice = 0.0, refined = 0.0;  // the largest distance from R of each
+        for (LeapMode mode : kModes) {
+            s.leap = mode;
+            Image img;
+            DepthImage depth;
+            render(v, lumenOfRadius(radius), cam, w, h, s, img, &depth);
+            const DepthImage before = depth;
+            refineFirstHits(v, lumenOfRadius(radius), cam, w, h, s, depth);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const float t = depth.at(x, y), t0 = before.at(x, y);
+                    EXPECT_GE(t, radius - margin)
+                        << sampleFilterName(sampling) << " " << x << ", " << y;
+                    EXPECT_LE(t, radius + kRounding)
+                        << sampleFilterName(sampling) << " " << x << ", " << y;
+                    EXPECT_LE(t, t0);
+                    EXPECT_GT(t, t0 - s.stepMm);
+                    lattice = std::max(lattice, std::abs(t0 - radius));
+                    refined = std::max(refined, std::abs(t - radius));
+                }
+            if (mode == LeapMode::None) {
+                first = depth;
+            } else {
+                EXPECT_EQ(depth.t, first.t) << leapModeName(mode);
+            }
+        }
+        EXPECT_GT(lattice, 0.3) << "the lattice alone should miss by most of a step somewhere";
+        EXPECT_LT(refined, margin + kRounding);
+    }
+    DepthImage wrong;
+    wrong.resize(3, 3);
+    EXPECT_THROW(refineFirstHits(v, lumenOfRadius(radius), cam, w, h, RenderSettings{}, wrong),
+                 std::invalid_argument);
+}
+
 TEST(RaycasterAnalyticDepth, OffCentreDepthsAreTheRaysDistancesToTheBallsWall) {
     const glm::dvec3 c(19.5, 19.5, 19.5);
     const double radius = 15.0;
