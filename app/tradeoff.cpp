@@ -257,7 +257,12 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
                     render(scene.volume, scene.tf, cam, size, size, s, img, &depth);
                     addHitErrors(scene, field, cam, r.gradient, s.gradientVolume.get(), depth,
                                  truthDepth, hits[i]);
+                    const auto t0 = std::chrono::steady_clock::now();
                     refineFirstHits(scene.volume, scene.tf, cam, size, size, s, depth);
+                    r.refineMs += std::chrono::duration<double, std::milli>(
+                                      std::chrono::steady_clock::now() - t0)
+                                      .count() /
+                                  double(cameras.size());
                     for (size_t p = 0; p < depth.t.size(); ++p) {
                         if (std::isfinite(depth.t[p]) && std::isfinite(truthDepth.t[p])) {
                             hits[i].refinedMm.push_back(
@@ -278,6 +283,7 @@ std::vector<TruthRow> runTruthTradeoff(const Scene& scene, const ScalarField& fi
             size_t k = i;
             while (block[k].mode != LeapMode::None) --k;
             const HitErrors* h = &hits[k];
+            r.refineMs = block[k].refineMs;
             r.hitMedianMm = percentile(h->depthMm, 0.5);
             r.hitRmsMm = rmsOf(h->depthMm);
             r.hitP99Mm = percentile(h->depthMm, 0.99);
@@ -299,18 +305,18 @@ std::string truthCsv(const std::vector<TruthRow>& rows) {
     std::ostringstream o;
     o << "width,height,gradient,sampling,step_voxels,step_mm,mode,mean_ms,rms,max_error,hit_"
          "median_mm,hit_rms_mm,hit_p99_mm,hit_mismatch,normal_median_deg,normal_rms_deg,normal_"
-         "p99_deg,refined_hit_median_mm,refined_hit_rms_mm,refined_hit_p99_mm,diff_pixels_vs_"
-         "none\n";
+         "p99_deg,refined_hit_median_mm,refined_hit_rms_mm,refined_hit_p99_mm,refine_ms,diff_"
+         "pixels_vs_none\n";
     char line[320];
     for (const TruthRow& r : rows) {
         std::snprintf(
             line, sizeof line,
             "%d,%d,%s,%s,%.6g,%.6g,%s,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,"
-            "%.6g,%lld\n",
+            "%.6g,%.3f,%lld\n",
             r.size, r.size, gradientFilterName(r.gradient), sampleFilterName(r.sampling),
             r.stepVoxels, r.stepMm, leapModeName(r.mode), r.meanMs, r.rms, r.maxError,
             r.hitMedianMm, r.hitRmsMm, r.hitP99Mm, r.hitMismatch, r.normalMedianDeg, r.normalRmsDeg,
-            r.normalP99Deg, r.refinedMedianMm, r.refinedRmsMm, r.refinedP99Mm,
+            r.normalP99Deg, r.refinedMedianMm, r.refinedRmsMm, r.refinedP99Mm, r.refineMs,
             (long long)r.diffPixelsVsNone);
         o << line;
     }

@@ -67,6 +67,7 @@ struct TruthRow {
     // The same error once the image's depths are refined between lattice samples
     // (refineFirstHits): what is left is the reconstruction's.
     double refinedMedianMm = 0.0, refinedRmsMm = 0.0, refinedP99Mm = 0.0;
+    double refineMs = 0.0;  // mean time of the refinement per frame
     // The angle between the shading gradient at the image's first hit and the field's gradient
     // there, as lines (the headlight is two-sided), over the pixels both hit.
     double normalMedianDeg = 0.0, normalRmsDeg = 0.0, normalP99Deg = 0.0;

@@ -799,7 +799,7 @@ TEST_F(Commands, TradeoffAgainstTheTruthReportsImageHitAndNormalErrors) {
         std::vector<std::string> f;
         std::stringstream ls(line);
         for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-        ASSERT_EQ(f.size(), 21u) << line;
+        ASSERT_EQ(f.size(), 22u) << line;
         if (f[6] == "none") plain[f[2] + " " + f[3] + " " + f[4]] = f;
     }
     EXPECT_EQ(rows, 16);  // 2 sample filters x 2 gradient filters x 2 steps x 2 modes
