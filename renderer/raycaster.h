@@ -159,6 +159,9 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
 // Throws std::invalid_argument as render() does, or when `depth` is not width x height.
 void refineFirstHits(const Volume& volume, const TransferFunction& tf, const Camera& camera,
                      int width, int height, const RenderSettings& settings, DepthImage& depth);
+// refineFirstHits() for pixel (x, y) alone, whose depth is t (a click on the view).
+float refineFirstHit(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                     int width, int height, const RenderSettings& settings, int x, int y, float t);
 
 // The gradient shading estimates at index-space position p of `volume` with `filter`, in value
 // per mm along the grid axes (volume.h): the shading normal is its direction. The renderer's

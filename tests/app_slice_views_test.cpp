@@ -146,6 +146,32 @@ TEST(SliceViews, TheSurfacePointLiesOnThePixelsRayAtItsDepth) {
     EXPECT_FALSE(surfacePointAt(cam, depth, {-1, 0}).has_value());
 }
 
+TEST(SliceViews, ARefinedSurfacePointLiesOnTheReconstructedWall) {
+    // A ramp along z (value = z voxels x 10) seen along +z, opaque from value 55 on: the wall is
+    // the plane z = 5.5. The frame's depth is its first sample past the plane, up to a step
+    // behind; refined, the point lies on the plane (trilinear is exact on a ramp).
+    Volume v(VoxelType::F32, {12, 12, 12});
+    for (int k = 0; k < 12; ++k)
+        for (int j = 0; j < 12; ++j)
+            for (int i = 0; i < 12; ++i) v.setValue(i, j, k, 10.0 * k);
+    const TransferFunction tf({{55.0, {1, 1, 1, 0}}, {55.0, {1, 1, 1, 1}}});
+    const Camera cam = lookingAlongZ({5.3, 5.6, -4.0});
+    RenderSettings s;
+    s.stepMm = 0.7;
+    Image img;
+    DepthImage depth;
+    render(v, tf, cam, 8, 6, s, img, &depth);
+    const std::optional<glm::dvec3> coarse = surfacePointAt(cam, depth, {3, 2});
+    const std::optional<glm::dvec3> fine =
+        refinedSurfacePointAt(v, tf, s, cam, depth, glm::ivec2(3, 2));
+    ASSERT_TRUE(coarse && fine);
+    EXPECT_GT(coarse->z - 5.5, 0.05) << "the lattice sample lies past the wall here";
+    EXPECT_NEAR(fine->z, 5.5, 1e-3);
+    EXPECT_LT(glm::length(*fine - *coarse), s.stepMm);
+    depth.t.assign(depth.t.size(), std::numeric_limits<float>::infinity());
+    EXPECT_FALSE(refinedSurfacePointAt(v, tf, s, cam, depth, glm::ivec2(3, 2)).has_value());
+}
+
 TEST(SliceViews, PagesByOneVoxelAlongTheNormal) {
     const Volume v(VoxelType::U8, {4, 4, 4}, {0.7, 0.9, 2.5});
     EXPECT_DOUBLE_EQ(pageStepMm(v, {0, 0, 1}), 2.5);

@@ -291,6 +291,13 @@ TEST(RaycasterAnalyticDepth, RefinedDepthsFromTheCentreOfABallAreItsRadiusToTheR
                 }
             if (mode == LeapMode::None) {
                 first = depth;
+                // One pixel at a time (a click) gives the same.
+                for (int y = 0; y < h; y += 5)
+                    for (int x = 0; x < w; x += 7) {
+                        EXPECT_EQ(refineFirstHit(v, lumenOfRadius(radius), cam, w, h, s, x, y,
+                                                 before.at(x, y)),
+                                  depth.at(x, y));
+                    }
             } else {
                 EXPECT_EQ(depth.t, first.t) << leapModeName(mode);
             }
@@ -301,6 +308,8 @@ TEST(RaycasterAnalyticDepth, RefinedDepthsFromTheCentreOfABallAreItsRadiusToTheR
     DepthImage wrong;
     wrong.resize(3, 3);
     EXPECT_THROW(refineFirstHits(v, lumenOfRadius(radius), cam, w, h, RenderSettings{}, wrong),
+                 std::invalid_argument);
+    EXPECT_THROW(refineFirstHit(v, lumenOfRadius(radius), cam, w, h, RenderSettings{}, w, 0, 1.0f),
                  std::invalid_argument);
 }
 

@@ -880,7 +880,10 @@ class FlyLoop {
         if (!p && layout.view3d.contains(pos.x, pos.y) && haveFrame_ && shown_.depth.width > 0) {
             const std::optional<glm::ivec2> px =
                 pixelUnder(layout.view3d, shown_.depth.width, shown_.depth.height, pos);
-            if (px) p = surfacePointAt(shown_.camera, shown_.depth, *px);
+            if (px) {
+                p = refinedSurfacePointAt(volume_, shown_.tf, shown_.settings, shown_.camera,
+                                          shown_.depth, *px);
+            }
         }
         if (!p) {
             say(s_, out_, "no wall under the cursor: " + findings_.prompt(), true);
@@ -1062,7 +1065,8 @@ class FlyLoop {
              << findings_.file().string() << (findings_.unsaved() ? " (not saved)" : "") << "\n";
         const double peak = peakResidentMb();
         if (std::isfinite(peak)) {
-            std::snprintf(line, sizeof line, "peak resident memory of the process: %.0f MB\n", peak);
+            std::snprintf(line, sizeof line, "peak resident memory of the process: %.0f MB\n",
+                          peak);
             out_ << line;
         }
     }

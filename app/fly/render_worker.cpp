@@ -83,6 +83,8 @@ void RenderWorker::renderOne(const FrameRequest& r, FrameResult& f) {
     f.verified = r.verify;
     f.differingPixels = 0;
     f.camera = r.camera;
+    f.tf = r.tf;
+    f.settings = r.settings;
     f.depth = DepthImage{};
     try {
         if (!r.verify) {

@@ -53,6 +53,8 @@ struct FrameResult {
     int width = 0, height = 0;  // of rgba
     std::vector<uint8_t> rgba;  // 8-bit RGBA over black, row-major, y down
     Camera camera;              // the request's
+    TransferFunction tf;        // the request's
+    RenderSettings settings;    // the request's
     DepthImage depth;           // of the image (width x height) when asked for, else empty
     int scale = 1;              // the image is the full size divided by this (1, 2 or 4)
     RenderStats stats;          // the leaped image (or the only one)

@@ -76,6 +76,16 @@ std::optional<glm::dvec3> surfacePointAt(const Camera& camera, const DepthImage&
     return CameraFrame(camera, depth.width, depth.height).pointOnRay(pixel.x, pixel.y, t);
 }
 
+std::optional<glm::dvec3> refinedSurfacePointAt(const Volume& volume, const TransferFunction& tf,
+                                                const RenderSettings& settings,
+                                                const Camera& camera, const DepthImage& depth,
+                                                const glm::ivec2& pixel) {
+    if (!surfacePointAt(camera, depth, pixel)) return std::nullopt;
+    const float t = refineFirstHit(volume, tf, camera, depth.width, depth.height, settings, pixel.x,
+                                   pixel.y, depth.at(pixel.x, pixel.y));
+    return CameraFrame(camera, depth.width, depth.height).pointOnRay(pixel.x, pixel.y, t);
+}
+
 double pageStepMm(const Volume& volume, const glm::dvec3& normal) {
     const GridPlacement& g = volume.placement();
     const glm::dvec3 n = glm::abs(g.toGridAxes(glm::normalize(normal)));

@@ -78,6 +78,13 @@ std::optional<glm::ivec2> pixelUnder(const ViewRect& view, int width, int height
 // depth image must be the frame's own.
 std::optional<glm::dvec3> surfacePointAt(const Camera& camera, const DepthImage& depth,
                                          const glm::ivec2& pixel);
+// surfacePointAt() with the pixel's depth refined between lattice samples (refineFirstHit) on
+// `volume` as the frame was rendered (its transfer function and settings): a click's point lies
+// on the reconstructed wall, not up to a step behind it. For the points findings measure.
+std::optional<glm::dvec3> refinedSurfacePointAt(const Volume& volume, const TransferFunction& tf,
+                                                const RenderSettings& settings,
+                                                const Camera& camera, const DepthImage& depth,
+                                                const glm::ivec2& pixel);
 
 // One page of the mouse wheel: the focus moves along the plane's normal by about one voxel
 // (the spacing along that normal: 1 / sum |n_a| / spacing_a over the grid axes a).
