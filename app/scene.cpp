@@ -229,36 +229,27 @@ Camera readCamera(const JsonValue& r) {
     return c;
 }
 
+// r[key], when given, as parse() names it into out; a name parse() refuses fails naming the key.
+template <typename E>
+void readChoice(const JsonValue& r, const char* key, E (*parse)(const std::string&), E& out) {
+    if (!r.has(key)) return;
+    const JsonValue v = r[key];
+    try {
+        out = parse(v.string());
+    } catch (const std::invalid_argument& e) {
+        v.fail(e.what());
+    }
+}
+
 void readRender(const JsonValue& r, RenderSettings& s) {
     r.expectKeys({"step_mm", "reference_step_mm", "shading", "gradient", "sampling", "leap",
                   "early_termination", "max_dilation_voxels"});
     s.stepMm = numberOr(r, "step_mm", 1e-4, 1e4, s.stepMm);
     s.referenceStepMm = numberOr(r, "reference_step_mm", 1e-4, 1e4, s.referenceStepMm);
     s.shading = r.has("shading") && r["shading"].boolean();  // not asked for: no gradient work
-    if (r.has("gradient")) {
-        const JsonValue gradient = r["gradient"];
-        try {
-            s.gradient = parseGradientFilter(gradient.string());
-        } catch (const std::invalid_argument& e) {
-            gradient.fail(e.what());
-        }
-    }
-    if (r.has("sampling")) {
-        const JsonValue sampling = r["sampling"];
-        try {
-            s.sampling = parseSampleFilter(sampling.string());
-        } catch (const std::invalid_argument& e) {
-            sampling.fail(e.what());
-        }
-    }
-    if (r.has("leap")) {
-        const JsonValue leap = r["leap"];
-        try {
-            s.leap = parseLeapMode(leap.string());
-        } catch (const std::invalid_argument& e) {
-            leap.fail(e.what());
-        }
-    }
+    readChoice(r, "gradient", parseGradientFilter, s.gradient);
+    readChoice(r, "sampling", parseSampleFilter, s.sampling);
+    readChoice(r, "leap", parseLeapMode, s.leap);
     s.earlyTermination =
         static_cast<float>(numberOr(r, "early_termination", 0.01, 1.0, s.earlyTermination));
     s.maxDilationVoxels = numberOr(r, "max_dilation_voxels", 0.01, 16.0, s.maxDilationVoxels);

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace leapscope {
@@ -336,32 +337,6 @@ void checkScene(const Scene& s, uint64_t seed, Outcome& out) {
     EXPECT_LE(o.samplesInterpolated, b.samplesInterpolated) << "the oracle is the ideal";
 }
 
-class LeapExactness : public ::testing::TestWithParam<int> {};
-
-TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
-    // 100 scenes per shard, 4 shards: 400 scenes with fixed seeds.
-    Outcome out;
-    const int shard = GetParam();
-    for (int i = 0; i < 100; ++i) {
-        const uint64_t seed = 1000003ull * shard + i;
-        const Scene s = randomScene(seed);
-        checkScene(s, seed, out);
-        if (::testing::Test::HasFatalFailure()) return;
-    }
-    // The scenes must exercise leaping, not only fall back to plain casting (many are built to
-    // defeat it: 1-pixel images are all border detectors, fields of view of 170 degrees on a
-    // few pixels drop leaping).
-    EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
-    EXPECT_GT(out.samplesSaved, 0);
-    std::printf("shard %d: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
-                shard, int(out.leapedRays), int(out.limited), int(out.dropped),
-                int(out.allBlockLevels));
-    RecordProperty("dropped", int(out.dropped));
-    RecordProperty("limited", int(out.limited));
-}
-
-INSTANTIATE_TEST_SUITE_P(Shards, LeapExactness, ::testing::Range(0, 4));
-
 // The scene with cubic B-spline sampling, whose samples read 4 x 4 x 4 voxels, so every empty
 // test covers the support grown by one cell each side (raycaster.cpp, point (1)).
 Scene withBSplineSampling(Scene s) {
@@ -370,23 +345,33 @@ Scene withBSplineSampling(Scene s) {
     return s;
 }
 
-class LeapExactnessBSplineSampling : public ::testing::TestWithParam<int> {};
+// (shard, B-spline sampling): the scenes, and the same scenes again sampled with the B-spline.
+class LeapExactness : public ::testing::TestWithParam<std::tuple<int, bool>> {};
 
-TEST_P(LeapExactnessBSplineSampling, BufferAndOracleEqualPlainOnTheSameRandomScenes) {
-    // The 400 scenes of LeapExactness, sampled with the B-spline.
+TEST_P(LeapExactness, BufferAndOracleEqualPlainBitForBitOnRandomScenes) {
+    // 100 scenes per shard, 4 shards: 400 scenes with fixed seeds.
     Outcome out;
-    const int shard = GetParam();
+    const auto [shard, bspline] = GetParam();
     for (int i = 0; i < 100; ++i) {
         const uint64_t seed = 1000003ull * shard + i;
-        checkScene(withBSplineSampling(randomScene(seed)), seed, out);
+        const Scene s = bspline ? withBSplineSampling(randomScene(seed)) : randomScene(seed);
+        checkScene(s, seed, out);
         if (::testing::Test::HasFatalFailure()) return;
     }
+    // The scenes must exercise leaping, not only fall back to plain casting (many are built to
+    // defeat it: 1-pixel images are all border detectors, fields of view of 170 degrees on a
+    // few pixels drop leaping).
     EXPECT_GE(out.leapedRays, 15) << "too few scenes leaped at all";
-    std::printf("B-spline shard %d: %d scenes leaped, %d limited, %d dropped\n", shard,
-                int(out.leapedRays), int(out.limited), int(out.dropped));
+    EXPECT_GT(out.samplesSaved, 0);
+    std::printf("shard %d%s: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
+                shard, bspline ? " (B-spline sampling)" : "", int(out.leapedRays), int(out.limited),
+                int(out.dropped), int(out.allBlockLevels));
+    RecordProperty("dropped", int(out.dropped));
+    RecordProperty("limited", int(out.limited));
 }
 
-INSTANTIATE_TEST_SUITE_P(Shards, LeapExactnessBSplineSampling, ::testing::Range(0, 4));
+INSTANTIATE_TEST_SUITE_P(Shards, LeapExactness,
+                         ::testing::Combine(::testing::Range(0, 4), ::testing::Bool()));
 
 TEST(LeapExactnessBSplineSampling, SamplesAVoxelBeyondTheTrilinearReachStayVisible) {
     // A sheet of voxels at x = 12 (255 on 0) seen face on, with a transfer function that shows
@@ -432,22 +417,15 @@ TEST(LeapExactnessBSplineSampling, SamplesAVoxelBeyondTheTrilinearReachStayVisib
     }
 }
 
-TEST(LeapExactnessBSplineSampling, BufferEqualsPlainOnInteractiveSizedViews) {
-    Outcome out;
-    for (int i = 0; i < 60; ++i) {
-        const uint64_t seed = 77000 + i;
-        checkScene(withBSplineSampling(randomScene(seed, true)), seed, out);
-        if (::testing::Test::HasFatalFailure()) return;
-    }
-    EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
-    EXPECT_GE(out.allBlockLevels, 20) << "too few views ran all three block levels";
-}
+// Trilinear, and B-spline sampling.
+class LeapExactnessRealistic : public ::testing::TestWithParam<bool> {};
 
-TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
+TEST_P(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
     Outcome out;
     for (int i = 0; i < 60; ++i) {
         const uint64_t seed = 77000 + i;
-        checkScene(randomScene(seed, true), seed, out);
+        const Scene s = randomScene(seed, true);
+        checkScene(GetParam() ? withBSplineSampling(s) : s, seed, out);
         if (::testing::Test::HasFatalFailure()) return;
     }
     EXPECT_GE(out.leapedRays, 30) << "leaping should run on most interactive-sized views";
@@ -456,6 +434,8 @@ TEST(LeapExactnessRealistic, BufferEqualsPlainOnInteractiveSizedViews) {
     std::printf("realistic: %d scenes leaped, %d limited, %d dropped, %d with all block levels\n",
                 int(out.leapedRays), int(out.limited), int(out.dropped), int(out.allBlockLevels));
 }
+
+INSTANTIATE_TEST_SUITE_P(Sampling, LeapExactnessRealistic, ::testing::Bool());
 
 // A random rotation: sometimes an exact axis permutation with signs (0 and +-1 entries, as most
 // scans have), else from a random unit quaternion.
