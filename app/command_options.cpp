@@ -148,8 +148,8 @@ void SceneOptions::add(CLI::App* app) {
         ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
     app->add_option("--sampling", sampling,
                     "How samples are reconstructed from the voxels, overriding the scene: "
-                    "trilinear (8 voxels) or bspline (the cubic B-spline, 64 voxels: no "
-                    "voxel-scale lumps on walls seen up close, several times the time)")
+                    "trilinear (8 voxels) or bspline (the cubic B-spline through 64 voxels: "
+                    "smoother, about twice the time of a leaped frame)")
         ->check(CLI::IsMember({"trilinear", "bspline"}));
 }
 

@@ -90,7 +90,13 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
             const V3 p{o.x + t * d.x, o.y + t * d.y, o.z + t * d.z};
             Vf v;
             if constexpr (R == SampleFilter::BSpline) {
-                v = vol.bsplineSamplePacket(p);
+                // Lanes that take no sample (finished rays step on past the volume, idle lanes
+                // sit on its border) borrow the first sampling lane's position, so that they do
+                // not send the packet to the lane-by-lane path for samples near the border.
+                const int lead = __builtin_ctz(bits(go));
+                const V3 ps{select(go, p.x, splat(p.x[lead])), select(go, p.y, splat(p.y[lead])),
+                            select(go, p.z, splat(p.z[lead]))};
+                v = vol.bsplineSamplePacket(ps);
             } else {
                 v = vol.samplePacket(p);
             }

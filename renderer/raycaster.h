@@ -55,8 +55,7 @@ GradientFilter parseGradientFilter(const std::string& name);
 
 // How a sample's value is reconstructed from the voxels (the value classified, so the wall's
 // place and shape).
-//   Trilinear  the 8 voxels of the sample's cell: continuous, with a kink at every voxel plane,
-//              which on a wall seen up close shows as faint lumps at the voxel scale.
+//   Trilinear  the 8 voxels of the sample's cell: continuous, with a kink at every voxel plane.
 //   BSpline    the uniform cubic B-spline through the voxels (4 x 4 x 4 voxels, not prefiltered,
 //              so it smooths as a scanner's point-spread function does): C2, and its gradient
 //              is the BSpline gradient filter's. Its weights are not negative, so a sample lies
@@ -83,7 +82,8 @@ struct RenderSettings {
     // The B-spline: no voxel-grid ripple on the plain wall, a third of central differences'
     // normal error there, for 1.17x the time of a leaped frame (README, "Reconstruction").
     GradientFilter gradient = GradientFilter::BSpline;
-    // Trilinear: the B-spline costs several times the cast (README, "Reconstruction").
+    // Trilinear: the B-spline doubles a leaped frame for a 2% smaller normal error against the
+    // truth (README, "Reconstruction").
     SampleFilter sampling = SampleFilter::Trilinear;
     // The Precomputed filter's gradient volume, built from the volume rendered (render() throws
     // std::invalid_argument without one that fits it); unused by the other filters.
@@ -152,9 +152,10 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
 
 // Moves every finite first-hit depth in `depth` (render()'s for the same volume, transfer
 // function, camera, size and settings, in any leap mode) from its lattice sample t_j to where
-// the classified opacity first rises above 0 between t_(j-1) and t_j, found by bisection on the
-// renderer's own rays, reconstruction (settings.sampling) and table to 2^-20 of the step: the
-// lattice's error of up to a step goes, the reconstruction's stays. A hit on a ray's first
+// the classified opacity rises above 0 between t_(j-1) (invisible) and t_j (visible), found by
+// 20 bisections on the renderer's own rays, reconstruction (settings.sampling) and table, down
+// to float's resolution of t (a crossing: where visibility changes more than once between two
+// samples, one of them). The lattice's error of up to a step goes, the reconstruction's stays. A hit on a ray's first
 // sample in the volume stays. The same depth in every leap mode gives the same refinement.
 // Throws std::invalid_argument as render() does, or when `depth` is not width x height.
 void refineFirstHits(const Volume& volume, const TransferFunction& tf, const Camera& camera,

@@ -69,8 +69,8 @@ CLI::App* FlyCommand::add(CLI::App& root) {
                     "voxel)")
         ->check(CLI::IsMember({"central", "bspline", "precomputed"}));
     app->add_option("--sampling", sampling,
-                    "Sample reconstruction, overriding the scene: trilinear or bspline (smoother "
-                    "walls up close, several times the time per frame)")
+                    "Sample reconstruction, overriding the scene: trilinear or bspline (the cubic "
+                    "B-spline: smoother, about twice the time per frame)")
         ->check(CLI::IsMember({"trilinear", "bspline"}));
     addLeapOption(app, leap, "Leap mode to start with: none, buffer or oracle");
     app->add_flag("--verify", verify, "Start in verification mode (leap buffer | plain)");

@@ -141,13 +141,14 @@ class VolumeView {
     }
 
     // Bound on |fl(bsplineSample) - exact B-spline| relative to the largest voxel magnitude of
-    // its support. Each weight is a cubic in a fraction x in [0, 1] evaluated in float with at
-    // most 5 roundings (1 - x is exact for x >= 1/2, one rounding below), so it carries a
-    // relative error under 6 u (u = 2^-24) and the four weights of an axis sum to 1 within 24 u;
-    // each 4-term sum adds at most 4 u of the weighted magnitude. Three axes: under
-    // 3 * (24 + 4) u = 84 u = 5.0e-6 of the largest voxel. We use 2e-5 (four times that); it
-    // widens an empty test's range by 0.06 at a voxel of 3000 HU, far below a table entry.
-    // (The test Sampler.BSplineSampleStaysWithinItsSupportsRange measures the real error.)
+    // its support (u = 2^-24). Each weight is a cubic in a fraction x in [0, 1] with at most 6
+    // roundings; w[0] and w[3] are products (under 6 u relative), w[1] and w[2] sums whose terms
+    // reach 4 where the result falls to 1 (under 25 u relative near x = 1, as 3x^3 - 6x^2 + 4
+    // cancels), so an axis's four weights, which sum to 1, carry under 2 * 6 u + 2 * 25 u = 62 u
+    // absolute error together; each 4-term sum adds at most 4 u of the weighted magnitude. Three
+    // axes: under 3 * (62 + 4) u = 198 u = 1.2e-5 of the largest voxel. We use 2e-5; it widens
+    // an empty test's range by 0.06 at a voxel of 3000 HU, far below a table entry. (The test
+    // Sampler.BSplineSampleStaysWithinItsSupportsRange measures the real error: 3.6e-7.)
     static constexpr float kBSplineRelError = 2e-5f;
 
     // A box of cells grown to the voxels a B-spline sample in any of its cells reads: one cell
