@@ -313,6 +313,27 @@ TEST(RaycasterAnalyticDepth, RefinedDepthsFromTheCentreOfABallAreItsRadiusToTheR
                  std::invalid_argument);
 }
 
+// A ray whose first sample in the volume is already visible has no invisible sample before its
+// hit to bisect from: the refinement leaves it where it is (the volume's face).
+TEST(RaycasterAnalyticDepth, AHitOnTheRaysFirstSampleInTheVolumeStaysWhereItIs) {
+    const Volume v = constantVolume({10, 10, 10}, 200.0);
+    const TransferFunction tf({{0, {1, 1, 1, 0}}, {100, {1, 1, 1, 0}}, {101, {1, 1, 1, 0.5f}}});
+    Camera c;
+    c.eye = {4.5, 4.3, -20.0};
+    c.lookAt = {4.5, 4.5, 4.5};
+    c.fovYDeg = 20.0;
+    RenderSettings s;
+    Image img;
+    DepthImage depth;
+    render(v, tf, c, 16, 16, s, img, &depth);
+    const DepthImage before = depth;
+    refineFirstHits(v, tf, c, 16, 16, s, depth);
+    const auto hits =
+        std::count_if(before.t.begin(), before.t.end(), [](float t) { return std::isfinite(t); });
+    EXPECT_GT(hits, 100) << "most rays meet the volume's face";
+    EXPECT_EQ(depth.t, before.t);
+}
+
 TEST(RaycasterAnalyticDepth, OffCentreDepthsAreTheRaysDistancesToTheBallsWall) {
     const glm::dvec3 c(19.5, 19.5, 19.5);
     const double radius = 15.0;
