@@ -80,7 +80,7 @@ struct RenderSettings {
     LeapMode leap = LeapMode::Buffer;
     bool shading = true;  // gradient shading; off costs nothing per sample
     // The B-spline: no voxel-grid ripple on the plain wall, a third of central differences'
-    // normal error there, for 1.17x the time of a leaped frame (README, "Reconstruction").
+    // normal error there, for 1.19x the time of a leaped frame (README, "Reconstruction").
     GradientFilter gradient = GradientFilter::BSpline;
     // Trilinear: the B-spline doubles a leaped frame for a 2% smaller normal error against the
     // truth (README, "Reconstruction").
