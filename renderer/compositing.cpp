@@ -42,6 +42,16 @@ simd::V3 shadePacket(const VolumeView<T>& vol, const Frame& f, const simd::V3& p
     return {col.x * lit + highlight, col.y * lit + highlight, col.z * lit + highlight};
 }
 
+// p in the lanes of `keep` (not empty), the first of them's position in the others: so that
+// every lane reads voxels where a real sample does (lanes are independent, so the borrowed
+// positions change no kept lane).
+simd::V3 keepLanes(simd::Vi keep, const simd::V3& p) {
+    using namespace simd;
+    const int lead = __builtin_ctz(bits(keep));
+    return {select(keep, p.x, splat(p.x[lead])), select(keep, p.y, splat(p.y[lead])),
+            select(keep, p.z, splat(p.z[lead]))};
+}
+
 }  // namespace
 
 template <typename T, SampleFilter R, ShadeKernel S, bool Depth>
@@ -93,10 +103,7 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
                 // Lanes that take no sample (finished rays step on past the volume, idle lanes
                 // sit on its border) borrow the first sampling lane's position, so that they do
                 // not send the packet to the lane-by-lane path for samples near the border.
-                const int lead = __builtin_ctz(bits(go));
-                const V3 ps{select(go, p.x, splat(p.x[lead])), select(go, p.y, splat(p.y[lead])),
-                            select(go, p.z, splat(p.z[lead]))};
-                v = vol.bsplineSamplePacket(ps);
+                v = vol.bsplineSamplePacket(keepLanes(go, p));
             } else {
                 v = vol.samplePacket(p);
             }
@@ -126,13 +133,8 @@ void march(const VolumeView<T>& vol, const ClassifiedTable& tf, const Frame& f,
         }
         if constexpr (Shade) {
             if (any(pend) && (bits(pend) == bits(active) || waited++ >= kShadeWait)) {
-                // Lanes without a waiting sample borrow the first waiting lane's position, so
-                // every lane reads voxels where a visible sample does.
-                const int lead = __builtin_ctz(bits(pend));
-                const V3 ps{select(pend, pp.x, splat(pp.x[lead])),
-                            select(pend, pp.y, splat(pp.y[lead])),
-                            select(pend, pp.z, splat(pp.z[lead]))};
-                composite(pend, pa, shadePacket<T, S>(vol, f, ps, dir, pcol));
+                // Lanes without a waiting sample borrow the first waiting lane's position.
+                composite(pend, pa, shadePacket<T, S>(vol, f, keepLanes(pend, pp), dir, pcol));
                 shaded += count(pend);
                 j -= pend;
                 active &= j < jEnd;

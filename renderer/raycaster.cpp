@@ -18,7 +18,7 @@
 //     post-classification test; the paper's OR of corner opacities is only right when opacity
 //     is interpolated. With the B-spline sample filter a sample in cell c reads the voxels
 //     c-1 .. c+2 with weights that are not negative and sum to 1, so it lies in their range
-//     (up to the filter's rounding bound, VolumeView::kBSplineRelError): every box of cells a
+//     (up to the filter's rounding bound, ClassifiedTable::kBSplineRelError): every box of cells a
 //     test covers is grown by one cell each side (VolumeView::cubicSupport), and a test of the
 //     grown box is a test of every sample in the box. Everything below then holds as written.
 //
@@ -360,7 +360,7 @@ RenderStats renderFrame(const Volume& volume, const TransferFunction& tf, const 
     const Frame f(camera, width, height, volume, settings);
     const ClassifiedTable table(tf, settings.stepMm / settings.referenceStepMm,
                                 settings.sampling == SampleFilter::BSpline
-                                    ? VolumeView<float>::kBSplineRelError
+                                    ? ClassifiedTable::kBSplineRelError
                                     : ClassifiedTable::kTrilinearRelError);
     image.resize(width, height);
     if (depth) depth->resize(width, height);

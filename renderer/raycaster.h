@@ -155,8 +155,9 @@ RenderStats render(const Volume& volume, const TransferFunction& tf, const Camer
 // the classified opacity rises above 0 between t_(j-1) (invisible) and t_j (visible), found by
 // 20 bisections on the renderer's own rays, reconstruction (settings.sampling) and table, down
 // to float's resolution of t (a crossing: where visibility changes more than once between two
-// samples, one of them). The lattice's error of up to a step goes, the reconstruction's stays. A hit on a ray's first
-// sample in the volume stays. The same depth in every leap mode gives the same refinement.
+// samples, one of them). The lattice's error of up to a step goes, the reconstruction's stays.
+// A hit on a ray's first sample in the volume stays. The same depth in every leap mode gives
+// the same refinement.
 // Throws std::invalid_argument as render() does, or when `depth` is not width x height.
 void refineFirstHits(const Volume& volume, const TransferFunction& tf, const Camera& camera,
                      int width, int height, const RenderSettings& settings, DepthImage& depth);

@@ -1,3 +1,4 @@
+#include "renderer/detail/classified_table.h"
 #include "renderer/detail/sampler.h"
 #include "renderer/gradient_volume.h"
 #include "tests/test_util.h"
@@ -238,14 +239,14 @@ TEST(Sampler, BSplineSampleStaysWithinItsSupportsRange) {
                 const double x = s.bsplineSample(p);
                 const double out = std::max({0.0, double(lo) - x, x - double(hi)});
                 worst = std::max(worst, out / mag);
-                ASSERT_LE(out, VolumeView<T>::kBSplineRelError * mag)
+                ASSERT_LE(out, ClassifiedTable::kBSplineRelError * mag)
                     << voxelTypeName(type) << " at " << p.x << " " << p.y << " " << p.z;
             }
         });
     }
     std::printf("largest excess over the support's range: %.3g of the magnitude (bound %.3g)\n",
-                worst, double(VolumeView<float>::kBSplineRelError));
-    EXPECT_LE(worst, 0.25 * VolumeView<float>::kBSplineRelError);
+                worst, double(ClassifiedTable::kBSplineRelError));
+    EXPECT_LE(worst, 0.25 * ClassifiedTable::kBSplineRelError);
 }
 
 TEST(Sampler, CubicSupportGrowsABoxByOneCellClampedToTheVolume) {

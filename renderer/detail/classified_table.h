@@ -18,7 +18,7 @@ class ClassifiedTable {
   public:
     // dtOverRef = step / reference step (opacity correction exponent), > 0. relError: the
     // rounding bound of the sample filter, relative to the largest voxel magnitude (the
-    // trilinear one, or VolumeView::kBSplineRelError), by which the empty tests widen ranges.
+    // trilinear one, or kBSplineRelError), by which the empty tests widen ranges.
     ClassifiedTable(const TransferFunction& tf, double dtOverRef,
                     float relError = kTrilinearRelError);
 
@@ -130,6 +130,17 @@ class ClassifiedTable {
     // of the value, far below a table entry for any sensible table.
     static constexpr float kTrilinearRelError = 4e-6f;
     static constexpr float kTrilinearAbsError = 1e-30f;
+
+    // Bound on |fl(VolumeView::bsplineSample) - exact B-spline| relative to the largest voxel
+    // magnitude of its support (u = 2^-24). Each weight is a cubic in a fraction x in [0, 1] with
+    // at most 6 roundings; w[0] and w[3] are products (under 6 u relative), w[1] and w[2] sums
+    // whose terms reach 4 where the result falls to 1 (under 25 u relative near x = 1, as 3x^3 -
+    // 6x^2 + 4 cancels), so an axis's four weights, which sum to 1, carry under 2 * 6 u + 2 * 25 u
+    // = 62 u absolute error together; each 4-term sum adds at most 4 u of the weighted magnitude.
+    // Three axes: under 3 * (62 + 4) u = 198 u = 1.2e-5 of the largest voxel. We use 2e-5; it
+    // widens an empty test's range by 0.06 at a voxel of 3000 HU, far below a table entry. (The
+    // test Sampler.BSplineSampleStaysWithinItsSupportsRange measures the real error: 3.6e-7.)
+    static constexpr float kBSplineRelError = 2e-5f;
 
   private:
     std::vector<glm::vec4> rgba_;

@@ -126,7 +126,7 @@ class VolumeView {
     // The uniform cubic B-spline through the voxels at p (SampleFilter::BSpline): the 4 x 4 x 4
     // voxels c-1 .. c+2 around p's cell c, clamped to the volume, weighted by the B-spline's
     // weights, which are not negative and sum to 1: a sample lies within the range of its
-    // support (cubicSupport()) up to kBSplineRelError.
+    // support (cubicSupport()) up to ClassifiedTable::kBSplineRelError.
     float bsplineSample(const glm::vec3& p) const {
         float f[3];
         int64_t off[3][4];
@@ -139,17 +139,6 @@ class VolumeView {
             for (int i = 0; i < 4; ++i) v[i] = static_cast<float>(row[off[0][i]]);
         });
     }
-
-    // Bound on |fl(bsplineSample) - exact B-spline| relative to the largest voxel magnitude of
-    // its support (u = 2^-24). Each weight is a cubic in a fraction x in [0, 1] with at most 6
-    // roundings; w[0] and w[3] are products (under 6 u relative), w[1] and w[2] sums whose terms
-    // reach 4 where the result falls to 1 (under 25 u relative near x = 1, as 3x^3 - 6x^2 + 4
-    // cancels), so an axis's four weights, which sum to 1, carry under 2 * 6 u + 2 * 25 u = 62 u
-    // absolute error together; each 4-term sum adds at most 4 u of the weighted magnitude. Three
-    // axes: under 3 * (62 + 4) u = 198 u = 1.2e-5 of the largest voxel. We use 2e-5; it widens
-    // an empty test's range by 0.06 at a voxel of 3000 HU, far below a table entry. (The test
-    // Sampler.BSplineSampleStaysWithinItsSupportsRange measures the real error: 3.6e-7.)
-    static constexpr float kBSplineRelError = 2e-5f;
 
     // A box of cells grown to the voxels a B-spline sample in any of its cells reads: one cell
     // more each side, clamped to the volume's cells. A cell c covers voxels c and c + 1, so the
