@@ -5,8 +5,11 @@
 // polyline is the truth centreline. Each sample carries a lumen radius, a haustra weight and a
 // rotation-minimising frame, whose angle around the axis places the haustral folds between the
 // three taeniae. Each voxel then needs its nearest point on the axis: a grid of 4 mm cells lists,
-// per cell, the only axis segments that can be nearest to a point of the cell, so a voxel tests a
-// handful of segments instead of the whole course, and cells far from the colon are plain fat.
+// per cell, the only segments of a 4 mm polyline that can be nearest to a point of the cell, so
+// a voxel tests a handful of segments instead of the whole course, and cells far from the colon
+// are plain fat. From the polyline's nearest point, Newton's method finds the nearest point of
+// the smooth curve through the samples, so that the field has no steps or creases where the
+// polyline bends (generator version 3 had them, and the voxels aliased them into lumps).
 //
 // All of that is the model (detail/colon_model.h), built once: generateColon samples its value
 // at the voxels and adds noise; ColonField (fields.h) exposes the same value everywhere.
@@ -35,9 +38,14 @@ namespace leapscope {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kSampleMm = 1.0;      // truth centreline spacing
-constexpr int kSegmentSamples = 4;     // axis segments for the distance search span 4 samples
-constexpr double kCellMm = 4.0;        // candidate grid cell size
+constexpr double kSampleMm = 1.0;   // truth centreline spacing
+constexpr int kSegmentSamples = 4;  // axis segments for the distance search span 4 samples
+constexpr double kCellMm = 4.0;     // candidate grid cell size
+// The search's polyline (every kSegmentSamples-th sample) strays from the curve through the
+// samples by 4^2 / (8 rc) for a curvature radius rc: 0.11 mm at the default colon's tightest
+// bend (18 mm). A larger stray only matters within the blend's half-width of the reach, where
+// the field is fat either way (saturatedAtReach).
+constexpr double kAxisSlackMm = 0.5;
 constexpr double kMinRadiusMm = 10.0;  // lumen radius bounds before scaling
 constexpr double kMaxRadiusMm = 30.0;
 constexpr double kPadMm = 3.0;      // fat kept between the wall and the box or another part
@@ -290,6 +298,78 @@ double sampleAt(const std::vector<double>& v, double step, double s) {
     return v[i] + (v[i + 1] - v[i]) * (f - double(i));
 }
 
+// The tube's axis: the uniform Catmull-Rom curve through the 1 mm samples (the ends extended by
+// reflection), at s = (i + u) step on the piece between samples i and i + 1. It is C1, so the
+// distance to it and the arc length of its nearest point are smooth wherever that point is unique
+// and nearer than the curve's curvature radius (the Lipschitz bound says where that fails). The
+// polyline the search runs on is not: its nearest point jumps across every vertex's inner side.
+struct CurvePoint {
+    glm::dvec3 c, d1, d2;  // the point, dC/ds and d2C/ds2 (s in mm)
+};
+
+CurvePoint curveAt(const Course& course, size_t i, double u) {
+    const std::vector<glm::dvec3>& P = course.point;
+    const glm::dvec3 p1 = P[i], p2 = P[i + 1];
+    const glm::dvec3 p0 = i > 0 ? P[i - 1] : 2.0 * p1 - p2;
+    const glm::dvec3 p3 = i + 2 < P.size() ? P[i + 2] : 2.0 * p2 - p1;
+    const glm::dvec3 a = 0.5 * (p2 - p0), b = p0 - 2.5 * p1 + 2.0 * p2 - 0.5 * p3,
+                     c = 0.5 * (3.0 * (p1 - p2) + p3 - p0);  // C = p1 + a u + b u^2 + c u^3
+    const double h = course.step;
+    return {p1 + u * (a + u * (b + u * c)), (a + u * (2.0 * b + 3.0 * u * c)) / h,
+            (2.0 * b + 6.0 * u * c) / (h * h)};
+}
+
+// A point's coordinates about the axis: the nearest curve point's arc length s (piece and u), the
+// offset v from it (perpendicular to the curve but at the clamped ends) and its length.
+struct TubePoint {
+    double distance = 0.0, s = 0.0;
+    size_t piece = 0;
+    double u = 0.0;
+    glm::dvec3 v{0.0}, d1{0.0};
+};
+
+// Newton's method on g(s) = (C(s) - p) . C'(s) = 0 from s0 (the polyline's foot, within a
+// fraction of a millimetre of the root), a sample at most per step, clamped to the ends. It
+// stops where g' = |C'|^2 + (C - p) . C'' is not positive: beyond the bend's centre of
+// curvature, which only the tightest bends bring within the wall (the Lipschitz bound's
+// comment).
+TubePoint projectOnAxis(const Course& course, const glm::dvec3& p, double s0) {
+    const size_t lastPiece = course.point.size() - 2;
+    const double end = double(lastPiece + 1);
+    double f = std::clamp(s0 / course.step, 0.0, end);  // in samples
+    const auto pieceOf = [&](double x) { return std::min(size_t(x), lastPiece); };
+    for (int iteration = 0; iteration < 30; ++iteration) {
+        const size_t i = pieceOf(f);
+        const CurvePoint q = curveAt(course, i, f - double(i));
+        const glm::dvec3 w = q.c - p;
+        const double g = dot(w, q.d1), slope = dot(q.d1, q.d1) + dot(w, q.d2);
+        if (!(slope > 0.0)) break;
+        const double next =
+            std::clamp(f - std::clamp(g / slope / course.step, -1.0, 1.0), 0.0, end);
+        const bool converged = std::abs(next - f) <= 1e-12 * std::max(1.0, f);
+        f = next;
+        if (converged) break;
+    }
+    TubePoint t;
+    t.piece = pieceOf(f);
+    t.u = f - double(t.piece);
+    t.s = f * course.step;
+    const CurvePoint q = curveAt(course, t.piece, t.u);
+    t.v = p - q.c;
+    t.d1 = q.d1;
+    t.distance = length(t.v);
+    return t;
+}
+
+// The frame theta is measured in at a curve point: the samples' rotation-minimising normals
+// interpolated, made perpendicular to the curve's tangent t (unit), and the binormal t x normal.
+void frameAt(const Course& course, size_t i, double u, const glm::dvec3& t, glm::dvec3& normal,
+             glm::dvec3& binormal) {
+    const glm::dvec3 n = course.normal[i] + u * (course.normal[i + 1] - course.normal[i]);
+    normal = normalize(n - dot(n, t) * t);
+    binormal = cross(t, normal);
+}
+
 std::vector<ColonTruth::Polyp> placePolyps(const Course& course, const Folds& folds,
                                            SplitMix64& rng) {
     std::vector<ColonTruth::Polyp> polyps;
@@ -481,15 +561,13 @@ struct ColonModel {
         return foot;
     }
 
-    // Signed distance (negative inside) to the lumen's surface with its folds, from the foot at
-    // arc length s where the plain radius is r0.
-    double lumenDistance(const glm::dvec3& p, const AxisFoot& foot, double s, double r0) const {
-        // Fold weight and angle around the axis from the 1 mm samples.
-        const double w = sampleAt(course.haustra, course.step, s);
-        const size_t at = std::min(size_t(std::lround(s / course.step)), course.point.size() - 1);
-        const size_t seg = foot.segment;
-        const glm::dvec3 v = p - (axis[seg] + foot.t * (axis[seg + 1] - axis[seg]));
-        double theta = std::atan2(dot(v, course.binormal[at]), dot(v, course.normal[at]));
+    // Signed distance (negative inside) to the lumen's surface with its folds, at tube
+    // coordinates t where the plain radius is r0.
+    double lumenDistance(const TubePoint& t, double r0) const {
+        const double w = sampleAt(course.haustra, course.step, t.s);
+        glm::dvec3 normal, binormal;
+        frameAt(course, t.piece, t.u, normalize(t.d1), normal, binormal);
+        double theta = std::atan2(dot(t.v, binormal), dot(t.v, normal));
         if (theta < 0.0) theta += 2.0 * kPi;
 
         // Folds lie between the three taeniae (at 0, 120 and 240 degrees), highest midway, and
@@ -499,11 +577,11 @@ struct ColonModel {
         const double sa = std::sin(1.5 * (theta - sector * 2.0 * kPi / 3.0));
         const double a = sa * sa;  // |da / dtheta| = 1.5 |sin(3 theta)| <= kSectorSlope
         double g, dg;
-        foldProfile(folds.at[sector], s, g, dg);
+        foldProfile(folds.at[sector], t.s, g, dg);
         const double r = r0 * (1.0 - kFoldDepth * w * a * g);
         // Dividing by the slope of the fold keeps the blend `blend` wide on its flanks too.
         const double drds = r0 * kFoldDepth * w * a * dg;
-        return (foot.distance - r) / std::sqrt(1.0 + drds * drds);
+        return (t.distance - r) / std::sqrt(1.0 + drds * drds);
     }
 
     double polypDistance(const glm::dvec3& p, uint32_t mask) const {
@@ -518,14 +596,16 @@ struct ColonModel {
     double hu(const glm::dvec3& p) const {
         const Candidates near = candidatesAt(p);
         const AxisFoot foot = nearestOnAxis(p, near.segments);
-        if (!(foot.distance <= reach)) return kFatHu;
+        if (!(foot.distance <= reach + kAxisSlackMm)) return kFatHu;
         const size_t seg = foot.segment;
-        const double s = axisArc[seg] + foot.t * (axisArc[seg + 1] - axisArc[seg]);
-        const double r0 = sampleAt(course.radius, course.step, s);
+        const TubePoint t =
+            projectOnAxis(course, p, axisArc[seg] + foot.t * (axisArc[seg + 1] - axisArc[seg]));
+        if (!(t.distance <= reach)) return kFatHu;
+        const double r0 = sampleAt(course.radius, course.step, t.s);
         // Polyps displace air only; the wall's outer surface ignores folds and polyps.
-        const double air = inside(lumenDistance(p, foot, s, r0)) *
-                           (1.0 - inside(polypDistance(p, near.polypMask)));
-        const double tissue = inside(foot.distance - (r0 + kColonWallMm));
+        const double air =
+            inside(lumenDistance(t, r0)) * (1.0 - inside(polypDistance(p, near.polypMask)));
+        const double tissue = inside(t.distance - (r0 + kColonWallMm));
         return air * kAirHu + (1.0 - air) * (tissue * kWallHu + (1.0 - tissue) * kFatHu);
     }
 };
@@ -551,12 +631,6 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
     auto m = std::make_shared<ColonModel>();
     SplitMix64 rng(SplitMix64::mix(params.seed ^ 0x636f6c6f6eull));
     m->course = buildCourse(params, rng);
-    m->folds = placeFolds(m->course, rng);
-    m->truth.centerlineMm = m->course.point;
-    m->truth.polyps = placePolyps(m->course, m->folds, rng);
-    m->allPolyps = uint32_t((uint64_t(1) << m->truth.polyps.size()) - 1);
-    m->noiseSeed = rng.next();
-    addAxis(*m);
     // A scanner's point-spread function blurs an edge: the B-spline edge over 2.8 mm has the
     // spread (sigma) of a Gaussian of 0.4 mm, about 1 mm across at half height, like CT's: four
     // voxels at the default 0.7 mm, enough that the voxels show no grid on the walls. At most
@@ -565,9 +639,15 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
     // no thicker than its blend, so that it peaks below kWallHu.
     const double voxel = std::max({params.spacing.x, params.spacing.y, params.spacing.z});
     m->blend = std::clamp(2.8, 1.5 * voxel, 4.0 * voxel);
+    m->folds = placeFolds(m->course, rng);
+    m->truth.centerlineMm = m->course.point;
+    m->truth.polyps = placePolyps(m->course, m->folds, rng);
+    m->allPolyps = uint32_t((uint64_t(1) << m->truth.polyps.size()) - 1);
+    m->noiseSeed = rng.next();
+    addAxis(*m);
     const double rMax = *std::max_element(m->course.radius.begin(), m->course.radius.end());
     m->reach = rMax + kColonWallMm + m->blend;
-    m->grid = buildCandidates(extent, m->axis, m->truth.polyps, m->reach, m->blend);
+    m->grid = buildCandidates(extent, m->axis, m->truth.polyps, m->reach + kAxisSlackMm, m->blend);
     return m;
 }
 
@@ -576,84 +656,100 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
 // hu = F + tissue (W - F) + air (A - F - tissue (W - F)) with air and tissue in [0, 1], so
 //   |grad hu| <= (W - A) |grad air| + (W - F) |grad tissue|,
 // both B-spline edges of distances over the blend b, whose slope is at most kEdgeSlope / b.
-// Let v = p - foot (|v| = best, the distance to the axis), s the foot's arc length and u its
-// segment's direction. For a foot inside a segment, grad best = v / |v|, grad s = S_seg u
-// (S_seg the segment's arc over its chord; S the largest, at least 1) and grad theta are
-// mutually perpendicular (v is perpendicular to u, and theta turns v about the segment); for a
-// foot on a vertex, grad s = 0. Per 1 mm sample interval, with r0 in [lo, hi], haustra w <= wh,
-// R = |r0'|, Wd = |w'|, the fold g(s) in [0, 1] with |g'| <= G1 = pi / (2 H) and |g''| <= G2 =
-// pi^2 / (2 H^2), a(theta) in [0, 1] with |a'| <= 1.5, and k = kFoldDepth:
-// - tissue = smooth(best - r0 - wall): |grad(best - r0)| <= sqrt(1 + (R S)^2).
+// Tube coordinates (projectOnAxis): s the arc length of the nearest curve point C(s), v = p - C(s)
+// (perpendicular to the tangent T), best = |v|, theta v's angle in the frame (N, B) of frameAt.
+// Differentiating (C(s) - p) . C'(s) = 0 gives grad s = C' / (|C'|^2 + (C - p) . C''), along T,
+// of length at most S = max|C'| / (min|C'|^2 - D max|C''|) for best <= D (a piece's bounds; D is
+// at most kBendShare of the curvature radius min|C'|^2 / max|C''|, see below), and grad best =
+// v / |v|. Writing v = best (cos theta N + sin theta B) and differentiating gives
+// grad theta = e_theta / best - Omega grad s, with e_theta = T x v / |v| and Omega = B . dN/ds
+// the frame's twist. So grad best, grad s and the first part of grad theta are mutually
+// perpendicular. Per 1 mm piece, with r0 in [lo, hi], haustra w <= wh, R = |r0'|, Wd = |w'|, the
+// fold g(s) in [0, 1] with |g'| <= G1 = pi / (2 H) and |g''| <= G2 = pi^2 / (2 H^2), a(theta) in
+// [0, 1] with |a'| <= 1.5, and k = kFoldDepth:
+// - tissue = smooth(best - r0 - wall): |grad(best - r0)| <= sqrt(1 + (R S)^2). Where best >=
+//   hi + wall + b / 2 it is fat (and so is air), so D = hi + wall + b / 2 serves.
 // - air = smooth(dLumen) (1 - smooth(dPolyp)), the polyp distance being 1-Lipschitz:
 //   |grad air| <= kEdgeSlope / b (|grad dLumen| + 1).
 // - dLumen = (best - r) / q, r = r0 (1 - k w a g), q = sqrt(1 + d^2), d = drds = k r0 w a g',
-//   matters only where |dLumen| < b / 2, so where best >= lo (1 - k wh) - q b / 2, and there
+//   matters only where |dLumen| < b / 2, so where best >= rho = lo (1 - k wh) - q b / 2, and
 //     grad dLumen = grad(best - r) / q - (best - r) d grad(d) / q^3,
 //   whose second term is at most b |grad d| / 4 (|best - r| < q b / 2, |d| / q^2 <= 1 / 2).
-//   dr/ds = -d + r0' (1 - k w a g) - r0 k w' a g, so |dr/ds| <= |d| + e with e = R + hi k Wd;
-//   |dr/dtheta| <= hi k wh 1.5; |grad theta| = 1 / rho with rho the part of v across the
-//   frame's tangent, rho >= best sqrt(1 - sigma^2) (axisTilt). With the perpendicularity and
-//   (1 + (|d| + e)^2) / (1 + d^2) <= 1 + e + e^2,
-//     |grad(best - r)| / q <= sqrt(S^2 (1 + e + e^2) + (hi k wh 1.5 / rho)^2),
-//     |grad d| <= k (R wh G1 + hi Wd G1 + hi wh G2) S + k hi wh 1.5 G1 / rho.
-// The bound is +infinity where this fails: where the air's blend reaches the axis (rho's
-// bound is not positive: voxels as large as the lumen), where the folds do not vanish at the
-// blind ends (beyond them the foot is the end sample for a half-space of any theta; the rectum
-// has no haustra and the first fold ends 1.5 mm or more from the caecum's end), and where the
-// formula is not fat at the reach beyond which the search returns fat (saturatedAtReach).
+//   dr/ds = -d + r0' (1 - k w a g) - r0 k w' a g, so |dr/ds| <= |d| + R + hi k Wd; |dr/dtheta|
+//   <= turn = hi k wh 1.5. grad(best - r) has 1 along v, at most (|d| + e) S along T with e = R
+//   + hi k Wd + turn Omega (the twist's part of grad theta), and at most turn / rho across. With
+//   (1 + (|d| + e)^2) / (1 + d^2) <= 1 + e + e^2 and S >= 1,
+//     |grad(best - r)| / q <= sqrt(S^2 (1 + e + e^2) + (turn / rho)^2),
+//     |grad d| <= k (R wh G1 + hi Wd G1 + hi wh G2) S + turn G1 (1 / rho + Omega S).
+// The bound is +infinity where this fails: where the air's blend reaches the axis (rho not
+// positive: voxels as large as the lumen), where the folds do not vanish at the blind ends
+// (beyond them the nearest point is the end for a half-space of any theta; the rectum has no
+// haustra and the first fold ends 1.5 mm or more from the caecum's end), and where the formula
+// is not fat at the reach beyond which the search returns fat (saturatedAtReach).
 //
-// Where the field steps, so that no bound holds. On the inner side of every axis vertex (every
-// 4 mm) two segments are equally near and the foot's arc length jumps, by about 2 d tan(phi / 2)
-// at distance d for a turn phi: up to a millimetre or so, which shifts the fold profile under
-// the point and, across a fold's flank, can step all the way from air to wall (1040 HU). Random
-// lines near the default colon's lumen cross about 1.5 steps of over 50 HU a metre, a tenth of
-// them near 1000 HU. And theta's frame switches every 1 mm of arc length: steps of at most about
-// 15 HU, mostly below 1 HU. The voxels sample the steps too; the gradient bound holds off them,
-// so a ray marcher that skips by it can miss at most one skip's length beyond a step.
+// What it does not cover. Inside a bend whose curvature radius rc is less than D / kBendShare,
+// points farther than kBendShare rc from the curve: s runs faster there, as 1 / (1 - best / rc)
+// towards the bend's centre, and beyond rc the nearest point is not unique, so the field creases
+// where the two nearest points meet and can step there (Newton's method may land on either).
+// The default colon's tightest bends have rc down to 18 mm, less than their lumen's radius and
+// wall, so parts of their inner walls are such places. And where two parts of the course far apart
+// along it are equally near, the search's nearest segment, which starts Newton's method, changes
+// part: fitRadii keeps such parts apart by their radii, walls and kPadMm, so that is in the fat
+// between them unless their radii differ much. A ray marcher that skips by the bound can
+// overshoot there by at most a skip.
 
 namespace {
 
 constexpr double kFoldSlope = 0.5 * kPi / kFoldHalfWidthMm;                             // G1
 constexpr double kFoldCurve = 0.5 * kPi * kPi / (kFoldHalfWidthMm * kFoldHalfWidthMm);  // G2
 constexpr double kSectorSlope = 1.5;  // |da/dtheta|
+// The share of a bend's curvature radius (from the curve, inside the bend) that the bound
+// covers: |grad s| grows as 1 / (1 - share) towards it, and so does the bound.
+constexpr double kBendShare = 0.5;
 
-// sigma: the largest |t . v / |v|| over feet away from the blind ends, t being the tangent of
-// the frame theta is measured in (one of the foot's segment's samples). A foot inside segment k
-// has v perpendicular to u_k, so |t . v| / |v| <= |t x u_k|. A foot on the vertex between
-// segments k - 1 and k has v . u_{k-1} >= 0 >= v . u_k (else a point of a segment would be
-// nearer), so |m . v| / |v| <= tan(phi / 2) for m the bisector of the two and phi their angle,
-// and |t . v| / |v| <= tan(phi / 2) + |t - m|. NaN (a segment turning back on itself) is kept.
-double axisTilt(const ColonModel& m) {
-    const auto sampleOf = [&](size_t k) {
-        return size_t(std::lround(m.axisArc[k] / m.course.step));
-    };
-    const auto tangent = [&](size_t i) { return cross(m.course.normal[i], m.course.binormal[i]); };
-    const size_t segments = m.axis.size() - 1;
-    std::vector<glm::dvec3> u(segments);
-    for (size_t k = 0; k < segments; ++k) u[k] = normalize(m.axis[k + 1] - m.axis[k]);
-    double sigma = 0.0;
-    const auto atLeast = [&](double x) {
-        if (!(x <= sigma)) sigma = x;
-    };
-    for (size_t k = 0; k < segments; ++k) {
-        for (size_t i = sampleOf(k); i <= sampleOf(k + 1); ++i)
-            atLeast(length(cross(tangent(i), u[k])));
-    }
-    for (size_t k = 1; k < segments; ++k) {
-        const glm::dvec3 sum = u[k - 1] + u[k];
-        const double halfTan = length(u[k - 1] - u[k]) / length(sum);  // unit vectors
-        atLeast(halfTan + length(tangent(sampleOf(k)) - sum / length(sum)));
-    }
-    return sigma;
+// Bounds of piece i: |grad s| for points within D of the curve, and the frame's twist Omega.
+// C'' is linear in u, so |C''| peaks at an end; every point is within half a step of an end, so
+// |C'| is within step max|C''| / 2 of an end's. The tangent turns at kappa <= max|C''| / min|C'|.
+// Omega = B . x' / |x| for x = n - (n . T) T, n the interpolated normal, and B . x' = B . n' -
+// (n . T) B . T'; |n . T| (tilt) moves at most |n'| + kappa from an end's; |n| >= sqrt(1 -
+// |dn|^2 / 4) between two unit vectors dn apart, so |x| >= that - tilt; and B moves at most
+// kappa + |dN/ds| <= kappa + (|n'| + 2 kappa) / |x| from the start's, which bounds B . dn.
+struct Piece {
+    CurvePoint q0, q1;
+    double c1min = 0.0, c1max = 0.0, c2 = 0.0;
+};
+
+Piece pieceAt(const Course& c, size_t i) {
+    Piece p{curveAt(c, i, 0.0), curveAt(c, i, 1.0)};
+    p.c2 = std::max(length(p.q0.d2), length(p.q1.d2));
+    p.c1min = std::min(length(p.q0.d1), length(p.q1.d1)) - 0.5 * c.step * p.c2;
+    p.c1max = std::max(length(p.q0.d1), length(p.q1.d1)) + 0.5 * c.step * p.c2;
+    return p;
 }
 
-// S: the largest arc length per chord length of an axis segment, at least 1.
-double arcPerChord(const ColonModel& m) {
-    double s = 1.0;
-    for (size_t k = 0; k + 1 < m.axis.size(); ++k) {
-        s = std::max(s, (m.axisArc[k + 1] - m.axisArc[k]) / length(m.axis[k + 1] - m.axis[k]));
-    }
-    return s;
+// S: the largest |grad s| within D of the piece, D at most kBendShare of its curvature radius.
+double arcSlope(const Piece& p, double D) {
+    if (!(p.c1min > 0.0)) return std::numeric_limits<double>::infinity();
+    const double den = p.c1min * p.c1min - std::min(D * p.c2, kBendShare * p.c1min * p.c1min);
+    return den > 0.0 ? std::max(1.0, p.c1max / den) : std::numeric_limits<double>::infinity();
+}
+
+double frameTwist(const Course& c, size_t i, const Piece& p) {
+    if (!(p.c1min > 0.0)) return std::numeric_limits<double>::infinity();
+    const double h = c.step, kappa = p.c2 / p.c1min;
+    const glm::dvec3 dn = c.normal[i + 1] - c.normal[i];
+    const double nPrime = length(dn) / h;
+    const glm::dvec3 t0 = normalize(p.q0.d1), t1 = normalize(p.q1.d1);
+    const double tilt =
+        std::max(std::abs(dot(c.normal[i], t0)), std::abs(dot(c.normal[i + 1], t1))) +
+        0.5 * h * (nPrime + kappa);
+    const double across = std::sqrt(std::max(0.0, 1.0 - 0.25 * dot(dn, dn))) - tilt;
+    if (!(across > 0.0)) return std::numeric_limits<double>::infinity();
+    glm::dvec3 n0, b0;
+    frameAt(c, i, 0.0, t0, n0, b0);
+    const double bMoves = h * (kappa + (nPrime + 2.0 * kappa) / across);
+    const double bDotN = (std::abs(dot(b0, dn)) + bMoves * length(dn)) / h;
+    return (bDotN + tilt * kappa) / across;
 }
 
 bool endsAreFoldFree(const ColonModel& m) {
@@ -684,8 +780,8 @@ bool saturatedAtReach(const ColonModel& m, double hi, double wh) {
     return a0 >= 0.0 && (a2 * g + a1) * g + a0 >= 0.0;
 }
 
-// The bound for feet in sample interval [i, i + 1], or +infinity.
-double intervalBound(const ColonModel& m, size_t i, double S, double sigma) {
+// The bound for points whose nearest curve point lies in piece i, or +infinity.
+double intervalBound(const ColonModel& m, size_t i) {
     const Course& c = m.course;
     const double b = m.blend, k = kFoldDepth;
     const double lo = std::min(c.radius[i], c.radius[i + 1]);
@@ -694,31 +790,35 @@ double intervalBound(const ColonModel& m, size_t i, double S, double sigma) {
     const double R = std::abs(c.radius[i + 1] - c.radius[i]) / c.step;
     const double Wd = std::abs(c.haustra[i + 1] - c.haustra[i]) / c.step;
     const double qMax = std::sqrt(1.0 + (k * hi * wh * kFoldSlope) * (k * hi * wh * kFoldSlope));
-    const double rho = (lo * (1.0 - k * wh) - 0.5 * b * qMax) * std::sqrt(1.0 - sigma * sigma);
-    if (!(rho > 0.0) || !saturatedAtReach(m, hi, wh)) {
+    const double rho = lo * (1.0 - k * wh) - 0.5 * b * qMax;
+    // The air's edge matters within hi + b / 2 of the curve, the tissue's within D (above).
+    const Piece piece = pieceAt(c, i);
+    const double S = arcSlope(piece, hi + 0.5 * b);
+    const double tissueS = arcSlope(piece, hi + kColonWallMm + 0.5 * b);
+    const double twist = frameTwist(c, i, piece);
+    if (!(rho > 0.0) || !std::isfinite(tissueS) || !std::isfinite(twist) ||
+        !saturatedAtReach(m, hi, wh)) {
         return std::numeric_limits<double>::infinity();
     }
-    const double e = R + hi * k * Wd;
-    const double around = hi * k * wh * kSectorSlope / rho;  // |dr/dtheta| |grad theta|
-    const double surface = std::sqrt(S * S * (1.0 + e + e * e) + around * around);
+    const double turn = hi * k * wh * kSectorSlope;  // |dr/dtheta|
+    const double e = R + hi * k * Wd + turn * twist;
+    const double surface = std::sqrt(S * S * (1.0 + e + e * e) + (turn / rho) * (turn / rho));
     const double drdsSlope =
         k * (R * wh * kFoldSlope + hi * Wd * kFoldSlope + hi * wh * kFoldCurve) * S +
-        around * kFoldSlope;
+        turn * kFoldSlope * (1.0 / rho + twist * S);
     const double lumenSlope = surface + 0.25 * b * drdsSlope;
     const double air = kEdgeSlope / b * (lumenSlope + 1.0);
-    const double tissue = kEdgeSlope / b * std::sqrt(1.0 + R * S * R * S);
+    const double tissue = kEdgeSlope / b * std::sqrt(1.0 + R * tissueS * R * tissueS);
     return (kWallHu - kAirHu) * air + (kWallHu - kFatHu) * tissue;
 }
 
 }  // namespace
 
 double colonLipschitz(const ColonModel& m) {
-    const double sigma = axisTilt(m);
-    if (!(sigma < 1.0) || !endsAreFoldFree(m)) return std::numeric_limits<double>::infinity();
-    const double S = arcPerChord(m);
+    if (!endsAreFoldFree(m)) return std::numeric_limits<double>::infinity();
     double bound = 0.0;
     for (size_t i = 0; i + 1 < m.course.radius.size(); ++i) {
-        bound = std::max(bound, intervalBound(m, i, S, sigma));
+        bound = std::max(bound, intervalBound(m, i));
     }
     // The derivation bounds every term, and comes to about three times the steepest slope
     // sampled (the tests); the margin is for a term it might have overlooked, and shortens the

@@ -29,11 +29,11 @@ class ColonField : public ScalarField {
     // Central differences (the field is built from nearest-segment searches and clamped
     // B-spline edges, whose derivatives are not worth writing out).
     glm::dvec3 gradient(const glm::dvec3& worldMm) const override;
-    // Derived from the model's own radii, fold weights and frames (colon.cpp); +infinity where
-    // the derivation fails (voxels about as wide as the lumen). It bounds the gradient wherever
-    // the field is differentiable. But the field also steps, on surfaces inside the bends of the
-    // axis, by up to a full 1040 HU from air to wall where a fold's flank crosses one (colon.cpp
-    // says where and how often), and no Lipschitz bound covers a step.
+    // Derived from the model's own radii, fold weights, axis curve and frames (colon.cpp);
+    // +infinity where the derivation fails (voxels about as wide as the lumen, a bend tighter
+    // than the lumen). It bounds the gradient wherever the field is differentiable. The field
+    // is continuous but where two parts of the course far apart along it are equally near
+    // (colon.cpp), and no Lipschitz bound covers a step there.
     double lipschitz() const override;
     // The centreline and polyps, identical to generateColon(params).truth.
     const ColonTruth& truth() const;

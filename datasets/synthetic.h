@@ -59,7 +59,7 @@ constexpr double kMinColonExtentMm = 100.0;
 constexpr double kMaxColonExtentMm = 1000.0;
 
 // Bump when generateColon's output changes for the same parameters: it names cached colons.
-constexpr int kColonGeneratorVersion = 3;
+constexpr int kColonGeneratorVersion = 4;
 
 // Hounsfield units of the colon volume's tissues (before noise and partial-volume blending).
 constexpr double kAirHu = -1000.0;

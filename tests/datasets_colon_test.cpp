@@ -251,7 +251,10 @@ TEST(DatasetsColon, WallAndFatLieAroundTheLumen) {
             }
             const auto fat = valueAt(colon.volume, t.centerlineMm[i] + (end + 2.5) * d);
             ++rays;
-            wallOk += peak >= kWallHu - 8.0 && peak <= kWallHu + 5.0 && end > r + 1.5;
+            // The wall is kWallHu only 1.4 to 1.6 mm beyond a plain lumen's surface (its 2.8 mm
+            // blends nearly meet), and 1.25 mm voxels straddle that: the voxels 0.625 mm either
+            // side of it hold 26 and 38 HU, 32 between them, and the noise adds up to 4 HU.
+            wallOk += peak >= kWallHu - 12.0 && peak <= kWallHu + 5.0 && end > r + 1.5;
             fatOk += fat && std::abs(*fat - kFatHu) <= 5.0;
         }
     }
@@ -411,7 +414,7 @@ TEST(DatasetsColonCache, FolderFollowsTheEnvironment) {
         EXPECT_EQ(colonCacheDir(), fs::path("/tmp/home/.cache/leapscope"));
     }
     EXPECT_EQ(colonCacheName({1, {512, 512, 361}, glm::dvec3(0.7)}),
-              "colon-v3-seed1-512x512x361-0.7x0.7x0.7mm");
+              "colon-v4-seed1-512x512x361-0.7x0.7x0.7mm");
 }
 
 TEST(DatasetsColonCache, GeneratesOnceThenReusesTheFiles) {
@@ -420,7 +423,7 @@ TEST(DatasetsColonCache, GeneratesOnceThenReusesTheFiles) {
     const ColonParams params{5, {96, 96, 72}, glm::dvec3(2.5)};
     std::vector<double> first;
     const fs::path nrrd = cachedColon(params, [&](double f) { first.push_back(f); });
-    EXPECT_EQ(nrrd, dir / "colon-v3-seed5-96x96x72-2.5x2.5x2.5mm.nrrd");
+    EXPECT_EQ(nrrd, dir / "colon-v4-seed5-96x96x72-2.5x2.5x2.5mm.nrrd");
     EXPECT_TRUE(fs::is_regular_file(colonTruthPath(nrrd)));
     EXPECT_GT(first.size(), 2u);
     EXPECT_EQ(first.back(), 1.0);

@@ -88,6 +88,23 @@ std::vector<glm::dvec3> colonProbes(const ColonField& f, const glm::dvec3& exten
     return probes;
 }
 
+// Whether p lies inside a bend of the centreline, farther from it than 0.45 of the bend's
+// curvature radius: the field's Lipschitz bound covers only 0.5 of it there (kBendShare in
+// colon.cpp). The radius is the circle's through the nearest sample and those 3 mm either side.
+bool insideATightBend(const std::vector<glm::dvec3>& c, const glm::dvec3& p) {
+    size_t j = 0;
+    for (size_t i = 1; i < c.size(); ++i) {
+        if (glm::length(c[i] - p) < glm::length(c[j] - p)) j = i;
+    }
+    if (j < 3 || j + 3 >= c.size()) return false;
+    const glm::dvec3 a = c[j - 3] - c[j], b = c[j + 3] - c[j], axb = glm::cross(a, b);
+    if (glm::dot(axb, axb) == 0.0) return false;  // straight
+    const glm::dvec3 centre =
+        glm::cross(glm::dot(a, a) * b - glm::dot(b, b) * a, axb) / (2.0 * glm::dot(axb, axb));
+    const glm::dvec3 v = p - c[j];
+    return glm::dot(v, centre) > 0.0 && glm::length(v) > 0.45 * glm::length(centre);
+}
+
 TEST(DatasetsColonField, VoxelsAreTheFieldPlusNoiseRounded) {
     for (const ColonParams& params :
          {smallColon(), ColonParams{3, {100, 120, 90}, {1.5, 1.2, 1.7}}}) {
@@ -171,10 +188,10 @@ TEST(DatasetsColonField, GradientIsTheFieldsSlope) {
     EXPECT_GT(steepest, 500.0) << "the probes missed the walls";
 }
 
-// The bound holds at every probe where the field is differentiable. At a step (colon.cpp), a
-// difference quotient is the step over the width it straddles, so it grows tenfold from h to
-// h / 10, or falls back to the slope beside the step: either way it changes with h, which
-// tells the few probes within 1e-4 mm of a step from a slope above the bound.
+// The bound holds at every probe but inside the tightest bends (insideATightBend), which it
+// does not cover (colon.cpp), and at steps: a difference quotient there is the step over the
+// width it straddles, so it grows tenfold from h to h / 10, or falls back to the slope beside
+// the step: either way it changes with h, which tells a step from a slope above the bound.
 TEST(DatasetsColonField, LipschitzBoundsTheGradient) {
     // The last is the built-in colon's 0.7 mm in the smallest box (what README figures use).
     for (const ColonParams& params : {smallColon(), ColonParams{3, {100, 120, 90}, {1.5, 1.2, 1.7}},
@@ -186,11 +203,15 @@ TEST(DatasetsColonField, LipschitzBoundsTheGradient) {
         const glm::dvec3 extent = (glm::dvec3(params.dims) - 1.0) * params.spacing;
         const std::vector<glm::dvec3> probes = colonProbes(f, extent, 20000);
         double steepest = 0.0;
-        int steps = 0;
+        int steps = 0, uncovered = 0;
         for (const glm::dvec3& p : probes) {
             const double slope = glm::length(f.gradient(p));
             if (slope <= bound) {
                 steepest = std::max(steepest, slope);
+                continue;
+            }
+            if (insideATightBend(f.truth().centerlineMm, p)) {
+                ++uncovered;
                 continue;
             }
             const double narrower = glm::length(differences(f, p, 1e-5));
@@ -200,13 +221,60 @@ TEST(DatasetsColonField, LipschitzBoundsTheGradient) {
             ++steps;
         }
         EXPECT_LT(steps, int(probes.size()) / 500);
-        // Honest, and not so loose that the truth renderer crawls.
-        EXPECT_GT(steepest, bound / 6.0);
+        EXPECT_LT(uncovered, int(probes.size()) / 500);
+        // Honest, and not so loose that the truth renderer crawls. It is 3.6 to 11.6 times the
+        // steepest slope here: its worst case is inside the tightest bends, at half their
+        // curvature radius, where the arc length runs twice as fast and a fold's flank is
+        // steepest, which these probes seldom reach; the 144-voxel box squeezes the course into
+        // the tightest bends of the four. (Generator version 3's was 3.3 to 4.9 times.)
+        EXPECT_GT(steepest, bound / 12.0);
         const std::string seed = std::to_string(params.seed);
         RecordProperty("bound_" + seed, std::to_string(bound));
         RecordProperty("steepest_" + seed, std::to_string(steepest));
         RecordProperty("steps_" + seed, std::to_string(steps));
+        RecordProperty("uncovered_" + seed, std::to_string(uncovered));
     }
+}
+
+// No steps where the colon is: along lines from the centreline out through the wall and fat
+// (40 mm, past every lumen's wall), each 0.01 mm the value moves by at most the bound times
+// 0.01 mm (a Lipschitz field's), but inside the tightest bends, which the bound does not cover
+// (one jump there on these lines). Generator version 3 failed this 14 times on these lines: its
+// nearest point on the 4 mm polyline jumped across every vertex's inner side, by up to 1040 HU
+// where a fold's flank crossed, and its frame switched every 1 mm. The default colon's field
+// (its voxels are not needed).
+TEST(DatasetsColonField, IsContinuousAcrossTheWall) {
+    const ColonField f{ColonParams()};
+    const double bound = f.lipschitz();
+    ASSERT_TRUE(std::isfinite(bound));
+    const std::vector<glm::dvec3>& centerline = f.truth().centerlineMm;
+    SplitMix64 rng(2026);
+    constexpr double kStep = 0.01, kLength = 40.0;
+    int jumps = 0, inBends = 0;
+    double steepest = 0.0;
+    for (int line = 0; line < 250; ++line) {
+        const glm::dvec3 c = centerline[rng.next() % centerline.size()];
+        const glm::dvec3 d = randomDirection(rng);
+        double previous = f.value(c);
+        for (int i = 1; i <= int(kLength / kStep); ++i) {
+            const glm::dvec3 p = c + (i * kStep) * d;
+            const double v = f.value(p);
+            const double slope = std::abs(v - previous) / kStep;
+            steepest = std::max(steepest, slope);
+            if (slope > bound && insideATightBend(centerline, p)) ++inBends;
+            if (slope > bound && !insideATightBend(centerline, p)) {
+                ++jumps;
+                ADD_FAILURE() << "jump of " << v - previous << " HU at " << i * kStep
+                              << " mm from centreline sample at " << c.x << " " << c.y << " "
+                              << c.z;
+            }
+            previous = v;
+        }
+        if (jumps > 5) break;
+    }
+    EXPECT_GT(steepest, 100.0) << "the lines missed the walls";
+    RecordProperty("steepest_along_lines", std::to_string(steepest));
+    RecordProperty("jumps_inside_tight_bends", std::to_string(inBends));
 }
 
 TEST(DatasetsColonField, BuildsTheDefaultColonWithoutItsVoxels) {
