@@ -296,12 +296,11 @@ TEST(Truth, DefaultGradientImprovesTheNormalsOfAnAliasedSphere) {
 TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
     // A colon at the default 0.7 mm voxels (so its walls blend over 2.8 mm, four voxels), in
     // the smallest box the generator allows, looking along the lumen. On the wall (the median
-    // pixel) the B-spline's error must be at most half of central differences'. The tail (99th
-    // percentile) is set by what no reconstruction of these voxels can know: the field's steps
-    // (datasets/fields.h) and silhouettes, where one image sees a fold's edge and the other what
-    // lies behind it. On these the B-spline has no advantage (its wider support spreads a step
-    // over a few more pixels): within 10% of central differences'. (Measured: central median
-    // 2.99 p99 19.2, B-spline 1.11 and 20.3 degrees.)
+    // pixel) the B-spline's error must be at most half of central differences', and in the tail
+    // (99th percentile, silhouettes among it, where one image sees a fold's edge and the other
+    // what lies behind it) at most 0.6 of it. (Measured: central median 3.14 p99 6.54, B-spline
+    // 0.95 and 3.50 degrees. On generator version 3, whose field stepped where its axis bent,
+    // the steps held the tail: central 19.2, B-spline 20.3.)
     const ColonParams p{1, {144, 144, 144}, glm::dvec3(0.7)};
     const SyntheticColon colon = generateColon(p);
     const ColonField field(p);
@@ -316,7 +315,7 @@ TEST(Truth, DefaultGradientHalvesTheNormalErrorOnTheColonWall) {
     const NormalErrors bspline = summary(b), central = summary(c);
     print("colon wall", central, bspline);
     EXPECT_LE(bspline.median, 0.5 * central.median);
-    EXPECT_LE(bspline.p99, 1.10 * central.p99);
+    EXPECT_LE(bspline.p99, 0.6 * central.p99);
 }
 
 }  // namespace
