@@ -8,8 +8,10 @@
 // per cell, the only segments of a 4 mm polyline that can be nearest to a point of the cell, so
 // a voxel tests a handful of segments instead of the whole course, and cells far from the colon
 // are plain fat. From the polyline's nearest point, Newton's method finds the nearest point of
-// the smooth curve through the samples, so that the field has no steps or creases where the
-// polyline bends (generator version 3 had them, and the voxels aliased them into lumps).
+// the smooth curve through the samples, so that the field does not step where the polyline bends
+// (generator version 3 did, and the voxels aliased the steps into lumps); only the tightest
+// bends, tighter than the lumen, crease and can step on their inner walls (the Lipschitz bound's
+// comment).
 //
 // All of that is the model (detail/colon_model.h), built once: generateColon samples its value
 // at the voxels and adds noise; ColonField (fields.h) exposes the same value everywhere.
@@ -328,8 +330,8 @@ struct TubePoint {
     glm::dvec3 v{0.0}, d1{0.0};
 };
 
-// Newton's method on g(s) = (C(s) - p) . C'(s) = 0 from s0 (the polyline's foot, within a
-// fraction of a millimetre of the root), a sample at most per step, clamped to the ends. It
+// Newton's method on g(s) = (C(s) - p) . C'(s) = 0 from s0 (the polyline's foot, a few
+// millimetres from the root at most), a sample at most per step, clamped to the ends. It
 // stops where g' = |C'|^2 + (C - p) . C'' is not positive: beyond the bend's centre of
 // curvature, which only the tightest bends bring within the wall (the Lipschitz bound's
 // comment).
@@ -613,7 +615,8 @@ struct ColonModel {
 namespace {
 
 // The axis the distance search runs on: every kSegmentSamples-th sample; between them the
-// polyline strays from the 1 mm one by well under 0.1 mm at the course's tightest bends.
+// polyline strays from the 1 mm one by about a tenth of a millimetre at the course's tightest
+// bends.
 void addAxis(ColonModel& m) {
     const Course& course = m.course;
     for (size_t i = 0;; i = std::min(i + kSegmentSamples, course.point.size() - 1)) {
@@ -672,7 +675,8 @@ std::shared_ptr<const ColonModel> buildColonModel(const ColonParams& params) {
 // - air = smooth(dLumen) (1 - smooth(dPolyp)), the polyp distance being 1-Lipschitz:
 //   |grad air| <= kEdgeSlope / b (|grad dLumen| + 1).
 // - dLumen = (best - r) / q, r = r0 (1 - k w a g), q = sqrt(1 + d^2), d = drds = k r0 w a g',
-//   matters only where |dLumen| < b / 2, so where best >= rho = lo (1 - k wh) - q b / 2, and
+//   matters only where |dLumen| < b / 2, so where rho = lo (1 - k wh) - q b / 2 <= best <=
+//   hi + q b / 2 (the air term's D), and
 //     grad dLumen = grad(best - r) / q - (best - r) d grad(d) / q^3,
 //   whose second term is at most b |grad d| / 4 (|best - r| < q b / 2, |d| / q^2 <= 1 / 2).
 //   dr/ds = -d + r0' (1 - k w a g) - r0 k w' a g, so |dr/ds| <= |d| + R + hi k Wd; |dr/dtheta|
@@ -791,9 +795,9 @@ double intervalBound(const ColonModel& m, size_t i) {
     const double Wd = std::abs(c.haustra[i + 1] - c.haustra[i]) / c.step;
     const double qMax = std::sqrt(1.0 + (k * hi * wh * kFoldSlope) * (k * hi * wh * kFoldSlope));
     const double rho = lo * (1.0 - k * wh) - 0.5 * b * qMax;
-    // The air's edge matters within hi + b / 2 of the curve, the tissue's within D (above).
+    // The air's edge matters within hi + q b / 2 of the curve, the tissue's within D (above).
     const Piece piece = pieceAt(c, i);
-    const double S = arcSlope(piece, hi + 0.5 * b);
+    const double S = arcSlope(piece, hi + 0.5 * b * qMax);
     const double tissueS = arcSlope(piece, hi + kColonWallMm + 0.5 * b);
     const double twist = frameTwist(c, i, piece);
     if (!(rho > 0.0) || !std::isfinite(tissueS) || !std::isfinite(twist) ||
@@ -820,7 +824,7 @@ double colonLipschitz(const ColonModel& m) {
     for (size_t i = 0; i + 1 < m.course.radius.size(); ++i) {
         bound = std::max(bound, intervalBound(m, i));
     }
-    // The derivation bounds every term, and comes to about three times the steepest slope
+    // The derivation bounds every term, and comes to 3.6 to 11.6 times the steepest slope
     // sampled (the tests); the margin is for a term it might have overlooked, and shortens the
     // truth renderer's skips by a fifth.
     constexpr double kSafety = 1.25;

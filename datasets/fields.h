@@ -26,14 +26,15 @@ class ColonField : public ScalarField {
     explicit ColonField(const ColonParams& params);
 
     double value(const glm::dvec3& worldMm) const override;
-    // Central differences (the field is built from nearest-segment searches and clamped
-    // B-spline edges, whose derivatives are not worth writing out).
+    // Central differences (the field is built from nearest-point searches and clamped B-spline
+    // edges, whose derivatives are not worth writing out).
     glm::dvec3 gradient(const glm::dvec3& worldMm) const override;
     // Derived from the model's own radii, fold weights, axis curve and frames (colon.cpp);
-    // +infinity where the derivation fails (voxels about as wide as the lumen, a bend tighter
-    // than the lumen). It bounds the gradient wherever the field is differentiable. The field
-    // is continuous but where two parts of the course far apart along it are equally near
-    // (colon.cpp), and no Lipschitz bound covers a step there.
+    // +infinity where the derivation fails (voxels about as wide as the lumen). It bounds the
+    // gradient wherever the field is differentiable, but for the inner walls of the tightest
+    // bends, beyond half their curvature radius from the axis, where the field can also step,
+    // and where two parts of the course far apart along it are equally near (colon.cpp says
+    // where); no Lipschitz bound covers a step.
     double lipschitz() const override;
     // The centreline and polyps, identical to generateColon(params).truth.
     const ColonTruth& truth() const;

@@ -252,8 +252,10 @@ TEST(DatasetsColon, WallAndFatLieAroundTheLumen) {
             const auto fat = valueAt(colon.volume, t.centerlineMm[i] + (end + 2.5) * d);
             ++rays;
             // The wall is kWallHu only 1.4 to 1.6 mm beyond a plain lumen's surface (its 2.8 mm
-            // blends nearly meet), and 1.25 mm voxels straddle that: the voxels 0.625 mm either
-            // side of it hold 26 and 38 HU, 32 between them, and the noise adds up to 4 HU.
+            // blends nearly meet), and 1.25 mm voxels straddle that plateau (voxels 0.625 mm
+            // either side of it hold 26 and 38 HU), so a ray's trilinear peak falls below kWallHu
+            // by several HU, and the noise adds up to 4.5 HU more; the lowest peaks measured on
+            // these rays are 28 to 32 HU. Rays that graze a fold's edge or another part fail.
             wallOk += peak >= kWallHu - 12.0 && peak <= kWallHu + 5.0 && end > r + 1.5;
             fatOk += fat && std::abs(*fat - kFatHu) <= 5.0;
         }

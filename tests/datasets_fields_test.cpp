@@ -88,9 +88,10 @@ std::vector<glm::dvec3> colonProbes(const ColonField& f, const glm::dvec3& exten
     return probes;
 }
 
-// Whether p lies inside a bend of the centreline, farther from it than 0.45 of the bend's
-// curvature radius: the field's Lipschitz bound covers only 0.5 of it there (kBendShare in
-// colon.cpp). The radius is the circle's through the nearest sample and those 3 mm either side.
+// Whether p lies inside a bend of the centreline, farther from it towards the bend's centre than
+// 0.45 of the bend's curvature radius: the field's Lipschitz bound covers only 0.5 of it there
+// (kBendShare in colon.cpp). The radius is the circle's through the nearest sample and those 3 mm
+// either side, which comes within 5% of the bound's per-piece radius at the tightest bends.
 bool insideATightBend(const std::vector<glm::dvec3>& c, const glm::dvec3& p) {
     size_t j = 0;
     for (size_t i = 1; i < c.size(); ++i) {
@@ -101,8 +102,8 @@ bool insideATightBend(const std::vector<glm::dvec3>& c, const glm::dvec3& p) {
     if (glm::dot(axb, axb) == 0.0) return false;  // straight
     const glm::dvec3 centre =
         glm::cross(glm::dot(a, a) * b - glm::dot(b, b) * a, axb) / (2.0 * glm::dot(axb, axb));
-    const glm::dvec3 v = p - c[j];
-    return glm::dot(v, centre) > 0.0 && glm::length(v) > 0.45 * glm::length(centre);
+    const double rc = glm::length(centre);
+    return glm::dot(p - c[j], centre) / rc > 0.45 * rc;
 }
 
 TEST(DatasetsColonField, VoxelsAreTheFieldPlusNoiseRounded) {
@@ -239,10 +240,11 @@ TEST(DatasetsColonField, LipschitzBoundsTheGradient) {
 // No steps where the colon is: along lines from the centreline out through the wall and fat
 // (40 mm, past every lumen's wall), each 0.01 mm the value moves by at most the bound times
 // 0.01 mm (a Lipschitz field's), but inside the tightest bends, which the bound does not cover
-// (one jump there on these lines). Generator version 3 failed this 14 times on these lines: its
-// nearest point on the 4 mm polyline jumped across every vertex's inner side, by up to 1040 HU
-// where a fold's flank crossed, and its frame switched every 1 mm. The default colon's field
-// (its voxels are not needed).
+// (one jump there on these lines). A step smaller than the bound times 0.01 mm (about 25 HU)
+// passes unseen. Generator version 3 fails this: its nearest point on the 4 mm polyline jumped
+// across every vertex's inner side, by up to 1040 HU where a fold's flank crossed, 14 times on
+// these lines outside the tight bends (counted without the stop after six). The default colon's
+// field (its voxels are not needed).
 TEST(DatasetsColonField, IsContinuousAcrossTheWall) {
     const ColonField f{ColonParams()};
     const double bound = f.lipschitz();
