@@ -263,8 +263,9 @@ TEST(DatasetsColonField, IsContinuousAcrossTheWall) {
             const double v = f.value(p);
             const double slope = std::abs(v - previous) / kStep;
             steepest = std::max(steepest, slope);
-            if (slope > bound && insideATightBend(centerline, p)) ++inBends;
-            if (slope > bound && !insideATightBend(centerline, p)) {
+            if (slope > bound && insideATightBend(centerline, p)) {
+                ++inBends;
+            } else if (slope > bound) {
                 ++jumps;
                 ADD_FAILURE() << "jump of " << v - previous << " HU at " << i * kStep
                               << " mm from centreline sample at " << c.x << " " << c.y << " "

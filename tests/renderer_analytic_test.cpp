@@ -211,6 +211,9 @@ double leaveBox(glm::dvec3 o, glm::dvec3 d, glm::dvec3 lo, glm::dvec3 hi) {
     return t;
 }
 
+// The first-hit depths in a leap mode. A leaped mode's depths and image must equal plain ray
+// casting's bit for bit (so the analytic bounds below hold for all modes because they hold for
+// one, not within a tolerance of each other).
 DepthImage depthOf(const Volume& v, const TransferFunction& tf, const Camera& c, int w, int h,
                    LeapMode mode) {
     RenderSettings s;
@@ -218,6 +221,14 @@ DepthImage depthOf(const Volume& v, const TransferFunction& tf, const Camera& c,
     Image img;
     DepthImage depth;
     render(v, tf, c, w, h, s, img, &depth);
+    if (mode != LeapMode::None) {
+        s.leap = LeapMode::None;
+        Image plainImage;
+        DepthImage plain;
+        render(v, tf, c, w, h, s, plainImage, &plain);
+        EXPECT_EQ(depth.t, plain.t) << leapModeName(mode) << " depths differ from plain";
+        EXPECT_TRUE(compareImages(img, plainImage).pass()) << leapModeName(mode);
+    }
     return depth;
 }
 
